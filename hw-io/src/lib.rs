@@ -1,0 +1,36 @@
+//! Furrow hardware side: the simulated plant and its sensors.
+//!
+//! - [`plant`]: a differential-drive robot (eq. 2 of Xue, Dong & Yan 2018) with what the paper
+//!   leaves out and a field has: wheel speed and acceleration limits, first-order motor lag,
+//!   longitudinal wheel slip and side slip in turns, all integrated exactly per substep;
+//! - [`sensors`]: an RTK GPS receiver (rate, noise, latency, outages) and quantised wheel
+//!   encoders, sampling the plant's true state.
+//!
+//! Everything here is deterministic: no wall clock, and the only randomness is a
+//! [`furrow_runtime::rng::Rng`] passed in by the caller, drawn from in a fixed order, so a seed
+//! reproduces a run bit for bit. The per-step functions do not allocate and never panic; all
+//! parameters are validated by the constructors, which return `Err(String)` naming the field
+//! and the fix.
+//!
+//! ```
+//! use furrow_hw_io::plant::{DiffDrivePlant, PlantParams};
+//! use furrow_hw_io::sensors::gps::{GpsParams, GpsSensor};
+//! use furrow_runtime::geometry::{Pose2, Twist};
+//! use furrow_runtime::rng::Rng;
+//!
+//! let mut plant = DiffDrivePlant::new(PlantParams::ideal(0.5, 0.1), Pose2::default()).unwrap();
+//! let mut gps = GpsSensor::new(GpsParams::ideal(5.0)).unwrap();
+//! let mut rng = Rng::new(1);
+//! let mut fixes = 0;
+//! for k in 1..=100 {
+//!     plant.step(Twist { v: 1.0, omega: 0.0 }, 0.01);
+//!     if gps.tick(k as f64 * 0.01, plant.pose(), &mut rng).is_some() {
+//!         fixes += 1;
+//!     }
+//! }
+//! assert!((plant.pose().x - 1.0).abs() < 1e-12);
+//! assert_eq!(fixes, 5); // epochs 0.2, 0.4, …, 1.0 s
+//! ```
+
+pub mod plant;
+pub mod sensors;

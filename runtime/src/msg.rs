@@ -1,0 +1,243 @@
+//! The fixed-size messages of Furrow.
+//!
+//! Each is `#[repr(C)]` and [`ZeroCopySend`], so the multi-process runtime sends it through
+//! iceoryx2 shared memory without serialisation, and each derives [`foxglove::Encode`], so the
+//! same struct is written to MCAP as protobuf with its descriptor embedded: any MCAP reader
+//! decodes the log without Furrow's code.
+//!
+//! Every message starts with the same three fields:
+//! - `seq`: per-channel sequence number, from 0;
+//! - `valid_ns`: the time the content is valid for (e.g. the GPS epoch of a fix), in ns since
+//!   the Unix epoch on the run's clock (simulated clock: the config's epoch plus simulated time);
+//! - `publish_ns`: the time it was published on the same clock. Latency is
+//!   `publish_ns − valid_ns`, measured, never guessed.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Implemented by every message: access to the common header fields.
+pub trait Stamped {
+    /// Per-channel sequence number.
+    fn seq(&self) -> u64;
+    /// Time the content is valid for (ns).
+    fn valid_ns(&self) -> u64;
+    /// Time the message was published (ns).
+    fn publish_ns(&self) -> u64;
+    /// Sets all three header fields.
+    fn stamp(&mut self, seq: u64, valid_ns: u64, publish_ns: u64);
+    /// False if any floating-point field is NaN or infinite: receivers reject such messages.
+    fn is_finite(&self) -> bool;
+}
+
+macro_rules! stamped {
+    ($t:ty, [$($f:ident),*]) => {
+        impl Stamped for $t {
+            #[inline] fn seq(&self) -> u64 { self.seq }
+            #[inline] fn valid_ns(&self) -> u64 { self.valid_ns }
+            #[inline] fn publish_ns(&self) -> u64 { self.publish_ns }
+            #[inline] fn stamp(&mut self, seq: u64, valid_ns: u64, publish_ns: u64) {
+                self.seq = seq;
+                self.valid_ns = valid_ns;
+                self.publish_ns = publish_ns;
+            }
+            #[inline] fn is_finite(&self) -> bool { true $(&& self.$f.is_finite())* }
+        }
+    };
+}
+
+/// Source of a pose estimate, in [`PoseMsg::source`].
+pub mod pose_source {
+    /// The simulator's ground truth.
+    pub const TRUTH: u32 = 0;
+    /// GPS fixes fused with wheel odometry.
+    pub const GPS_ODOMETRY: u32 = 1;
+}
+
+/// The robot's pose estimate (`/pose`), or the simulator's truth (`/pose/truth`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct PoseMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// East (m) in the local frame.
+    pub x: f64,
+    /// North (m) in the local frame.
+    pub y: f64,
+    /// Heading, counter-clockwise from east (rad).
+    pub theta: f64,
+    /// Forward speed (m/s).
+    pub v: f64,
+    /// Yaw rate (rad/s).
+    pub omega: f64,
+    /// Position variance along x (m²); 0 for truth.
+    pub var_x: f64,
+    /// Position variance along y (m²).
+    pub var_y: f64,
+    /// Heading variance (rad²).
+    pub var_theta: f64,
+    /// One of [`pose_source`].
+    pub source: u32,
+}
+stamped!(PoseMsg, [x, y, theta, v, omega, var_x, var_y, var_theta]);
+
+/// The reference robot's state (`/reference`), eq. (3).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct ReferenceMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// `v_r` (m/s).
+    pub v: f64,
+    /// `ω_r` (rad/s).
+    pub omega: f64,
+    /// Arc length along the path, counting laps (m).
+    pub s: f64,
+    /// Path curvature at `s` (1/m).
+    pub curvature: f64,
+}
+stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature]);
+
+/// The velocity command after actuator limits (`/command`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct CommandMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// Commanded forward speed after limits (m/s).
+    pub v: f64,
+    /// Commanded yaw rate after limits (rad/s).
+    pub omega: f64,
+    /// Left wheel surface speed (m/s).
+    pub v_left: f64,
+    /// Right wheel surface speed (m/s).
+    pub v_right: f64,
+    /// What the control law asked for, before limits.
+    pub v_requested: f64,
+    pub omega_requested: f64,
+    /// True when a limit changed the command.
+    pub saturated: bool,
+}
+stamped!(CommandMsg, [v, omega, v_left, v_right, v_requested, omega_requested]);
+
+/// Wheel encoder reading (`/wheels`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct WheelsMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// Left wheel surface speed from encoder ticks (m/s).
+    pub left_mps: f64,
+    /// Right wheel surface speed from encoder ticks (m/s).
+    pub right_mps: f64,
+    /// Cumulative encoder ticks.
+    pub left_ticks: i64,
+    pub right_ticks: i64,
+}
+stamped!(WheelsMsg, [left_mps, right_mps]);
+
+/// NMEA GGA fix quality codes, in [`GpsFixMsg::quality`].
+pub mod fix_quality {
+    pub const NONE: u32 = 0;
+    pub const GPS: u32 = 1;
+    pub const DGPS: u32 = 2;
+    pub const RTK_FIXED: u32 = 4;
+    pub const RTK_FLOAT: u32 = 5;
+}
+
+/// A GPS fix (`/gps`), in the local frame and as WGS84 coordinates.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct GpsFixMsg {
+    pub seq: u64,
+    /// The epoch of the fix (the receiver's measurement time).
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// East (m) in the local frame.
+    pub east: f64,
+    /// North (m).
+    pub north: f64,
+    pub latitude_deg: f64,
+    pub longitude_deg: f64,
+    pub altitude_m: f64,
+    /// 1-σ horizontal error per axis (m).
+    pub sigma_m: f64,
+    /// Course over ground (rad, counter-clockwise from east); NaN-free: 0 when not moving.
+    pub course_rad: f64,
+    /// Ground speed (m/s).
+    pub speed_mps: f64,
+    /// One of [`fix_quality`].
+    pub quality: u32,
+}
+stamped!(GpsFixMsg, [east, north, latitude_deg, longitude_deg, altitude_m, sigma_m, course_rad, speed_mps]);
+
+/// The tracking error (`/tracking_error`): eq. (5) against the reference robot, and the
+/// signed cross-track distance to the path.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct TrackingErrorMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// Along the robot's heading (m), eq. (5).
+    pub x_e: f64,
+    /// To the robot's left (m), eq. (5).
+    pub y_e: f64,
+    /// `wrap(θ_r − θ)` (rad), eq. (5).
+    pub theta_e: f64,
+    /// Distance robot ↔ reference robot (m).
+    pub position_error: f64,
+    /// Signed distance from the path, positive when the robot is left of it (m).
+    pub cross_track: f64,
+    /// Arc length of the robot's projection on the path (m).
+    pub path_s: f64,
+}
+stamped!(TrackingErrorMsg, [x_e, y_e, theta_e, position_error, cross_track, path_s]);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_are_fixed_size_plain_data() {
+        // Three u64 header words plus payload, no hidden pointers: sizes are what the fields add
+        // up to (with C alignment padding at the end for the u32/bool tails).
+        assert_eq!(std::mem::size_of::<PoseMsg>(), 3 * 8 + 8 * 8 + 8);
+        assert_eq!(std::mem::size_of::<CommandMsg>(), 3 * 8 + 6 * 8 + 8);
+        assert_eq!(std::mem::size_of::<TrackingErrorMsg>(), 3 * 8 + 6 * 8);
+    }
+
+    #[test]
+    fn non_finite_fields_are_detected() {
+        let mut p = PoseMsg::default();
+        assert!(p.is_finite());
+        p.theta = f64::NAN;
+        assert!(!p.is_finite());
+        let mut c = CommandMsg::default();
+        c.omega = f64::INFINITY;
+        assert!(!c.is_finite());
+    }
+}
+
+/// Log channel (MCAP topic) names. The multi-process runtime prefixes service names with the
+/// robot's name; the log keeps these names so logs of different robots compare directly.
+pub mod topic {
+    pub const POSE: &str = "/pose";
+    pub const POSE_TRUTH: &str = "/pose/truth";
+    pub const REFERENCE: &str = "/reference";
+    pub const COMMAND: &str = "/command";
+    pub const WHEELS: &str = "/wheels";
+    pub const GPS: &str = "/gps";
+    pub const TRACKING_ERROR: &str = "/tracking_error";
+    /// Foxglove views (well-known schemas, for the 3D and Map panels).
+    pub const VIEW_ROBOT: &str = "/foxglove/robot";
+    pub const VIEW_ROBOT_TRUTH: &str = "/foxglove/robot_truth";
+    pub const VIEW_REFERENCE: &str = "/foxglove/reference";
+    pub const VIEW_GPS: &str = "/foxglove/gps";
+    pub const VIEW_PATH: &str = "/foxglove/path";
+}

@@ -1,0 +1,49 @@
+//! `furrow`: the command-line entry point of the Furrow control stack.
+
+mod mcap_log;
+mod sim;
+mod views;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "furrow", version, about = "Path-following control for differential-drive agricultural robots")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario in one process on the built-in simulator (lockstep, full speed) and write
+    /// DIR/run.mcap and DIR/summary.json.
+    Sim {
+        /// The scenario (TOML), e.g. configs/paper-circle.toml.
+        config: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Override a config field, e.g. --set controller.k1=20 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Do not print the human summary.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sim { config, out, set, quiet } => sim::run_command(&config, &out, &set, quiet),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
