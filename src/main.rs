@@ -9,7 +9,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "furrow", version, about = "Path-following control for differential-drive agricultural robots")]
+#[command(
+    name = "furrow",
+    version,
+    about = "Path-following control for differential-drive agricultural robots"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -37,7 +41,12 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Sim { config, out, set, quiet } => sim::run_command(&config, &out, &set, quiet),
+        Command::Sim {
+            config,
+            out,
+            set,
+            quiet,
+        } => sim::run_command(&config, &out, &set, quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -45,8 +45,15 @@ impl<W: Write + Seek> LogWriter<W> {
         let opts = mcap::WriteOptions::new()
             .profile("")
             .library(format!("furrow {}", env!("CARGO_PKG_VERSION")))
-            .compression(if compress { Some(mcap::Compression::Zstd) } else { None });
-        Ok(LogWriter { w: opts.create(w)?, buf: Vec::with_capacity(4096) })
+            .compression(if compress {
+                Some(mcap::Compression::Zstd)
+            } else {
+                None
+            });
+        Ok(LogWriter {
+            w: opts.create(w)?,
+            buf: Vec::with_capacity(4096),
+        })
     }
 
     /// Adds a channel on `topic` for messages of type `T`.
@@ -58,18 +65,31 @@ impl<W: Write + Seek> LogWriter<W> {
             rename_package(&schema.name, &schema.data)?
         };
         let sid = self.w.add_schema(&name, &schema.encoding, &data)?;
-        let id = self.w.add_channel(sid, topic, &T::get_message_encoding(), &BTreeMap::new())?;
+        let id = self
+            .w
+            .add_channel(sid, topic, &T::get_message_encoding(), &BTreeMap::new())?;
         Ok(Channel { id, seq: 0 })
     }
 
     /// Writes `msg` on `ch` with log time and publish time in ns since the Unix epoch.
-    pub fn write<T: Encode>(&mut self, ch: &mut Channel, log_ns: u64, publish_ns: u64, msg: &T) -> Result<()>
+    pub fn write<T: Encode>(
+        &mut self,
+        ch: &mut Channel,
+        log_ns: u64,
+        publish_ns: u64,
+        msg: &T,
+    ) -> Result<()>
     where
         T::Error: Send + Sync + 'static,
     {
         self.buf.clear();
         msg.encode(&mut self.buf)?;
-        let header = MessageHeader { channel_id: ch.id, sequence: ch.seq, log_time: log_ns, publish_time: publish_ns };
+        let header = MessageHeader {
+            channel_id: ch.id,
+            sequence: ch.seq,
+            log_time: log_ns,
+            publish_time: publish_ns,
+        };
         ch.seq = ch.seq.wrapping_add(1);
         self.w.write_to_known_channel(&header, &self.buf)?;
         Ok(())
@@ -77,7 +97,10 @@ impl<W: Write + Seek> LogWriter<W> {
 
     /// Adds a metadata record.
     pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<()> {
-        self.w.write_metadata(&mcap::records::Metadata { name: name.to_string(), metadata: entries })?;
+        self.w.write_metadata(&mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: entries,
+        })?;
         Ok(())
     }
 
@@ -98,12 +121,19 @@ impl<W: Write + Seek> LogWriter<W> {
 /// Moves a derive-generated schema (`posemsg.PoseMsg` in file `posemsg.proto`) into the
 /// `furrow` package: `furrow.PoseMsg`.
 fn rename_package(name: &str, data: &[u8]) -> Result<(String, Vec<u8>)> {
-    let mut set = prost_types::FileDescriptorSet::decode(data).context("derived schema is not a FileDescriptorSet")?;
+    let mut set = prost_types::FileDescriptorSet::decode(data)
+        .context("derived schema is not a FileDescriptorSet")?;
     let short = name.rsplit('.').next().unwrap_or(name).to_string();
     for file in &mut set.file {
         let old = file.package.clone().unwrap_or_default();
         file.package = Some(PACKAGE.to_string());
-        file.name = Some(format!("{PACKAGE}/{}.proto", file.name.as_deref().unwrap_or(&short).trim_end_matches(".proto")));
+        file.name = Some(format!(
+            "{PACKAGE}/{}.proto",
+            file.name
+                .as_deref()
+                .unwrap_or(&short)
+                .trim_end_matches(".proto")
+        ));
         for m in &mut file.message_type {
             for f in &mut m.field {
                 if let Some(t) = &mut f.type_name {

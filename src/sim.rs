@@ -26,19 +26,28 @@ use crate::mcap_log::{Channel, LogWriter};
 use crate::views;
 
 /// `furrow sim CONFIG --out DIR [--set k=v]...`.
-pub fn run_command(config_path: &Path, out: &Path, overrides: &[String], quiet: bool) -> Result<()> {
+pub fn run_command(
+    config_path: &Path,
+    out: &Path,
+    overrides: &[String],
+    quiet: bool,
+) -> Result<()> {
     let cfg = config::load(config_path, overrides)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
     let log_path = out.join("run.mcap");
     let mut log = LogWriter::create(&log_path, cfg.log.compress)?;
     let summary = simulate(&cfg, Some(&mut log));
     // Finish the log whatever happened, so what was written stays readable.
-    let finished = log.finish().with_context(|| format!("cannot finish {}", log_path.display()));
+    let finished = log
+        .finish()
+        .with_context(|| format!("cannot finish {}", log_path.display()));
     let summary = summary?;
     finished?;
     let json = serde_json::to_string_pretty(&summary)? + "\n";
     let summary_path = out.join("summary.json");
-    std::fs::write(&summary_path, json).with_context(|| format!("cannot write {}", summary_path.display()))?;
+    std::fs::write(&summary_path, json)
+        .with_context(|| format!("cannot write {}", summary_path.display()))?;
     if !quiet {
         print_summary(&summary, out);
     }
@@ -61,7 +70,11 @@ fn print_summary(s: &Summary, out: &Path) {
         s.final_error.theta_e,
         100.0 * s.command.saturated_fraction
     );
-    println!("  wrote {}/run.mcap and {}/summary.json", out.display(), out.display());
+    println!(
+        "  wrote {}/run.mcap and {}/summary.json",
+        out.display(),
+        out.display()
+    );
 }
 
 /// The log's channels.
@@ -97,8 +110,10 @@ impl Channels {
             views: if views {
                 Some(ViewChannels {
                     robot: log.channel::<foxglove::schemas::PoseInFrame>(topic::VIEW_ROBOT)?,
-                    truth: log.channel::<foxglove::schemas::PoseInFrame>(topic::VIEW_ROBOT_TRUTH)?,
-                    reference: log.channel::<foxglove::schemas::PoseInFrame>(topic::VIEW_REFERENCE)?,
+                    truth: log
+                        .channel::<foxglove::schemas::PoseInFrame>(topic::VIEW_ROBOT_TRUTH)?,
+                    reference: log
+                        .channel::<foxglove::schemas::PoseInFrame>(topic::VIEW_REFERENCE)?,
                     gps: log.channel::<foxglove::schemas::LocationFix>(topic::VIEW_GPS)?,
                     path: log.channel::<foxglove::schemas::SceneUpdate>(topic::VIEW_PATH)?,
                 })
@@ -128,7 +143,11 @@ pub fn plant_params(cfg: &Config) -> PlantParams {
 
 /// The start pose of a config.
 pub fn start_pose(cfg: &Config) -> Pose2 {
-    Pose2 { x: cfg.start.x_m, y: cfg.start.y_m, theta: cfg.start.theta_deg.to_radians() }
+    Pose2 {
+        x: cfg.start.x_m,
+        y: cfg.start.y_m,
+        theta: cfg.start.theta_deg.to_radians(),
+    }
 }
 
 enum Estimator {
@@ -138,7 +157,10 @@ enum Estimator {
 
 /// Runs the scenario; logs every message when `log` is given. Returns the summary, computed
 /// from the true pose against the reference.
-pub fn simulate<W: Write + Seek>(cfg: &Config, mut log: Option<&mut LogWriter<W>>) -> Result<Summary> {
+pub fn simulate<W: Write + Seek>(
+    cfg: &Config,
+    mut log: Option<&mut LogWriter<W>>,
+) -> Result<Summary> {
     let dt = cfg.sim.control_period_s;
     let dt_ns = (dt * 1e9).round() as u64;
     let epoch_ns = cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000);
@@ -158,12 +180,16 @@ pub fn simulate<W: Write + Seek>(cfg: &Config, mut log: Option<&mut LogWriter<W>
     .map_err(anyhow::Error::msg)?;
     let enc_rate = cfg.encoders.rate_hz.unwrap_or(1.0 / dt);
     let mut encoders = Encoders::new(
-        EncoderParams { rate_hz: enc_rate, ticks_per_rev: cfg.encoders.ticks_per_rev.unwrap_or(4096) },
+        EncoderParams {
+            rate_hz: enc_rate,
+            ticks_per_rev: cfg.encoders.ticks_per_rev.unwrap_or(4096),
+        },
         cfg.robot.wheel_radius_m,
     )
     .map_err(anyhow::Error::msg)?;
     let mut rng = Rng::new(cfg.sim.seed);
-    let mut reference = furrow_runtime::reference::build_generator(&cfg.reference).map_err(anyhow::Error::msg)?;
+    let mut reference =
+        furrow_runtime::reference::build_generator(&cfg.reference).map_err(anyhow::Error::msg)?;
     let mut controller = cfg.build_controller().map_err(anyhow::Error::msg)?;
     let limits = cfg.limits();
     let mut estimator = match cfg.estimator.kind {
@@ -178,13 +204,22 @@ pub fn simulate<W: Write + Seek>(cfg: &Config, mut log: Option<&mut LogWriter<W>
 
     let mut ch = match log.as_deref_mut() {
         Some(l) => {
-            l.metadata("furrow.config", BTreeMap::from([("config.toml".to_string(), cfg.to_toml())]))?;
+            l.metadata(
+                "furrow.config",
+                BTreeMap::from([("config.toml".to_string(), cfg.to_toml())]),
+            )?;
             l.metadata(
                 "furrow.run",
                 BTreeMap::from([
-                    ("furrow_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+                    (
+                        "furrow_version".to_string(),
+                        env!("CARGO_PKG_VERSION").to_string(),
+                    ),
                     ("robot".to_string(), cfg.robot.name.clone()),
-                    ("controller".to_string(), cfg.controller.kind.name().to_string()),
+                    (
+                        "controller".to_string(),
+                        cfg.controller.kind.name().to_string(),
+                    ),
                     ("clock".to_string(), "lockstep".to_string()),
                 ]),
             )?;
@@ -242,7 +277,8 @@ pub fn simulate<W: Write + Seek>(cfg: &Config, mut log: Option<&mut LogWriter<W>
                 if let Estimator::GpsOdometry(e) = &mut estimator {
                     e.correct(fix.valid_t, fix.east, fix.north);
                 }
-                let (lat, lon) = enu_to_lat_lon(gp.origin_lat_deg, gp.origin_lon_deg, fix.east, fix.north);
+                let (lat, lon) =
+                    enu_to_lat_lon(gp.origin_lat_deg, gp.origin_lon_deg, fix.east, fix.north);
                 let fns = epoch_ns + (fix.valid_t.max(0.0) * 1e9).round() as u64;
                 let m = GpsFixMsg {
                     seq: seq_gps,
@@ -254,7 +290,11 @@ pub fn simulate<W: Write + Seek>(cfg: &Config, mut log: Option<&mut LogWriter<W>
                     longitude_deg: lon,
                     altitude_m: gp.origin_alt_m,
                     sigma_m: fix.sigma_m,
-                    course_rad: if fix.course_rad.is_finite() { fix.course_rad } else { 0.0 },
+                    course_rad: if fix.course_rad.is_finite() {
+                        fix.course_rad
+                    } else {
+                        0.0
+                    },
                     speed_mps: fix.speed_mps,
                     quality: fix.quality as u32,
                 };
@@ -281,10 +321,22 @@ pub fn simulate<W: Write + Seek>(cfg: &Config, mut log: Option<&mut LogWriter<W>
         let path_s = reference.robot_s();
         let path = reference.path();
         let ct = cross_track(path, pose.x, pose.y, path_s);
-        let input = ControlInput { pose, reference: r, error: e, path, path_s, cross_track: ct, dt };
+        let input = ControlInput {
+            pose,
+            reference: r,
+            error: e,
+            path,
+            path_s,
+            cross_track: ct,
+            dt,
+        };
         let requested = controller.step(&input);
         // A law that returns NaN (it should not) commands a stop, never NaN wheels.
-        let requested = if requested.v.is_finite() && requested.omega.is_finite() { requested } else { Twist::default() };
+        let requested = if requested.v.is_finite() && requested.omega.is_finite() {
+            requested
+        } else {
+            Twist::default()
+        };
         let (cmd, saturated) = limits.apply(requested, prev_cmd, dt);
         prev_cmd = cmd;
 
@@ -371,7 +423,12 @@ pub fn simulate<W: Write + Seek>(cfg: &Config, mut log: Option<&mut LogWriter<W>
                 if k % view_every == 0 {
                     l.write(&mut v.robot, ns, ns, &views::pose_in_frame(&pose_msg))?;
                     l.write(&mut v.truth, ns, ns, &views::pose_in_frame(&truth_msg))?;
-                    l.write(&mut v.reference, ns, ns, &views::reference_in_frame(&ref_msg))?;
+                    l.write(
+                        &mut v.reference,
+                        ns,
+                        ns,
+                        &views::reference_in_frame(&ref_msg),
+                    )?;
                 }
             }
         }

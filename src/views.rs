@@ -2,8 +2,8 @@
 //! display without configuration.
 
 use foxglove::schemas::{
-    line_primitive, location_fix, Color, LinePrimitive, LocationFix, Point3, Pose, PoseInFrame, Quaternion,
-    SceneEntity, SceneUpdate, Timestamp, Vector3,
+    line_primitive, location_fix, Color, LinePrimitive, LocationFix, Point3, Pose, PoseInFrame,
+    Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3,
 };
 use furrow_runtime::msg::{GpsFixMsg, PoseMsg, ReferenceMsg};
 use furrow_runtime::reference::Path;
@@ -19,18 +19,31 @@ fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
     let (s, c) = (0.5 * theta).sin_cos();
     Pose {
         position: Some(Vector3 { x, y, z: 0.0 }),
-        orientation: Some(Quaternion { x: 0.0, y: 0.0, z: s, w: c }),
+        orientation: Some(Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: s,
+            w: c,
+        }),
     }
 }
 
 /// `foxglove.PoseInFrame` of a pose message.
 pub fn pose_in_frame(p: &PoseMsg) -> PoseInFrame {
-    PoseInFrame { timestamp: Some(stamp(p.valid_ns)), frame_id: FRAME.into(), pose: Some(planar_pose(p.x, p.y, p.theta)) }
+    PoseInFrame {
+        timestamp: Some(stamp(p.valid_ns)),
+        frame_id: FRAME.into(),
+        pose: Some(planar_pose(p.x, p.y, p.theta)),
+    }
 }
 
 /// `foxglove.PoseInFrame` of the reference robot.
 pub fn reference_in_frame(r: &ReferenceMsg) -> PoseInFrame {
-    PoseInFrame { timestamp: Some(stamp(r.valid_ns)), frame_id: FRAME.into(), pose: Some(planar_pose(r.x, r.y, r.theta)) }
+    PoseInFrame {
+        timestamp: Some(stamp(r.valid_ns)),
+        frame_id: FRAME.into(),
+        pose: Some(planar_pose(r.x, r.y, r.theta)),
+    }
 }
 
 /// `foxglove.LocationFix` of a GPS fix, with its diagonal covariance (σ² east/north, (2σ)² up).
@@ -59,10 +72,18 @@ pub fn path_scene(path: &dyn Path, s0: f64, s1: f64, ns: u64) -> SceneUpdate {
     let points = (0..n)
         .map(|i| {
             let p = path.at(s0 + len * i as f64 / (n - 1) as f64);
-            Point3 { x: p.x, y: p.y, z: 0.0 }
+            Point3 {
+                x: p.x,
+                y: p.y,
+                z: 0.0,
+            }
         })
         .collect();
-    let kind = if path.is_closed() { line_primitive::Type::LineLoop } else { line_primitive::Type::LineStrip };
+    let kind = if path.is_closed() {
+        line_primitive::Type::LineLoop
+    } else {
+        line_primitive::Type::LineStrip
+    };
     SceneUpdate {
         deletions: vec![],
         entities: vec![SceneEntity {
@@ -77,7 +98,12 @@ pub fn path_scene(path: &dyn Path, s0: f64, s1: f64, ns: u64) -> SceneUpdate {
                 thickness: 0.05,
                 scale_invariant: false,
                 points,
-                color: Some(Color { r: 0.2, g: 0.8, b: 0.2, a: 1.0 }),
+                color: Some(Color {
+                    r: 0.2,
+                    g: 0.8,
+                    b: 0.2,
+                    a: 1.0,
+                }),
                 colors: vec![],
                 indices: vec![],
             }],

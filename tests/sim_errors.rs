@@ -22,34 +22,80 @@ fn bad_configs_are_reported_with_file_field_and_fix() {
     let base = std::fs::read_to_string(common::root().join("configs/row-offset.toml")).unwrap();
 
     let unknown = dir.join("unknown.toml");
-    std::fs::write(&unknown, base.replace("[plant]", "[plant]\nmud_depth_m = 0.1")).unwrap();
-    fails_with(&["sim", unknown.to_str().unwrap(), "--out", o], &["unknown.toml", "unknown field `mud_depth_m`", "line"]);
+    std::fs::write(
+        &unknown,
+        base.replace("[plant]", "[plant]\nmud_depth_m = 0.1"),
+    )
+    .unwrap();
+    fails_with(
+        &["sim", unknown.to_str().unwrap(), "--out", o],
+        &["unknown.toml", "unknown field `mud_depth_m`", "line"],
+    );
 
     fails_with(
-        &["sim", "configs/row-offset.toml", "--out", o, "--set", "controller.k1=-3"],
-        &["configs/row-offset.toml", "controller.k1 must be > 0, got -3"],
+        &[
+            "sim",
+            "configs/row-offset.toml",
+            "--out",
+            o,
+            "--set",
+            "controller.k1=-3",
+        ],
+        &[
+            "configs/row-offset.toml",
+            "controller.k1 must be > 0, got -3",
+        ],
     );
     fails_with(
-        &["sim", "configs/row-offset.toml", "--out", o, "--set", "controller.kind=lqr"],
-        &["unknown variant `lqr`", "xue2018", "smc", "kanayama", "pure_pursuit", "stanley"],
+        &[
+            "sim",
+            "configs/row-offset.toml",
+            "--out",
+            o,
+            "--set",
+            "controller.kind=lqr",
+        ],
+        &[
+            "unknown variant `lqr`",
+            "xue2018",
+            "smc",
+            "kanayama",
+            "pure_pursuit",
+            "stanley",
+        ],
     );
-    fails_with(&["sim", "configs/does-not-exist.toml", "--out", o], &["configs/does-not-exist.toml", "cannot read"]);
+    fails_with(
+        &["sim", "configs/does-not-exist.toml", "--out", o],
+        &["configs/does-not-exist.toml", "cannot read"],
+    );
 
     let broken = dir.join("broken.toml");
     std::fs::write(&broken, "[robot\nname = 1").unwrap();
-    fails_with(&["sim", broken.to_str().unwrap(), "--out", o], &["broken.toml"]);
+    fails_with(
+        &["sim", broken.to_str().unwrap(), "--out", o],
+        &["broken.toml"],
+    );
 
     let csv = dir.join("path.csv");
     std::fs::write(&csv, "x,y\n0,0\n1,abc\n").unwrap();
     let poly = dir.join("poly.toml");
     std::fs::write(
         &poly,
-        base.replace("kind = \"line\"", "kind = \"polyline\"\nfile = \"path.csv\"")
-            .replace("a_m = [0.0, 0.0]\n", "")
-            .replace("b_m = [100.0, 0.0]\n", ""),
+        base.replace(
+            "kind = \"line\"",
+            "kind = \"polyline\"\nfile = \"path.csv\"",
+        )
+        .replace("a_m = [0.0, 0.0]\n", "")
+        .replace("b_m = [100.0, 0.0]\n", ""),
     )
     .unwrap();
-    fails_with(&["sim", poly.to_str().unwrap(), "--out", o], &["path.csv", "line 3"]);
+    fails_with(
+        &["sim", poly.to_str().unwrap(), "--out", o],
+        &["path.csv", "line 3"],
+    );
 
-    assert!(!out.join("run.mcap").exists(), "a rejected config must not create a log");
+    assert!(
+        !out.join("run.mcap").exists(),
+        "a rejected config must not create a log"
+    );
 }

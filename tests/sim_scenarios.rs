@@ -13,7 +13,10 @@ fn paper_circle_reproduces_the_papers_order_of_error() {
     // Tolerance: the same order of magnitude, 0.002..0.02 m; the literal sgn chatters with
     // k1·dt = 0.05 rad per step, so the residual depends on the discretisation the paper does
     // not state.
-    assert!(max > 0.0 && max <= 0.02, "max position error after settle {max}");
+    assert!(
+        max > 0.0 && max <= 0.02,
+        "max position error after settle {max}"
+    );
     eprintln!("paper-circle: max position error after 5 s = {max} m");
 }
 
@@ -36,9 +39,19 @@ fn row_offset_xue2018_keeps_it_while_smc_and_kanayama_remove_it() {
 #[test]
 fn field_circle_smc_tracks_better_than_xue2018() {
     let out = fresh_dir("field_xue");
-    let xue = num(&sim("configs/field-circle-7m.toml", &out, &[]), "/cross_track_error_m/p95");
+    let xue = num(
+        &sim("configs/field-circle-7m.toml", &out, &[]),
+        "/cross_track_error_m/p95",
+    );
     let out = fresh_dir("field_smc");
-    let smc = num(&sim("configs/field-circle-7m.toml", &out, &["controller.kind=smc"]), "/cross_track_error_m/p95");
+    let smc = num(
+        &sim(
+            "configs/field-circle-7m.toml",
+            &out,
+            &["controller.kind=smc"],
+        ),
+        "/cross_track_error_m/p95",
+    );
     eprintln!("field-circle-7m cross-track p95: xue2018 {xue} m, smc {smc} m");
     assert!(smc < xue, "smc p95 {smc} should be below xue2018 p95 {xue}");
 }
@@ -58,6 +71,42 @@ fn same_config_twice_gives_identical_bytes() {
     }
     // And a different seed does change the log (the test could otherwise pass vacuously).
     let c = fresh_dir("determinism_c");
-    sim("configs/field-circle-7m.toml", &c, &["sim.duration_s=20", "sim.seed=8"]);
-    assert_ne!(std::fs::read(a.join("run.mcap")).unwrap(), std::fs::read(c.join("run.mcap")).unwrap());
+    sim(
+        "configs/field-circle-7m.toml",
+        &c,
+        &["sim.duration_s=20", "sim.seed=8"],
+    );
+    assert_ne!(
+        std::fs::read(a.join("run.mcap")).unwrap(),
+        std::fs::read(c.join("run.mcap")).unwrap()
+    );
+}
+
+#[test]
+fn paper_residuals_match_the_closed_form_of_the_error_dynamics() {
+    // With the boundary layer θ_e stays 0, so ω = ω_r, ẋ_e ≈ −k3·x_e and ẏ_e = −ω·x_e: the
+    // lateral error ends at y_e = −∫ω_r(t)·x_e(t) dt with x_e = x0·e^{−k3 t}, x0 = 0.5, k3 = 50.
+    let sat = ["controller.switching=sat", "controller.phi=0.05"];
+
+    // Circle, ω_r = 1: y_e = −ω_r·x0/k3 = −0.01 m. The control is held over each 1 ms period
+    // while x_e decays with k3·dt = 0.05, which shortens ∫x_e by (1 − e^{−0.05})/0.05 = 0.9754.
+    let out = fresh_dir("paper_circle_sat");
+    let y = num(&sim("configs/paper-circle.toml", &out, &sat), "/final/y_e");
+    let (omega_r, x0, k3) = (1.0, 0.5, 50.0);
+    let expected = -omega_r * x0 / k3 * (1.0 - (-0.05f64).exp()) / 0.05;
+    assert!(
+        (y - expected).abs() < 0.02 * expected.abs(),
+        "circle y_e {y}, closed form {expected}"
+    );
+
+    // Sine, starting at an inflection: ω_r(t) ≈ ω̇_r·t with ω̇_r = v_r²·dκ/ds = 0.25·(−0.25)
+    // (y = sin x: dκ/dx = −2^{−3/2} at x = 0, ds/dx = √2), so y_e = −ω̇_r·x0/k3² = 1.25e-5 m.
+    // 10 %: the curvature is only linear in t near the start and the same hold effect applies.
+    let out = fresh_dir("paper_sine_sat");
+    let y = num(&sim("configs/paper-sine.toml", &out, &sat), "/final/y_e");
+    let expected = 0.0625 * 0.5 / 2500.0;
+    assert!(
+        (y - expected).abs() < 0.1 * expected,
+        "sine y_e {y}, closed form {expected}"
+    );
 }

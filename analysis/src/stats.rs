@@ -24,7 +24,12 @@ pub fn abs_stats(xs: &[f64]) -> AbsStats {
     let n = a.len() as f64;
     let mean = a.iter().sum::<f64>() / n;
     let rms = (a.iter().map(|x| x * x).sum::<f64>() / n).sqrt();
-    AbsStats { max: a[a.len() - 1], mean, rms, p95: percentile_sorted(&a, 0.95) }
+    AbsStats {
+        max: a[a.len() - 1],
+        mean,
+        rms,
+        p95: percentile_sorted(&a, 0.95),
+    }
 }
 
 /// Linear-interpolation percentile (numpy `method="linear"`) of sorted values, `q` in [0, 1].

@@ -92,7 +92,11 @@ pub fn summarize(info: &RunInfo, samples: &[Sample]) -> Summary {
         position_error_m: abs_stats(&pos),
         cross_track_error_m: abs_stats(&ct),
         heading_error_rad: abs_stats(&th),
-        final_error: FinalError { x_e: last.x_e, y_e: last.y_e, theta_e: last.theta_e },
+        final_error: FinalError {
+            x_e: last.x_e,
+            y_e: last.y_e,
+            theta_e: last.theta_e,
+        },
         command: CommandStats {
             max_abs_v: samples.iter().map(|s| s.v.abs()).fold(0.0, f64::max),
             max_abs_omega: samples.iter().map(|s| s.omega.abs()).fold(0.0, f64::max),

@@ -416,7 +416,10 @@ pub struct LogConfig {
 
 impl Default for LogConfig {
     fn default() -> Self {
-        LogConfig { views: true, compress: true }
+        LogConfig {
+            views: true,
+            compress: true,
+        }
     }
 }
 
@@ -440,8 +443,13 @@ pub fn from_str(
     base_dir: &Path,
     overrides: &[String],
 ) -> Result<Config, ConfigError> {
-    let err = |message: String| ConfigError { source: source.to_string(), message };
-    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| err(e.to_string()))?;
+    let err = |message: String| ConfigError {
+        source: source.to_string(),
+        message,
+    };
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| err(e.to_string()))?;
     for o in overrides {
         apply_override(&mut table, o).map_err(|message| ConfigError {
             source: format!("--set {o}"),
@@ -480,7 +488,9 @@ fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), String> {
     };
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(format!("'{key}' is not a dotted field name like controller.k1"));
+        return Err(format!(
+            "'{key}' is not a dotted field name like controller.k1"
+        ));
     }
     let mut cur = table;
     for p in &parts[..parts.len() - 1] {
@@ -546,7 +556,12 @@ impl Config {
     /// Checks every value; the message names the field, the rule and the value.
     pub fn validate(&self) -> Result<(), String> {
         let r = &self.robot;
-        if r.name.is_empty() || !r.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        if r.name.is_empty()
+            || !r
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
             return Err(format!(
                 "robot.name must be non-empty letters, digits, '_' or '-' (it names services), got '{}'",
                 r.name
@@ -576,10 +591,25 @@ impl Config {
         finite("start.theta_deg", self.start.theta_deg)?;
         let p = &self.plant;
         non_negative("plant.motor_time_constant_s", p.motor_time_constant_s)?;
-        check(p.substeps >= 1 && p.substeps <= 1000, "plant.substeps", "in 1..=1000", p.substeps as f64)?;
+        check(
+            p.substeps >= 1 && p.substeps <= 1000,
+            "plant.substeps",
+            "in 1..=1000",
+            p.substeps as f64,
+        )?;
         let (sl, sr, g) = p.slip();
-        check((0.0..1.0).contains(&sl), "plant.slip_ratio_left", "in [0, 1)", sl)?;
-        check((0.0..1.0).contains(&sr), "plant.slip_ratio_right", "in [0, 1)", sr)?;
+        check(
+            (0.0..1.0).contains(&sl),
+            "plant.slip_ratio_left",
+            "in [0, 1)",
+            sl,
+        )?;
+        check(
+            (0.0..1.0).contains(&sr),
+            "plant.slip_ratio_right",
+            "in [0, 1)",
+            sr,
+        )?;
         non_negative("plant.side_slip_gain_rad_per_mps2", g)?;
         let gp = &self.gps;
         positive("gps.rate_hz", gp.rate_hz)?;
@@ -587,8 +617,18 @@ impl Config {
         non_negative("gps.latency_s", gp.latency_s)?;
         non_negative("gps.dropout_rate_per_min", gp.dropout_rate_per_min)?;
         non_negative("gps.dropout_duration_s", gp.dropout_duration_s)?;
-        check(gp.origin_lat_deg.abs() <= 89.0, "gps.origin_lat_deg", "within ±89°", gp.origin_lat_deg)?;
-        check(gp.origin_lon_deg.abs() <= 180.0, "gps.origin_lon_deg", "within ±180°", gp.origin_lon_deg)?;
+        check(
+            gp.origin_lat_deg.abs() <= 89.0,
+            "gps.origin_lat_deg",
+            "within ±89°",
+            gp.origin_lat_deg,
+        )?;
+        check(
+            gp.origin_lon_deg.abs() <= 180.0,
+            "gps.origin_lon_deg",
+            "within ±180°",
+            gp.origin_lon_deg,
+        )?;
         finite("gps.origin_alt_m", gp.origin_alt_m)?;
         if let Some(v) = self.encoders.rate_hz {
             positive("encoders.rate_hz", v)?;
@@ -597,8 +637,18 @@ impl Config {
             check(t > 0, "encoders.ticks_per_rev", "> 0", t as f64)?;
         }
         let e = &self.estimator;
-        check(e.position_gain > 0.0 && e.position_gain <= 1.0, "estimator.position_gain", "in (0, 1]", e.position_gain)?;
-        check((0.0..=1.0).contains(&e.heading_gain), "estimator.heading_gain", "in [0, 1]", e.heading_gain)?;
+        check(
+            e.position_gain > 0.0 && e.position_gain <= 1.0,
+            "estimator.position_gain",
+            "in (0, 1]",
+            e.position_gain,
+        )?;
+        check(
+            (0.0..=1.0).contains(&e.heading_gain),
+            "estimator.heading_gain",
+            "in [0, 1]",
+            e.heading_gain,
+        )?;
         if e.kind == EstimatorKind::GpsOdometry && !gp.enabled {
             return Err("estimator.kind = \"gps_odometry\" needs gps.enabled = true".into());
         }
@@ -616,11 +666,15 @@ impl Config {
     /// The configured control law.
     pub fn build_controller(&self) -> Result<AnyController, String> {
         let c = &self.controller;
-        let gain = |v: Option<f64>, field: &str, default: f64| positive(&format!("controller.{field}"), v.unwrap_or(default));
+        let gain = |v: Option<f64>, field: &str, default: f64| {
+            positive(&format!("controller.{field}"), v.unwrap_or(default))
+        };
         let switching = |default: SwitchingKind, phi_default: f64| -> Result<Switching, String> {
             Ok(match c.switching.unwrap_or(default) {
                 SwitchingKind::Sign => Switching::Sign,
-                SwitchingKind::Sat => Switching::Saturation { phi: gain(c.phi, "phi", phi_default)? },
+                SwitchingKind::Sat => Switching::Saturation {
+                    phi: gain(c.phi, "phi", phi_default)?,
+                },
             })
         };
         Ok(match c.kind {
@@ -718,24 +772,40 @@ theta_deg = 90
     fn overrides_change_fields_and_switch_controller() {
         let c = parse(&["controller.k1=20", "controller.kind=smc"]).unwrap();
         assert_eq!(c.controller.k1, Some(20.0));
-        assert!(matches!(c.build_controller().unwrap(), AnyController::Smc(Smc { k1, .. }) if k1 == 20.0));
+        assert!(
+            matches!(c.build_controller().unwrap(), AnyController::Smc(Smc { k1, .. }) if k1 == 20.0)
+        );
     }
 
     #[test]
     fn errors_name_source_field_and_value() {
         let e = parse(&["controller.k1=-3"]).unwrap_err();
-        assert_eq!(e.to_string(), "test.toml: controller.k1 must be > 0, got -3");
+        assert_eq!(
+            e.to_string(),
+            "test.toml: controller.k1 must be > 0, got -3"
+        );
         let e = parse(&["controller.kind=lqr"]).unwrap_err();
         assert!(e.to_string().contains("unknown variant `lqr`"), "{e}");
         assert!(e.to_string().contains("xue2018"), "lists the choices: {e}");
         let e = parse(&["controller.gain=1"]).unwrap_err();
         assert!(e.to_string().contains("unknown field `gain`"), "{e}");
         let e = parse(&["robot.track_width_m=0"]).unwrap_err();
-        assert!(e.to_string().contains("robot.track_width_m must be > 0"), "{e}");
+        assert!(
+            e.to_string().contains("robot.track_width_m must be > 0"),
+            "{e}"
+        );
         let e = parse(&["nonsense"]).unwrap_err();
-        assert!(e.to_string().starts_with("--set nonsense: expected key=value"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("--set nonsense: expected key=value"),
+            "{e}"
+        );
         let e = load(Path::new("/nonexistent/x.toml"), &[]).unwrap_err();
-        assert!(e.to_string().starts_with("/nonexistent/x.toml: cannot read"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("/nonexistent/x.toml: cannot read"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -74,7 +74,10 @@ impl GpsOdometry {
         let th = self.pose.theta;
         // Exact arc for constant (v, ω) over dt, straight-line limit for small ω·dt.
         let (dx, dy) = if (w * dt).abs() > 1e-9 {
-            (v / w * ((th + w * dt).sin() - th.sin()), -v / w * ((th + w * dt).cos() - th.cos()))
+            (
+                v / w * ((th + w * dt).sin() - th.sin()),
+                -v / w * ((th + w * dt).cos() - th.cos()),
+            )
         } else {
             (v * dt * th.cos(), v * dt * th.sin())
         };

@@ -18,7 +18,10 @@ pub fn enu_to_lat_lon(lat0_deg: f64, lon0_deg: f64, east: f64, north: f64) -> (f
     let w = 1.0 - WGS84_E2 * phi.sin().powi(2);
     let m = WGS84_A * (1.0 - WGS84_E2) / w.powf(1.5);
     let n = WGS84_A / w.sqrt();
-    (lat0_deg + (north / m).to_degrees(), lon0_deg + (east / (n * phi.cos())).to_degrees())
+    (
+        lat0_deg + (north / m).to_degrees(),
+        lon0_deg + (east / (n * phi.cos())).to_degrees(),
+    )
 }
 
 #[cfg(test)]

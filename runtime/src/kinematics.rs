@@ -133,16 +133,30 @@ mod tests {
         // Robot at (1, 2) heading 30°, reference at (3, 5) heading 100°.
         // Δ = (2, 3); cos30 = 0.8660254, sin30 = 0.5.
         // x_e = 0.8660254·2 + 0.5·3 = 3.2320508; y_e = −0.5·2 + 0.8660254·3 = 1.5980762.
-        let robot = Pose2 { x: 1.0, y: 2.0, theta: 30f64.to_radians() };
-        let reference = Pose2 { x: 3.0, y: 5.0, theta: 100f64.to_radians() };
+        let robot = Pose2 {
+            x: 1.0,
+            y: 2.0,
+            theta: 30f64.to_radians(),
+        };
+        let reference = Pose2 {
+            x: 3.0,
+            y: 5.0,
+            theta: 100f64.to_radians(),
+        };
         let e = tracking_error(robot, reference);
         assert!((e.x_e - 3.232_050_807_568_877).abs() < 1e-12);
         assert!((e.y_e - 1.598_076_211_353_316).abs() < 1e-12);
         assert!((e.theta_e - 70f64.to_radians()).abs() < 1e-12);
         // Wrapping: 170° − (−170°) = 340° is an error of −20°.
         let e = tracking_error(
-            Pose2 { theta: (-170f64).to_radians(), ..robot },
-            Pose2 { theta: 170f64.to_radians(), ..reference },
+            Pose2 {
+                theta: (-170f64).to_radians(),
+                ..robot
+            },
+            Pose2 {
+                theta: 170f64.to_radians(),
+                ..reference
+            },
         );
         assert!((e.theta_e + 20f64.to_radians()).abs() < 1e-12);
     }
@@ -155,7 +169,13 @@ mod tests {
         let t = twist_from_wheels(l, r, 0.6);
         assert!((t.v - 1.0).abs() < 1e-15 && (t.omega - 0.5).abs() < 1e-14);
         // Turning on the spot.
-        let (l, r) = wheel_speeds(Twist { v: 0.0, omega: FRAC_PI_2 }, 1.0);
+        let (l, r) = wheel_speeds(
+            Twist {
+                v: 0.0,
+                omega: FRAC_PI_2,
+            },
+            1.0,
+        );
         assert!((l + FRAC_PI_2 / 2.0).abs() < 1e-15 && (r - FRAC_PI_2 / 2.0).abs() < 1e-15);
     }
 
@@ -163,14 +183,24 @@ mod tests {
     fn speed_limit_keeps_curvature() {
         // The paper's k3·x_e with x_e = 0.5 asks for 25 m/s; with ω = 1 and b = 0.6 the right
         // wheel would be 25.3 m/s. Scaled to 2 m/s: λ = 2/25.3, v = 1.976…, ω = 0.0790…
-        let lim = Limits { track_width: 0.6, max_wheel_speed: Some(2.0), max_wheel_accel: None };
-        let req = Twist { v: 25.0, omega: 1.0 };
+        let lim = Limits {
+            track_width: 0.6,
+            max_wheel_speed: Some(2.0),
+            max_wheel_accel: None,
+        };
+        let req = Twist {
+            v: 25.0,
+            omega: 1.0,
+        };
         let (out, sat) = lim.apply(req, Twist::default(), 0.01);
         assert!(sat);
         let lambda = 2.0 / 25.3;
         assert!((out.v - 25.0 * lambda).abs() < 1e-12);
         assert!((out.omega - lambda).abs() < 1e-12);
-        assert!((out.omega / out.v - req.omega / req.v).abs() < 1e-12, "curvature kept");
+        assert!(
+            (out.omega / out.v - req.omega / req.v).abs() < 1e-12,
+            "curvature kept"
+        );
         let (l, r) = wheel_speeds(out, 0.6);
         assert!(l.abs() <= 2.0 + 1e-12 && (r - 2.0).abs() < 1e-12);
         // Within the limits nothing changes and nothing is flagged.
@@ -182,7 +212,11 @@ mod tests {
     fn acceleration_limit_scales_and_bounds_wheel_change() {
         // From rest, a = 1 m/s², dt = 0.1: each wheel may change by 0.1 m/s.
         // Request v = 1, ω = 1, b = 0.5: wheels (0.75, 1.25) → λ = 0.1/1.25 = 0.08.
-        let lim = Limits { track_width: 0.5, max_wheel_speed: None, max_wheel_accel: Some(1.0) };
+        let lim = Limits {
+            track_width: 0.5,
+            max_wheel_speed: None,
+            max_wheel_accel: Some(1.0),
+        };
         let (out, sat) = lim.apply(Twist { v: 1.0, omega: 1.0 }, Twist::default(), 0.1);
         assert!(sat);
         assert!((out.v - 0.08).abs() < 1e-12 && (out.omega - 0.08).abs() < 1e-12);

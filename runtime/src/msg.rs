@@ -122,7 +122,10 @@ pub struct CommandMsg {
     /// True when a limit changed the command.
     pub saturated: bool,
 }
-stamped!(CommandMsg, [v, omega, v_left, v_right, v_requested, omega_requested]);
+stamped!(
+    CommandMsg,
+    [v, omega, v_left, v_right, v_requested, omega_requested]
+);
 
 /// Wheel encoder reading (`/wheels`).
 #[repr(C)]
@@ -174,7 +177,19 @@ pub struct GpsFixMsg {
     /// One of [`fix_quality`].
     pub quality: u32,
 }
-stamped!(GpsFixMsg, [east, north, latitude_deg, longitude_deg, altitude_m, sigma_m, course_rad, speed_mps]);
+stamped!(
+    GpsFixMsg,
+    [
+        east,
+        north,
+        latitude_deg,
+        longitude_deg,
+        altitude_m,
+        sigma_m,
+        course_rad,
+        speed_mps
+    ]
+);
 
 /// The tracking error (`/tracking_error`): eq. (5) against the reference robot, and the
 /// signed cross-track distance to the path.
@@ -197,7 +212,10 @@ pub struct TrackingErrorMsg {
     /// Arc length of the robot's projection on the path (m).
     pub path_s: f64,
 }
-stamped!(TrackingErrorMsg, [x_e, y_e, theta_e, position_error, cross_track, path_s]);
+stamped!(
+    TrackingErrorMsg,
+    [x_e, y_e, theta_e, position_error, cross_track, path_s]
+);
 
 #[cfg(test)]
 mod tests {

@@ -19,7 +19,11 @@ pub fn fresh_dir(name: &str) -> PathBuf {
 
 /// Runs `furrow` with `args` from the repository root.
 pub fn furrow(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_furrow")).args(args).current_dir(root()).output().expect("run furrow")
+    Command::new(env!("CARGO_BIN_EXE_furrow"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run furrow")
 }
 
 /// Runs `furrow sim CONFIG --out DIR --quiet [--set ...]`, asserts success and returns the
@@ -43,7 +47,9 @@ pub fn sim(config: &str, out: &Path, sets: &[&str]) -> serde_json::Value {
 
 /// A number from the summary by JSON pointer, e.g. "/cross_track_error_m/p95".
 pub fn num(v: &serde_json::Value, pointer: &str) -> f64 {
-    v.pointer(pointer).and_then(|x| x.as_f64()).unwrap_or_else(|| panic!("{pointer} missing in {v}"))
+    v.pointer(pointer)
+        .and_then(|x| x.as_f64())
+        .unwrap_or_else(|| panic!("{pointer} missing in {v}"))
 }
 
 /// A Python interpreter with the third-party `mcap` reader and its protobuf support: a virtual
@@ -65,12 +71,28 @@ pub fn python_with_mcap() -> PathBuf {
     }
     let run = |cmd: &mut Command, what: &str| {
         let o = cmd.output().unwrap_or_else(|e| panic!("{what}: {e}"));
-        assert!(o.status.success(), "{what} failed: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "{what} failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     };
-    run(Command::new("python3").args(["-m", "venv"]).arg(&venv), "python3 -m venv");
+    run(
+        Command::new("python3").args(["-m", "venv"]).arg(&venv),
+        "python3 -m venv",
+    );
     let req = root().join("tests/support/requirements.txt");
     run(
-        Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r"]).arg(&req),
+        Command::new(&py)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "-r",
+            ])
+            .arg(&req),
         "pip install -r tests/support/requirements.txt",
     );
     assert!(ready(&py), "mcap still not importable after installing it");

@@ -30,8 +30,8 @@
 
 use super::motor::respond;
 use super::params::{PlantParams, MAX_SIDE_SLIP_RAD, WHEEL_SPEED_CEILING_MPS};
+use furrow_runtime::angle::wrap;
 use furrow_runtime::geometry::{Pose2, Twist};
-use std::f64::consts::{PI, TAU};
 
 /// Longest `dt` one [`step`](DiffDrivePlant::step) integrates (s); longer steps are clamped.
 /// A step of 11.6 days is not a control period, and the bound keeps `v·h` and `ω·h` finite.
@@ -255,20 +255,6 @@ fn sinc(x: f64) -> f64 {
         1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)
     } else {
         x.sin() / x
-    }
-}
-
-/// Wraps to `(−π, π]`; a long run then keeps full precision in `θ`.
-#[inline]
-fn wrap(a: f64) -> f64 {
-    if a > -PI && a <= PI {
-        return a;
-    }
-    let r = (a + PI).rem_euclid(TAU) - PI;
-    if r <= -PI {
-        r + TAU
-    } else {
-        r
     }
 }
 

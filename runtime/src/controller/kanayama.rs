@@ -42,8 +42,22 @@ mod tests {
     fn removes_a_lateral_offset() {
         // Linearised lateral dynamics ÿ + Kθ·v·ẏ + Ky·v²·y = 0 with v = 1, Ky = 4, Kθ = 4:
         // a double pole at −2, so after 20 s the 0.3 m offset is below 0.3·(1 + 2·20)·e^−40.
-        let mut c = Kanayama { kx: 1.0, ky: 4.0, ktheta: 4.0 };
-        let e = run_on_x_axis(&mut c, Pose2 { x: 0.0, y: 0.3, theta: 0.0 }, 1.0, 0.01, 2_000);
+        let mut c = Kanayama {
+            kx: 1.0,
+            ky: 4.0,
+            ktheta: 4.0,
+        };
+        let e = run_on_x_axis(
+            &mut c,
+            Pose2 {
+                x: 0.0,
+                y: 0.3,
+                theta: 0.0,
+            },
+            1.0,
+            0.01,
+            2_000,
+        );
         assert!(e.y_e.abs() < 1e-6, "y_e {}", e.y_e);
     }
 
@@ -51,13 +65,25 @@ mod tests {
     fn law_by_hand() {
         // x_e = 0.1, y_e = 0.2, θ_e = 0.3, v_r = 1, ω_r = 0.5:
         // v = cos0.3 + 1·0.1 = 1.0553365; ω = 0.5 + 4·0.2 + 4·sin0.3 = 2.4820808.
-        let c = Kanayama { kx: 1.0, ky: 4.0, ktheta: 4.0 };
+        let c = Kanayama {
+            kx: 1.0,
+            ky: 4.0,
+            ktheta: 4.0,
+        };
         let mut c2 = c;
         let path = super::super::testutil::XAxis;
         let input = ControlInput {
             pose: Pose2::default(),
-            reference: crate::geometry::RefPoint { v: 1.0, omega: 0.5, ..Default::default() },
-            error: crate::geometry::TrackingError { x_e: 0.1, y_e: 0.2, theta_e: 0.3 },
+            reference: crate::geometry::RefPoint {
+                v: 1.0,
+                omega: 0.5,
+                ..Default::default()
+            },
+            error: crate::geometry::TrackingError {
+                x_e: 0.1,
+                y_e: 0.2,
+                theta_e: 0.3,
+            },
             path: &path,
             path_s: 0.0,
             cross_track: 0.0,

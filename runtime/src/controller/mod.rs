@@ -88,7 +88,12 @@ pub(crate) mod testutil {
             false
         }
         fn at(&self, s: f64) -> crate::geometry::PathPoint {
-            crate::geometry::PathPoint { x: s, y: 0.0, heading: 0.0, curvature: 0.0 }
+            crate::geometry::PathPoint {
+                x: s,
+                y: 0.0,
+                heading: 0.0,
+                curvature: 0.0,
+            }
         }
         fn project(&self, x: f64, _y: f64, _hint: Option<f64>) -> f64 {
             x
@@ -110,7 +115,11 @@ pub(crate) mod testutil {
         for k in 0..steps {
             let t = k as f64 * dt;
             let reference = RefPoint {
-                pose: Pose2 { x: speed * t, y: 0.0, theta: 0.0 },
+                pose: Pose2 {
+                    x: speed * t,
+                    y: 0.0,
+                    theta: 0.0,
+                },
                 v: speed,
                 omega: 0.0,
                 s: speed * t,

@@ -29,14 +29,19 @@ impl Controller for PurePursuit {
         let v = input.reference.v;
         let ld = self.lookahead_min_m.max(self.lookahead_time_s * v.abs());
         // Reversing: look behind.
-        let goal = input.path.at(input.path_s + ld.copysign(if v < 0.0 { -1.0 } else { 1.0 }));
+        let goal = input
+            .path
+            .at(input.path_s + ld.copysign(if v < 0.0 { -1.0 } else { 1.0 }));
         let (sn, cs) = input.pose.theta.sin_cos();
         let dx = goal.x - input.pose.x;
         let dy = goal.y - input.pose.y;
         let y_l = -sn * dx + cs * dy;
         let l2 = (dx * dx + dy * dy).max(1e-6);
         let kappa = 2.0 * y_l / l2;
-        Twist { v, omega: kappa * v }
+        Twist {
+            v,
+            omega: kappa * v,
+        }
     }
 }
 
@@ -52,11 +57,21 @@ mod tests {
         // right of it: y_L = 0.5... here the robot sits at y = −0.5 so goal = (s+Ld, 0),
         // dx = 1, dy = 0.5, L² = 1.25, κ = 2·0.5/1.25 = 0.8.
         let path = super::super::testutil::XAxis;
-        let mut pp = PurePursuit { lookahead_min_m: 1.0, lookahead_time_s: 0.0 };
-        let pose = Pose2 { x: 0.0, y: -0.5, theta: 0.0 };
+        let mut pp = PurePursuit {
+            lookahead_min_m: 1.0,
+            lookahead_time_s: 0.0,
+        };
+        let pose = Pose2 {
+            x: 0.0,
+            y: -0.5,
+            theta: 0.0,
+        };
         let input = ControlInput {
             pose,
-            reference: crate::geometry::RefPoint { v: 2.0, ..Default::default() },
+            reference: crate::geometry::RefPoint {
+                v: 2.0,
+                ..Default::default()
+            },
             error: Default::default(),
             path: &path,
             path_s: 0.0,
@@ -70,8 +85,21 @@ mod tests {
 
     #[test]
     fn converges_to_a_straight_row() {
-        let mut pp = PurePursuit { lookahead_min_m: 1.0, lookahead_time_s: 1.0 };
-        let e = run_on_x_axis(&mut pp, Pose2 { x: 0.0, y: 0.3, theta: 0.0 }, 1.0, 0.01, 3_000);
+        let mut pp = PurePursuit {
+            lookahead_min_m: 1.0,
+            lookahead_time_s: 1.0,
+        };
+        let e = run_on_x_axis(
+            &mut pp,
+            Pose2 {
+                x: 0.0,
+                y: 0.3,
+                theta: 0.0,
+            },
+            1.0,
+            0.01,
+            3_000,
+        );
         assert!(e.y_e.abs() < 1e-3, "y_e {}", e.y_e);
     }
 }

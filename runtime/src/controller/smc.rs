@@ -75,7 +75,13 @@ impl Controller for Smc {
     #[inline]
     fn step(&mut self, input: &ControlInput<'_>) -> Twist {
         let e = input.error;
-        self.law(e.x_e, e.y_e, e.theta_e, input.reference.v, input.reference.omega)
+        self.law(
+            e.x_e,
+            e.y_e,
+            e.theta_e,
+            input.reference.v,
+            input.reference.omega,
+        )
     }
 }
 
@@ -117,8 +123,24 @@ mod tests {
     fn removes_a_lateral_offset() {
         // The case the paper's law cannot handle: 0.3 m beside a straight reference.
         // Gains moderate (k1 = 0.5, k2 = 2, k3 = 2, c = 2): after 20 s the offset is gone.
-        let mut c = Smc { k1: 0.5, k2: 2.0, k3: 2.0, c: 2.0, switching: Switching::Saturation { phi: 0.1 } };
-        let e = run_on_x_axis(&mut c, Pose2 { x: 0.0, y: 0.3, theta: 0.0 }, 1.0, 0.01, 2_000);
+        let mut c = Smc {
+            k1: 0.5,
+            k2: 2.0,
+            k3: 2.0,
+            c: 2.0,
+            switching: Switching::Saturation { phi: 0.1 },
+        };
+        let e = run_on_x_axis(
+            &mut c,
+            Pose2 {
+                x: 0.0,
+                y: 0.3,
+                theta: 0.0,
+            },
+            1.0,
+            0.01,
+            2_000,
+        );
         assert!(e.y_e.abs() < 1e-3, "y_e {}", e.y_e);
         assert!(e.x_e.abs() < 1e-3 && e.theta_e.abs() < 1e-3, "{e:?}");
     }

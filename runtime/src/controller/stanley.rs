@@ -32,7 +32,10 @@ impl Controller for Stanley {
         let psi_e = wrap(p.heading - input.pose.theta);
         let e = -input.cross_track;
         let delta = psi_e + (self.k * e / (self.k_soft + v.abs())).atan();
-        Twist { v, omega: p.curvature * v + self.k_yaw * delta }
+        Twist {
+            v,
+            omega: p.curvature * v + self.k_yaw * delta,
+        }
     }
 }
 
@@ -44,8 +47,22 @@ mod tests {
 
     #[test]
     fn converges_to_a_straight_row() {
-        let mut st = Stanley { k: 1.0, k_soft: 0.5, k_yaw: 2.0 };
-        let e = run_on_x_axis(&mut st, Pose2 { x: 0.0, y: 0.3, theta: 0.0 }, 1.0, 0.01, 3_000);
+        let mut st = Stanley {
+            k: 1.0,
+            k_soft: 0.5,
+            k_yaw: 2.0,
+        };
+        let e = run_on_x_axis(
+            &mut st,
+            Pose2 {
+                x: 0.0,
+                y: 0.3,
+                theta: 0.0,
+            },
+            1.0,
+            0.01,
+            3_000,
+        );
         assert!(e.y_e.abs() < 1e-3, "y_e {}", e.y_e);
     }
 }

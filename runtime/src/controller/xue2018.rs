@@ -40,7 +40,13 @@ impl Controller for Xue2018 {
     #[inline]
     fn step(&mut self, input: &ControlInput<'_>) -> Twist {
         let e = input.error;
-        self.law(e.x_e, e.y_e, e.theta_e, input.reference.v, input.reference.omega)
+        self.law(
+            e.x_e,
+            e.y_e,
+            e.theta_e,
+            input.reference.v,
+            input.reference.omega,
+        )
     }
 }
 
@@ -77,8 +83,23 @@ mod tests {
     fn lateral_offset_is_never_removed() {
         // Defect 1: a robot 0.3 m beside a straight reference, aligned and level with it
         // (x_e = θ_e = 0), gets v = v_r, ω = 0 and drives parallel for ever.
-        let mut c = Xue2018 { k1: 50.0, k2: 1.0, k3: 50.0, switching: Switching::Saturation { phi: 0.05 } };
-        let e = run_on_x_axis(&mut c, Pose2 { x: 0.0, y: 0.3, theta: 0.0 }, 1.0, 0.001, 20_000);
+        let mut c = Xue2018 {
+            k1: 50.0,
+            k2: 1.0,
+            k3: 50.0,
+            switching: Switching::Saturation { phi: 0.05 },
+        };
+        let e = run_on_x_axis(
+            &mut c,
+            Pose2 {
+                x: 0.0,
+                y: 0.3,
+                theta: 0.0,
+            },
+            1.0,
+            0.001,
+            20_000,
+        );
         assert!((e.y_e + 0.3).abs() < 1e-9, "y_e {}", e.y_e);
     }
 }
