@@ -13,6 +13,7 @@ pub mod controller;
 pub mod estimator;
 pub mod geodesy;
 pub mod geometry;
+pub mod ipc;
 pub mod kinematics;
 pub mod msg;
 pub mod reference;

@@ -1,0 +1,311 @@
+//! Typed iceoryx2 channels for Furrow's messages.
+//!
+//! A [`Bus`] is one iceoryx2 node of one robot. Each channel is two iceoryx2 services with the
+//! same name `<robot>/<topic>`: publish-subscribe carrying the `#[repr(C)]` message itself (no
+//! serialisation), and an event service the publisher notifies after each send, so a receiver
+//! blocks on [`Receiver::wait`] instead of sleep-polling. The robot's name in every service name
+//! keeps two robots on one machine apart; the iceoryx2 `global.prefix` (from
+//! [`Bus::new`]'s `prefix`) keeps tests apart.
+
+use core::fmt::Debug;
+use core::time::Duration;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+
+/// An IPC failure, with what was being done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct IpcError(pub String);
+
+fn ctx<E: Debug>(what: String) -> impl FnOnce(E) -> IpcError {
+    move |e| IpcError(format!("{what}: {e:?}"))
+}
+
+/// One iceoryx2 node of one robot.
+pub struct Bus {
+    node: Node<ipc::Service>,
+    robot: String,
+    config: Config,
+}
+
+impl Bus {
+    /// A node named `<robot>-<role>`; `prefix` sets iceoryx2's `global.prefix` (tests give each
+    /// run its own, so parallel runs never share services); `None` keeps the default.
+    pub fn new(robot: &str, role: &str, prefix: Option<&str>) -> Result<Self, IpcError> {
+        let mut config = Config::default();
+        if let Some(p) = prefix {
+            config.global.prefix = FileName::new(p.as_bytes()).map_err(ctx(format!(
+                "'{p}' is not a valid iceoryx2 prefix (letters, digits, _ or -)"
+            )))?;
+        }
+        let name = format!("{robot}-{role}");
+        let node_name = NodeName::new(&name)
+            .map_err(ctx(format!("'{name}' is not a valid iceoryx2 node name")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(ctx(format!("cannot create iceoryx2 node {name}")))?;
+        Ok(Bus {
+            node,
+            robot: robot.to_string(),
+            config,
+        })
+    }
+
+    /// The service name of `topic` for this robot.
+    pub fn service_name(&self, topic: &str) -> String {
+        format!("{}/{}", self.robot, topic.trim_start_matches('/'))
+    }
+
+    /// The iceoryx2 config in use (its prefix).
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    fn services<T: ZeroCopySend + Debug + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<
+        (
+            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+        ),
+        IpcError,
+    > {
+        let name = self.service_name(topic);
+        let sname: ServiceName = name
+            .as_str()
+            .try_into()
+            .map_err(ctx(format!("'{name}' is not a valid service name")))?;
+        let ps = self
+            .node
+            .service_builder(&sname)
+            .publish_subscribe::<T>()
+            // A late or slow receiver gets the newest data, never stalls the sender.
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(64)
+            .history_size(1)
+            .max_publishers(2)
+            .max_subscribers(8)
+            .open_or_create()
+            .map_err(ctx(format!("cannot open publish-subscribe service {name}")))?;
+        let ev = self
+            .node
+            .service_builder(&sname)
+            .event()
+            .open_or_create()
+            .map_err(ctx(format!("cannot open event service {name}")))?;
+        Ok((ps, ev))
+    }
+
+    /// A sender on `topic`.
+    pub fn sender<T: ZeroCopySend + Debug + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Sender<T>, IpcError> {
+        let (ps, ev) = self.services::<T>(topic)?;
+        let name = self.service_name(topic);
+        let publisher = ps
+            .publisher_builder()
+            .create()
+            .map_err(ctx(format!("cannot create publisher {name}")))?;
+        let notifier = ev
+            .notifier_builder()
+            .create()
+            .map_err(ctx(format!("cannot create notifier {name}")))?;
+        Ok(Sender {
+            publisher,
+            notifier,
+            name,
+        })
+    }
+
+    /// A receiver on `topic`.
+    pub fn receiver<T: ZeroCopySend + Debug + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Receiver<T>, IpcError> {
+        let (ps, ev) = self.services::<T>(topic)?;
+        let name = self.service_name(topic);
+        let subscriber = ps
+            .subscriber_builder()
+            .create()
+            .map_err(ctx(format!("cannot create subscriber {name}")))?;
+        let listener = ev
+            .listener_builder()
+            .create()
+            .map_err(ctx(format!("cannot create listener {name}")))?;
+        Ok(Receiver {
+            subscriber,
+            listener,
+            name,
+        })
+    }
+}
+
+/// Sends one message type on one channel.
+pub struct Sender<T: ZeroCopySend + Debug + Copy + 'static> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    name: String,
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
+    /// Copies `msg` into a loaned shared-memory sample, sends it and wakes the receivers.
+    pub fn send(&self, msg: &T) -> Result<(), IpcError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(ctx(format!("cannot loan a sample on {}", self.name)))?;
+        sample
+            .write_payload(*msg)
+            .send()
+            .map_err(ctx(format!("cannot send on {}", self.name)))?;
+        self.notifier
+            .notify()
+            .map_err(ctx(format!("cannot notify {}", self.name)))?;
+        Ok(())
+    }
+
+    /// Connects to receivers that appeared since the last call.
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        self.publisher
+            .update_connections()
+            .map_err(ctx(format!("cannot update connections of {}", self.name)))
+    }
+}
+
+/// Receives one message type on one channel.
+pub struct Receiver<T: ZeroCopySend + Debug + Copy + 'static> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    name: String,
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
+    /// The next message if one is waiting.
+    pub fn try_recv(&self) -> Result<Option<T>, IpcError> {
+        let s = self
+            .subscriber
+            .receive()
+            .map_err(ctx(format!("cannot receive on {}", self.name)))?;
+        Ok(s.map(|s| *s))
+    }
+
+    /// The next message, blocking on the event service up to `timeout`.
+    pub fn wait(&self, timeout: Duration) -> Result<Option<T>, IpcError> {
+        if let Some(m) = self.try_recv()? {
+            return Ok(Some(m));
+        }
+        // Drain every pending notification: one wake-up may stand for several sends.
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(ctx(format!("cannot wait on {}", self.name)))?;
+        self.try_recv()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::{PoseMsg, Stamped};
+    use std::process::Command;
+
+    const CHILD_ENV: &str = "FURROW_IPC_TEST_PREFIX";
+
+    fn cleanup(prefix: &str) {
+        for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+            if let Ok(rd) = std::fs::read_dir(dir) {
+                for e in rd.flatten() {
+                    if e.file_name().to_string_lossy().contains(prefix) {
+                        let _ = std::fs::remove_file(e.path())
+                            .or_else(|_| std::fs::remove_dir_all(e.path()));
+                    }
+                }
+            }
+        }
+    }
+
+    /// The far end of `pose_messages_cross_a_process_boundary`: echoes each pose back with x
+    /// doubled. Ignored in normal runs; the parent test runs it in a child process.
+    #[test]
+    #[ignore]
+    fn echo_child() {
+        let Ok(prefix) = std::env::var(CHILD_ENV) else {
+            return;
+        };
+        let bus = Bus::new("r1", "echo", Some(&prefix)).unwrap();
+        let rx = bus.receiver::<PoseMsg>("pose").unwrap();
+        let tx = bus.sender::<PoseMsg>("pose_echo").unwrap();
+        for _ in 0..2000 {
+            tx.update_connections().unwrap();
+            if let Some(mut p) = rx.wait(Duration::from_millis(10)).unwrap() {
+                p.x *= 2.0;
+                tx.send(&p).unwrap();
+                if p.seq == 99 {
+                    return;
+                }
+            }
+        }
+        panic!("echo child timed out");
+    }
+
+    #[test]
+    fn pose_messages_cross_a_process_boundary() {
+        let prefix = format!("furrow_ipc_test_{}_", std::process::id());
+        let bus = Bus::new("r1", "parent", Some(&prefix)).unwrap();
+        let tx = bus.sender::<PoseMsg>("pose").unwrap();
+        let rx = bus.receiver::<PoseMsg>("pose_echo").unwrap();
+        let mut child = Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--ignored",
+                "--exact",
+                "ipc::tests::echo_child",
+                "--nocapture",
+            ])
+            .env(CHILD_ENV, &prefix)
+            .spawn()
+            .unwrap();
+        let mut got = Vec::new();
+        let mut seq = 0u64;
+        for _ in 0..4000 {
+            tx.update_connections().unwrap();
+            if seq < 100 && got.len() as u64 == seq {
+                let mut p = PoseMsg {
+                    x: seq as f64 + 0.5,
+                    theta: 1.0,
+                    ..Default::default()
+                };
+                p.stamp(seq, 1000 + seq, 2000 + seq);
+                tx.send(&p).unwrap();
+                seq += 1;
+            }
+            if let Some(p) = rx.wait(Duration::from_millis(5)).unwrap() {
+                got.push(p);
+            }
+            if got.len() == 100 {
+                break;
+            }
+        }
+        let status = child.wait().unwrap();
+        cleanup(&prefix);
+        assert!(status.success(), "echo child failed");
+        // The child may have missed messages sent before it subscribed; those it got come back
+        // intact, in order, with x doubled: fixed-size payloads cross the boundary bit-exact.
+        assert_eq!(got.len(), 100, "all 100 poses echoed");
+        for (i, p) in got.iter().enumerate() {
+            assert_eq!(p.seq(), i as u64);
+            assert_eq!(p.x, 2.0 * (i as f64 + 0.5));
+            assert_eq!(
+                (p.valid_ns, p.publish_ns, p.theta),
+                (1000 + i as u64, 2000 + i as u64, 1.0)
+            );
+        }
+    }
+}
