@@ -110,3 +110,14 @@ fn paper_residuals_match_the_closed_form_of_the_error_dynamics() {
         "sine y_e {y}, closed form {expected}"
     );
 }
+
+#[test]
+fn waypoint_rows_are_followed_within_rtk_guidance_accuracy() {
+    // Two rows and a headland turn from a CSV, on wet ground with 5 Hz RTK and odometry. RTK
+    // auto-steer is sold on ±2.5 cm pass-to-pass; 5 cm at p95 (turn included) is the bar here.
+    let out = fresh_dir("field_rows");
+    let s = sim("configs/field-rows.toml", &out, &[]);
+    let p95 = num(&s, "/cross_track_error_m/p95");
+    assert!(p95 < 0.05, "smc cross-track p95 on the rows {p95}");
+    assert_eq!(s["reference"], "polyline");
+}
