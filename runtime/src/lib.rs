@@ -18,3 +18,4 @@ pub mod kinematics;
 pub mod msg;
 pub mod reference;
 pub mod rng;
+pub mod watchdog;

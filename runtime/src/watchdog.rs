@@ -1,0 +1,187 @@
+//! The wheel-command watchdog of the hardware side (as ros2_control's `cmd_vel_timeout`).
+//!
+//! hw-io applies the newest command while it is fresh. When no valid command has arrived for
+//! `timeout`, the watchdog fires and ramps both wheels to zero within the acceleration limit
+//! (a stop, not a lurch: `|Δv_wheel| ≤ a_max·dt` per period), and the robot stays stopped until a
+//! command *published after the watchdog fired* arrives, so a stale sample still sitting in a
+//! buffer cannot restart the wheels. Non-finite commands are rejected and counted, never applied.
+//! Pure and allocation-free; the process around it supplies the clock.
+
+use crate::geometry::Twist;
+use crate::kinematics::{twist_from_wheels, wheel_speeds};
+use crate::msg::{CommandMsg, Stamped};
+
+/// What the watchdog is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WatchdogState {
+    /// No command yet: wheels held at zero.
+    Waiting,
+    /// Applying fresh commands.
+    Running,
+    /// Fired: ramping down or stopped, waiting for a fresh command.
+    Stopped,
+}
+
+/// Command timeout and stop ramp.
+#[derive(Debug, Clone)]
+pub struct CommandWatchdog {
+    timeout_ns: u64,
+    track_width: f64,
+    /// Wheel deceleration for the stop ramp (m/s²); `None` = stop at once.
+    max_wheel_accel: Option<f64>,
+    last: Option<CommandMsg>,
+    last_arrival_ns: u64,
+    fired_at_ns: Option<u64>,
+    applied: Twist,
+    state: WatchdogState,
+    /// Times the watchdog fired.
+    pub fired: u64,
+    /// Commands rejected for NaN or infinite fields.
+    pub rejected_non_finite: u64,
+    /// Commands rejected as published before the watchdog fired.
+    pub rejected_stale: u64,
+}
+
+impl CommandWatchdog {
+    /// A watchdog with `timeout_s` (the config's `command_timeout_s`, default 0.2 s).
+    pub fn new(timeout_s: f64, track_width: f64, max_wheel_accel: Option<f64>) -> Self {
+        CommandWatchdog {
+            timeout_ns: (timeout_s.max(0.0) * 1e9) as u64,
+            track_width,
+            max_wheel_accel,
+            last: None,
+            last_arrival_ns: 0,
+            fired_at_ns: None,
+            applied: Twist::default(),
+            state: WatchdogState::Waiting,
+            fired: 0,
+            rejected_non_finite: 0,
+            rejected_stale: 0,
+        }
+    }
+
+    /// Offers a received command at time `now_ns`; returns whether it was accepted.
+    pub fn on_command(&mut self, cmd: &CommandMsg, now_ns: u64) -> bool {
+        if !cmd.is_finite() {
+            self.rejected_non_finite += 1;
+            return false;
+        }
+        if let Some(fired) = self.fired_at_ns {
+            if cmd.publish_ns() <= fired {
+                self.rejected_stale += 1;
+                return false;
+            }
+            self.fired_at_ns = None;
+        }
+        self.last = Some(*cmd);
+        self.last_arrival_ns = now_ns;
+        self.state = WatchdogState::Running;
+        true
+    }
+
+    /// The twist to apply for the period starting at `now_ns`, of length `dt` (s).
+    pub fn output(&mut self, now_ns: u64, dt: f64) -> (Twist, WatchdogState) {
+        if self.state == WatchdogState::Running
+            && now_ns.saturating_sub(self.last_arrival_ns) > self.timeout_ns
+        {
+            self.state = WatchdogState::Stopped;
+            self.fired_at_ns = Some(now_ns);
+            self.fired += 1;
+        }
+        self.applied = match (self.state, self.last) {
+            (WatchdogState::Running, Some(c)) => Twist {
+                v: c.v,
+                omega: c.omega,
+            },
+            _ => self.ramp_down(dt),
+        };
+        (self.applied, self.state)
+    }
+
+    /// One period of the stop ramp: each wheel moves toward 0 by at most `a_max·dt`.
+    fn ramp_down(&self, dt: f64) -> Twist {
+        let Some(a) = self.max_wheel_accel else {
+            return Twist::default();
+        };
+        let d = a * dt.max(0.0);
+        let (l, r) = wheel_speeds(self.applied, self.track_width);
+        let toward_zero = |w: f64| w - w.clamp(-d, d);
+        twist_from_wheels(toward_zero(l), toward_zero(r), self.track_width)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cmd(v: f64, omega: f64, publish_ns: u64) -> CommandMsg {
+        CommandMsg {
+            v,
+            omega,
+            publish_ns,
+            valid_ns: publish_ns,
+            ..Default::default()
+        }
+    }
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn stops_within_timeout_plus_ramp_and_resumes_only_on_fresh_commands() {
+        // 0.2 s timeout, 2 m/s² ramp, 10 ms periods; driving straight at 1 m/s.
+        let mut w = CommandWatchdog::new(0.2, 0.6, Some(2.0));
+        assert_eq!(w.output(0, 0.01).1, WatchdogState::Waiting);
+        assert!(w.on_command(&cmd(1.0, 0.0, 0), 0));
+        let mut t = 0;
+        let mut zero_at = None;
+        while t <= 2_000 * MS {
+            let (tw, _) = w.output(t, 0.01);
+            if tw.v == 0.0 && zero_at.is_none() {
+                zero_at = Some(t);
+            }
+            t += 10 * MS;
+        }
+        // Fires at the first period more than 200 ms after the last command (t = 210 ms), then
+        // 1 m/s at 2 m/s² takes 0.5 s: 50 periods of 0.02 m/s, zero at 210 + 490 = 700 ms.
+        assert_eq!(w.fired, 1);
+        assert_eq!(zero_at, Some(700 * MS));
+        // A stale command (published before the watchdog fired) does not restart the wheels.
+        assert!(!w.on_command(&cmd(1.0, 0.0, 100 * MS), t));
+        assert_eq!(w.rejected_stale, 1);
+        assert_eq!(w.output(t, 0.01).0, Twist::default());
+        // A fresh one does.
+        assert!(w.on_command(&cmd(0.5, 0.1, t), t));
+        assert_eq!(
+            w.output(t, 0.01),
+            (Twist { v: 0.5, omega: 0.1 }, WatchdogState::Running)
+        );
+    }
+
+    #[test]
+    fn ramp_keeps_each_wheel_within_the_acceleration_limit_in_a_turn() {
+        let mut w = CommandWatchdog::new(0.05, 0.5, Some(1.0));
+        w.on_command(&cmd(1.0, 1.0, 0), 0);
+        let mut prev = wheel_speeds(w.output(0, 0.01).0, 0.5);
+        for k in 1..300u64 {
+            let now = k * 10 * MS;
+            let cur = wheel_speeds(w.output(now, 0.01).0, 0.5);
+            assert!(
+                (cur.0 - prev.0).abs() <= 0.01 + 1e-12 && (cur.1 - prev.1).abs() <= 0.01 + 1e-12
+            );
+            prev = cur;
+        }
+        assert_eq!(prev, (0.0, 0.0));
+    }
+
+    #[test]
+    fn non_finite_commands_are_rejected_and_counted() {
+        let mut w = CommandWatchdog::new(0.2, 0.6, None);
+        assert!(!w.on_command(&cmd(f64::NAN, 0.0, 1), 1));
+        assert!(!w.on_command(&cmd(0.0, f64::INFINITY, 2), 2));
+        assert_eq!(w.rejected_non_finite, 2);
+        assert_eq!(
+            w.output(3, 0.01),
+            (Twist::default(), WatchdogState::Waiting)
+        );
+    }
+}
