@@ -1,0 +1,155 @@
+//! The control loop's pure parts perform no heap allocation once constructed: controller step
+//! (all five laws), reference sample (every path kind and timing), actuator limits, estimator
+//! predict/correct, plant step and sensor ticks, over 10 000 iterations. A counting global
+//! allocator counts allocations made on this test's thread only.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use furrow_hw_io::plant::{DiffDrivePlant, PlantParams};
+use furrow_hw_io::sensors::encoder::{EncoderParams, Encoders};
+use furrow_hw_io::sensors::gps::{GpsParams, GpsSensor};
+use furrow_runtime::config::{from_str, ControllerKind};
+use furrow_runtime::controller::{ControlInput, Controller};
+use furrow_runtime::estimator::GpsOdometry;
+use furrow_runtime::geometry::{Pose2, Twist};
+use furrow_runtime::kinematics::tracking_error;
+use furrow_runtime::reference::{build_generator, cross_track};
+use furrow_runtime::rng::Rng;
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<Option<u64>> = const { Cell::new(None) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count_allocations(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(Some(0)));
+    f();
+    COUNT.with(|c| c.take()).unwrap_or(0)
+}
+
+const SCENARIOS: [&str; 5] = [
+    "paper-circle.toml",
+    "paper-sine.toml",
+    "field-circle-7m.toml",
+    "row-offset.toml",
+    "field-rows.toml",
+];
+
+#[test]
+fn the_allocator_counts() {
+    // Guard against a counter that never counts: a Vec push must register.
+    let n = count_allocations(|| drop(std::hint::black_box(vec![1u8; 16])));
+    assert!(n >= 1);
+}
+
+#[test]
+fn control_loop_iterations_do_not_allocate() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    for file in SCENARIOS {
+        let text = std::fs::read_to_string(dir.join(file)).unwrap();
+        for kind in [
+            ControllerKind::Xue2018,
+            ControllerKind::Smc,
+            ControllerKind::Kanayama,
+            ControllerKind::PurePursuit,
+            ControllerKind::Stanley,
+        ] {
+            let set = vec![format!("controller.kind={}", kind.name())];
+            let cfg = from_str(&text, file, &dir, &set).unwrap();
+            let dt = cfg.sim.control_period_s;
+            let start = Pose2 {
+                x: cfg.start.x_m,
+                y: cfg.start.y_m,
+                theta: cfg.start.theta_deg.to_radians(),
+            };
+            let (sl, sr, g) = cfg.plant.slip();
+            let params = PlantParams {
+                max_wheel_speed_mps: cfg.robot.max_wheel_speed_mps,
+                max_wheel_accel_mps2: cfg.robot.max_wheel_accel_mps2,
+                motor_time_constant_s: cfg.plant.motor_time_constant_s,
+                substeps: cfg.plant.substeps,
+                slip_ratio_left: sl,
+                slip_ratio_right: sr,
+                side_slip_gain_rad_per_mps2: g,
+                ..PlantParams::ideal(cfg.robot.track_width_m, cfg.robot.wheel_radius_m)
+            };
+            let mut plant = DiffDrivePlant::new(params, start).unwrap();
+            let mut gps = GpsSensor::new(GpsParams {
+                rate_hz: 5.0,
+                noise_sigma_m: 0.01,
+                latency_s: 0.05,
+                dropout_rate_per_min: 1.0,
+                dropout_duration_s: 1.0,
+            })
+            .unwrap();
+            let mut enc = Encoders::new(
+                EncoderParams {
+                    rate_hz: 1.0 / dt,
+                    ticks_per_rev: 4096,
+                },
+                cfg.robot.wheel_radius_m,
+            )
+            .unwrap();
+            let mut est = GpsOdometry::new(start, cfg.robot.track_width_m, 0.5, 0.2);
+            let mut rng = Rng::new(1);
+            let mut gen = build_generator(&cfg.reference).unwrap();
+            let mut ctl = cfg.build_controller().unwrap();
+            let limits = cfg.limits();
+            let mut prev = Twist::default();
+            let n = count_allocations(|| {
+                for k in 0..10_000u64 {
+                    let t = k as f64 * dt;
+                    if let Some(w) = enc.tick(t, plant.wheel_angles()) {
+                        est.predict(t, w.left_speed_mps, w.right_speed_mps, dt);
+                    }
+                    if let Some(f) = gps.tick(t, plant.pose(), &mut rng) {
+                        est.correct(f.valid_t, f.east, f.north);
+                    }
+                    let pose = plant.pose();
+                    let r = gen.sample(t, pose);
+                    let e = tracking_error(pose, r.pose);
+                    let s = gen.robot_s();
+                    let path = gen.path();
+                    let input = ControlInput {
+                        pose,
+                        reference: r,
+                        error: e,
+                        path,
+                        path_s: s,
+                        cross_track: cross_track(path, pose.x, pose.y, s),
+                        dt,
+                    };
+                    let req = ctl.step(&input);
+                    let (cmd, _) = limits.apply(req, prev, dt);
+                    prev = cmd;
+                    plant.step(cmd, dt);
+                }
+            });
+            assert_eq!(
+                n,
+                0,
+                "{file} with {}: {n} allocations in 10 000 iterations",
+                kind.name()
+            );
+        }
+    }
+}
