@@ -37,7 +37,8 @@ pub fn run_command(
         .with_context(|| format!("cannot create the output directory {}", out.display()))?;
     let log_path = out.join("run.mcap");
     let mut log = LogWriter::create(&log_path, cfg.log.compress)?;
-    let summary = simulate(&cfg, Some(&mut log));
+    let summary =
+        simulate(&cfg, Some(&mut log)).with_context(|| format!("{}", config_path.display()));
     // Finish the log whatever happened, so what was written stays readable.
     let finished = log
         .finish()

@@ -80,6 +80,9 @@ pub struct SimConfig {
     pub epoch_unix_s: u64,
 }
 
+/// Longest run `furrow sim` accepts, in control periods.
+pub const MAX_STEPS: f64 = 2e7;
+
 fn default_epoch() -> u64 {
     // 2026-05-01T00:00:00Z.
     1_777_593_600
@@ -567,10 +570,25 @@ impl Config {
                 r.name
             ));
         }
-        positive("robot.track_width_m", r.track_width_m)?;
-        positive("robot.wheel_radius_m", r.wheel_radius_m)?;
+        check(
+            r.track_width_m.is_finite() && r.track_width_m >= 0.001,
+            "robot.track_width_m",
+            ">= 0.001",
+            r.track_width_m,
+        )?;
+        check(
+            r.wheel_radius_m.is_finite() && r.wheel_radius_m >= 0.001,
+            "robot.wheel_radius_m",
+            ">= 0.001",
+            r.wheel_radius_m,
+        )?;
         if let Some(v) = r.max_wheel_speed_mps {
-            positive("robot.max_wheel_speed_mps", v)?;
+            check(
+                v > 0.0 && v <= 1000.0,
+                "robot.max_wheel_speed_mps",
+                "in (0, 1000] (leave it out for no limit)",
+                v,
+            )?;
         }
         if let Some(v) = r.max_wheel_accel_mps2 {
             positive("robot.max_wheel_accel_mps2", v)?;
@@ -578,11 +596,19 @@ impl Config {
         let s = &self.sim;
         positive("sim.duration_s", s.duration_s)?;
         positive("sim.control_period_s", s.control_period_s)?;
+        // Every step keeps a 64-byte sample for the summary's percentiles: 2e7 steps is 1.3 GB
+        // (5.5 h at 1 kHz, 55 h at 100 Hz).
         check(
-            s.duration_s / s.control_period_s <= 1e9,
+            s.duration_s / s.control_period_s <= MAX_STEPS,
             "sim.duration_s / sim.control_period_s",
-            "at most 1e9 steps",
+            "at most 2e7 steps (split the run or lengthen the period)",
             s.duration_s / s.control_period_s,
+        )?;
+        check(
+            (s.epoch_unix_s as f64 + s.duration_s) < u32::MAX as f64,
+            "sim.epoch_unix_s + sim.duration_s",
+            "before 2106 (log times are 32-bit seconds in Foxglove's schemas)",
+            s.epoch_unix_s as f64 + s.duration_s,
         )?;
         self.build_controller()?;
         self.validate_reference()?;
@@ -791,9 +817,11 @@ theta_deg = 90
         assert!(e.to_string().contains("unknown field `gain`"), "{e}");
         let e = parse(&["robot.track_width_m=0"]).unwrap_err();
         assert!(
-            e.to_string().contains("robot.track_width_m must be > 0"),
+            e.to_string().contains("robot.track_width_m must be >= 0.001, got 0"),
             "{e}"
         );
+        let e = parse(&["sim.control_period_s=1e-9"]).unwrap_err();
+        assert!(e.to_string().contains("at most 2e7 steps"), "{e}");
         let e = parse(&["nonsense"]).unwrap_err();
         assert!(
             e.to_string()

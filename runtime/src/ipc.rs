@@ -270,6 +270,7 @@ mod tests {
                 "--nocapture",
             ])
             .env(CHILD_ENV, &prefix)
+            .stdout(std::process::Stdio::null())
             .spawn()
             .unwrap();
         let mut got = Vec::new();
