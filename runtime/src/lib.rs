@@ -10,6 +10,7 @@
 pub mod angle;
 pub mod config;
 pub mod controller;
+pub mod ekf;
 pub mod estimator;
 pub mod geodesy;
 pub mod geometry;
