@@ -7,9 +7,10 @@ use std::io::{Seek, Write};
 use std::path::Path;
 
 use furrow_analysis::summary::{summarize, RunInfo, Sample, Summary};
-use furrow_hw_io::plant::{DiffDrivePlant, PlantParams};
-use furrow_hw_io::sensors::encoder::{EncoderParams, Encoders};
-use furrow_hw_io::sensors::gps::{GpsParams, GpsSensor};
+use furrow_hw_io::from_config::{encoder_params, gps_params, plant_params};
+use furrow_hw_io::plant::DiffDrivePlant;
+use furrow_hw_io::sensors::encoder::Encoders;
+use furrow_hw_io::sensors::gps::GpsSensor;
 use furrow_runtime::config::{self, Config, EstimatorKind};
 use furrow_runtime::controller::{ControlInput, Controller};
 use furrow_runtime::estimator::GpsOdometry;
@@ -125,23 +126,6 @@ impl Channels {
     }
 }
 
-/// The plant parameters of a config.
-pub fn plant_params(cfg: &Config) -> PlantParams {
-    let (sl, sr, g) = cfg.plant.slip();
-    PlantParams {
-        track_width_m: cfg.robot.track_width_m,
-        wheel_radius_m: cfg.robot.wheel_radius_m,
-        max_wheel_speed_mps: cfg.robot.max_wheel_speed_mps,
-        max_wheel_accel_mps2: cfg.robot.max_wheel_accel_mps2,
-        motor_time_constant_s: cfg.plant.motor_time_constant_s,
-        substeps: cfg.plant.substeps,
-        slip_ratio_left: sl,
-        slip_ratio_right: sr,
-        side_slip_gain_rad_per_mps2: g,
-        ground_factor: 1.0,
-    }
-}
-
 /// The start pose of a config.
 pub fn start_pose(cfg: &Config) -> Pose2 {
     Pose2 {
@@ -171,23 +155,10 @@ pub fn simulate<W: Write + Seek>(
 
     let mut plant = DiffDrivePlant::new(plant_params(cfg), start).map_err(anyhow::Error::msg)?;
     let gp = &cfg.gps;
-    let mut gps = GpsSensor::new(GpsParams {
-        rate_hz: gp.rate_hz,
-        noise_sigma_m: gp.noise_sigma_m,
-        latency_s: gp.latency_s,
-        dropout_rate_per_min: gp.dropout_rate_per_min,
-        dropout_duration_s: gp.dropout_duration_s,
-    })
-    .map_err(anyhow::Error::msg)?;
-    let enc_rate = cfg.encoders.rate_hz.unwrap_or(1.0 / dt);
-    let mut encoders = Encoders::new(
-        EncoderParams {
-            rate_hz: enc_rate,
-            ticks_per_rev: cfg.encoders.ticks_per_rev.unwrap_or(4096),
-        },
-        cfg.robot.wheel_radius_m,
-    )
-    .map_err(anyhow::Error::msg)?;
+    let mut gps = GpsSensor::new(gps_params(cfg)).map_err(anyhow::Error::msg)?;
+    let enc = encoder_params(cfg);
+    let enc_rate = enc.rate_hz;
+    let mut encoders = Encoders::new(enc, cfg.robot.wheel_radius_m).map_err(anyhow::Error::msg)?;
     let mut rng = Rng::new(cfg.sim.seed);
     let mut reference =
         furrow_runtime::reference::build_generator(&cfg.reference).map_err(anyhow::Error::msg)?;

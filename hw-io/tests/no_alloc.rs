@@ -6,7 +6,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use furrow_hw_io::plant::{DiffDrivePlant, PlantParams};
+use furrow_hw_io::from_config::plant_params;
+use furrow_hw_io::plant::DiffDrivePlant;
 use furrow_hw_io::sensors::encoder::{EncoderParams, Encoders};
 use furrow_hw_io::sensors::gps::{GpsParams, GpsSensor};
 use furrow_runtime::config::{from_str, ControllerKind};
@@ -81,18 +82,7 @@ fn control_loop_iterations_do_not_allocate() {
                 y: cfg.start.y_m,
                 theta: cfg.start.theta_deg.to_radians(),
             };
-            let (sl, sr, g) = cfg.plant.slip();
-            let params = PlantParams {
-                max_wheel_speed_mps: cfg.robot.max_wheel_speed_mps,
-                max_wheel_accel_mps2: cfg.robot.max_wheel_accel_mps2,
-                motor_time_constant_s: cfg.plant.motor_time_constant_s,
-                substeps: cfg.plant.substeps,
-                slip_ratio_left: sl,
-                slip_ratio_right: sr,
-                side_slip_gain_rad_per_mps2: g,
-                ..PlantParams::ideal(cfg.robot.track_width_m, cfg.robot.wheel_radius_m)
-            };
-            let mut plant = DiffDrivePlant::new(params, start).unwrap();
+            let mut plant = DiffDrivePlant::new(plant_params(&cfg), start).unwrap();
             let mut gps = GpsSensor::new(GpsParams {
                 rate_hz: 5.0,
                 noise_sigma_m: 0.01,
