@@ -817,7 +817,8 @@ theta_deg = 90
         assert!(e.to_string().contains("unknown field `gain`"), "{e}");
         let e = parse(&["robot.track_width_m=0"]).unwrap_err();
         assert!(
-            e.to_string().contains("robot.track_width_m must be >= 0.001, got 0"),
+            e.to_string()
+                .contains("robot.track_width_m must be >= 0.001, got 0"),
             "{e}"
         );
         let e = parse(&["sim.control_period_s=1e-9"]).unwrap_err();
