@@ -1,6 +1,8 @@
 //! `furrow`: the command-line entry point of the Furrow control stack.
 
+mod emulate_cmd;
 mod mcap_log;
+mod report_cmd;
 mod sim;
 mod views;
 
@@ -36,6 +38,10 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
+    Report(report_cmd::ReportArgs),
+    /// Run the simulated robot behind pseudo-terminals that speak NMEA and the motor protocol.
+    Emulate(emulate_cmd::EmulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +53,8 @@ fn main() -> ExitCode {
             set,
             quiet,
         } => sim::run_command(&config, &out, &set, quiet),
+        Command::Report(a) => report_cmd::run(a),
+        Command::Emulate(a) => emulate_cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
