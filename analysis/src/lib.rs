@@ -1,7 +1,21 @@
-//! Furrow offline analysis: statistics of tracking error and the run summary.
+//! Furrow offline analysis: MCAP logs to polars tables, tracking metrics, slip and error fits,
+//! and reproducible reports.
 //!
-//! The same code computes the summary that `furrow sim` writes and the one a report computes
-//! from a log, so the two agree to rounding.
+//! - [`read`]: MCAP → one `DataFrame` per channel, decoded from the schemas in the file;
+//! - [`run`]: the config stored in the log, the path rebuilt from it, the clock;
+//! - [`metrics`]: pose against path: cross-track, along-track, heading, position error;
+//! - [`fits`]: slip, kinematic calibration, error distribution (faer least squares);
+//! - [`stats`], [`summary`]: statistics and the run summary `furrow sim` also writes: the same
+//!   code computes the summary of the simulation and of its log, so the two agree to rounding.
 
+pub mod fits;
+pub mod frame;
+pub mod metrics;
+pub mod read;
+pub mod report;
+pub mod run;
 pub mod stats;
 pub mod summary;
+
+/// Re-exported for the `furrow report` progress bar, so the binary needs no direct dependency.
+pub use indicatif;

@@ -1,0 +1,62 @@
+//! `furrow report`: one or more logs → `report.md`, `report.html`, `summary.json` and Parquet.
+//!
+//! - [`analyze`]: one log read, aligned, measured and fitted;
+//! - [`content`]: the tables and plots; [`doc`] renders them; [`plots`] draws the SVG;
+//! - [`json`]: `summary.json`; [`parquet`]: the hive-layout tables.
+//!
+//! Every output is a function of the logs' bytes only (no time stamps, host names or paths
+//! other than the logs' file names; sorted channel order; fixed number formatting), so the same
+//! logs give byte-identical reports.
+
+pub mod analyze;
+pub mod content;
+pub mod doc;
+pub mod json;
+pub mod parquet;
+pub mod plots;
+
+use analyze::RunReport;
+use doc::Block;
+use std::path::Path;
+
+/// Files written by [`write_report`], relative to the output directory, in order.
+pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, String> {
+    if runs.is_empty() {
+        return Err("no log to report on".into());
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    let title = if runs.len() == 1 {
+        format!("Furrow report: {}", content::label(&runs[0]))
+    } else {
+        format!("Furrow report: {} runs", runs.len())
+    };
+    let mut md_blocks: Vec<Block> = vec![Block::Heading(1, title.clone())];
+    let mut html_blocks: Vec<Block> = vec![Block::Heading(1, title.clone())];
+    if runs.len() > 1 {
+        md_blocks.extend(content::comparison_blocks(runs));
+        html_blocks.extend(content::comparison_blocks(runs));
+    }
+    let level = if runs.len() > 1 { 2 } else { 2 };
+    for r in runs {
+        md_blocks.extend(content::run_blocks(r, level, false));
+        html_blocks.extend(content::run_blocks(r, level, true));
+    }
+    let mut written = Vec::new();
+    let mut put = |name: &str, text: String| -> Result<(), String> {
+        let p = out.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        written.push(name.to_string());
+        Ok(())
+    };
+    put("report.md", doc::markdown(&md_blocks))?;
+    put("report.html", doc::html(&title, &html_blocks))?;
+    put("summary.json", json::summary_json(runs))?;
+    for r in runs {
+        let dir = parquet::run_dir(Path::new(""), r);
+        for f in parquet::write_run(out, r)? {
+            written.push(dir.join(f).display().to_string());
+        }
+    }
+    Ok(written)
+}

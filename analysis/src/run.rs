@@ -1,0 +1,71 @@
+//! What a log says about its run: the resolved config stored in the `furrow.config` metadata
+//! record, the path rebuilt from it, and the clock (epoch and control period).
+
+use crate::read::Log;
+use furrow_runtime::config::{self, Config};
+use furrow_runtime::reference::{build_path, Path as RefPath};
+
+/// Name of the metadata record holding the config, and its key.
+pub const CONFIG_RECORD: &str = "furrow.config";
+pub const CONFIG_KEY: &str = "config.toml";
+
+/// The run a log records.
+pub struct Run {
+    pub config: Config,
+    /// The reference path, exactly as the run built it.
+    pub path: Box<dyn RefPath>,
+    /// Log time of t = 0 (ns).
+    pub epoch_ns: u64,
+    /// Control period (ns).
+    pub dt_ns: u64,
+}
+
+impl Run {
+    /// Reads the config from `log` and rebuilds the path. Errors name the file and say what
+    /// is missing.
+    pub fn from_log(log: &Log) -> Result<Run, String> {
+        let name = log.path.display().to_string();
+        let text = log
+            .metadata
+            .get(CONFIG_RECORD)
+            .and_then(|m| m.get(CONFIG_KEY))
+            .ok_or_else(|| {
+                format!(
+                    "{name}: no `{CONFIG_RECORD}` metadata record with key `{CONFIG_KEY}`: the log \
+                     does not say which path was followed (logs of `furrow sim` and the logger \
+                     have it; for another writer add the resolved config as that record)"
+                )
+            })?;
+        let base = log
+            .path
+            .parent()
+            .map(|p| p.to_path_buf())
+            .unwrap_or_default();
+        let cfg = config::from_str(text, &format!("log:{name}"), &base, &[])
+            .map_err(|e| format!("{name}: the config stored in the log is invalid: {e}"))?;
+        let path = build_path(&cfg.reference)
+            .map_err(|e| format!("{name}: cannot rebuild the reference path: {e}"))?;
+        let epoch_ns = cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000);
+        let dt_ns = ((cfg.sim.control_period_s * 1e9).round() as u64).max(1);
+        Ok(Run {
+            config: cfg,
+            path,
+            epoch_ns,
+            dt_ns,
+        })
+    }
+
+    /// Time since t = 0 (s) of a log time, computed as the simulation computed it: `k·dt` when
+    /// the time falls on the control grid `epoch + k·dt_ns`, so the settle-time cut selects
+    /// the same samples; else `(ns − epoch)·1e−9`.
+    pub fn t(&self, ns: u64) -> f64 {
+        let rel = ns.saturating_sub(self.epoch_ns);
+        if rel % self.dt_ns == 0 {
+            (rel / self.dt_ns) as f64 * self.config.sim.control_period_s
+        } else if ns >= self.epoch_ns {
+            rel as f64 * 1e-9
+        } else {
+            -((self.epoch_ns - ns) as f64 * 1e-9)
+        }
+    }
+}
