@@ -32,7 +32,10 @@
 //! assert_eq!(fixes, 5); // epochs 0.2, 0.4, …, 1.0 s
 //! ```
 
+pub mod emulator;
 pub mod from_config;
+pub mod motor;
 pub mod nmea;
 pub mod plant;
 pub mod sensors;
+pub mod serial;

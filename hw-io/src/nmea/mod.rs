@@ -31,6 +31,7 @@
 pub mod counters;
 pub mod framer;
 pub mod sentence;
+pub mod writer;
 
 #[cfg(test)]
 mod tests;
