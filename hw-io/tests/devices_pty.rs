@@ -467,3 +467,35 @@ fn motor_port_unplugged_is_reopened_with_backoff() {
         .unwrap()
         .contains(&run.paths.motor.display().to_string()));
 }
+
+/// The GPS stream stops for 2 s (a receiver that stops sending, not an unplug): exactly the
+/// silenced epochs are missing, the port stays open, the reads time out (counted) and fixes
+/// resume.
+#[test]
+fn gps_silence_leaves_a_gap_of_exactly_the_silenced_epochs() {
+    let mut cfg = base_config(5.0);
+    cfg.gps.rate_hz = 5.0;
+    cfg.faults.gps_silent = vec![(1.5, 2.0)];
+    let mut run = start(cfg, "silence", true);
+    let mut gps = run.gps.take().unwrap();
+    let sentences = collect(&mut gps, &run.handle);
+    let summary = run.handle.join().unwrap().unwrap();
+    let t: Vec<f64> = ggas(&sentences)
+        .iter()
+        .map(|g| g.time.unwrap().seconds_of_day())
+        .collect();
+    // Epochs 0.2 … 5.0 s: 25; silenced 1.6 … 3.4 s: 10.
+    assert_eq!(summary.epochs_silenced, 10);
+    assert_eq!(t.len(), 15, "{t:?}");
+    let gaps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let widest = gaps.iter().cloned().fold(0.0, f64::max);
+    assert!((widest - 2.2).abs() < 1e-6, "{gaps:?}"); // 1.4 s → 3.6 s
+    assert_eq!(gaps.iter().filter(|g| (**g - 0.2).abs() < 1e-6).count(), 13);
+    let st = gps.link_status();
+    // One hang-up: the emulator's exit at the end. None during the silence (a second one,
+    // and a reopen, would show).
+    assert_eq!(st.counters.disconnects, 1, "{:?}", st.counters);
+    assert_eq!(st.counters.reopens, 0);
+    // Polled every 50 ms through a 2 s silence: tens of timeouts (not asserted exactly).
+    assert!(st.counters.read_timeouts >= 10, "{:?}", st.counters);
+}

@@ -8,6 +8,8 @@
 //!   `*`) and parses GGA, RMC, VTG, HDT and GST from any talker into [`Sentence`].
 //! - [`counters`]: what happened to every line, for the status channel.
 //! - [`Reader`]: the three together.
+//! - [`writer`]: the other direction, typed sentences to checksummed text (for the device
+//!   emulator and tests).
 //!
 //! ```
 //! use furrow_hw_io::nmea::{Reader, Sentence};

@@ -281,15 +281,17 @@ pub struct Feedback {
 /// recognises the device's error messages.
 fn reply_text(line: &str, require_checksum: bool) -> Result<&str, ProtocolError> {
     let (text, has_cs) = split_checksum(line.trim())?;
+    let text = text.trim();
+    // Error messages first: a device may send them without a checksum (a request it could
+    // not parse has no checksum it could echo).
+    if text.starts_with("invalid") || text.starts_with("unknown") {
+        return Err(ProtocolError::DeviceError);
+    }
     if require_checksum && !has_cs {
         return Err(ProtocolError::NoChecksum);
     }
-    let text = text.trim();
     if text.is_empty() {
         return Err(ProtocolError::Empty);
-    }
-    if text.starts_with("invalid") || text.starts_with("unknown") {
-        return Err(ProtocolError::DeviceError);
     }
     Ok(text)
 }
