@@ -314,3 +314,55 @@ fn log_without_config_is_a_clear_error() {
         "{e}"
     );
 }
+
+/// A polyline (C² spline through three waypoints): the robot is 0.10 m left of the path up to
+/// the middle waypoint and 0.20 m right after it, placed along the path's own normal. Per
+/// segment: segment 0 has bias +0.10, segment 1 bias −0.20, each with std 0, and the sample
+/// counts are those before and after the middle waypoint's arc length.
+#[test]
+fn per_segment_statistics_of_a_polyline() {
+    use furrow_runtime::reference::{polyline, Path as _};
+    let pts = [(0.0, 0.0), (10.0, 0.0), (20.0, 10.0)];
+    let path = polyline(&pts, false).unwrap();
+    let s1 = path.project(10.0, 0.0, None);
+    let len = path.length();
+    let p = tmp("polyline.mcap");
+    let cfg = config(
+        "kind = \"polyline\"\ntiming = \"path\"\nspeed_mps = 1.0\nwaypoints = [[0.0, 0.0], [10.0, 0.0], [20.0, 10.0]]",
+        0.01,
+        0.0,
+    );
+    let n = (len / 0.01) as u64;
+    let offset = |s: f64| if s < s1 { 0.10 } else { -0.20 };
+    write_log(&p, &cfg, n, 0.01, |_, t| {
+        let q = path.at(t);
+        let d = offset(t);
+        let (sn, cs) = q.heading.sin_cos();
+        (
+            (q.x - d * sn, q.y + d * cs, q.heading),
+            (q.x, q.y, q.heading, t),
+            false,
+        )
+    });
+    let r = report(&p);
+    let seg = &r.tracking.segments;
+    assert_eq!(seg.len(), 2, "{seg:?}");
+    let n0 = (0..n).filter(|&k| (k as f64 * 0.01) < s1).count() as u64;
+    assert_eq!(seg[0].errors.cross_track_m.n, n0);
+    assert_eq!(seg[1].errors.cross_track_m.n, n - n0);
+    close(
+        seg[0].errors.cross_track_m.bias,
+        0.10,
+        1e-9,
+        "segment 0 bias",
+    );
+    close(
+        seg[1].errors.cross_track_m.bias,
+        -0.20,
+        1e-9,
+        "segment 1 bias",
+    );
+    close(seg[0].errors.cross_track_m.std, 0.0, 1e-9, "segment 0 std");
+    close(seg[1].errors.cross_track_m.std, 0.0, 1e-9, "segment 1 std");
+    assert!(r.tracking.laps.is_empty());
+}

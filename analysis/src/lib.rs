@@ -8,6 +8,9 @@
 //! - [`stats`], [`summary`]: statistics and the run summary `furrow sim` also writes: the same
 //!   code computes the summary of the simulation and of its log, so the two agree to rounding.
 
+// `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod fits;
 pub mod frame;
 pub mod metrics;

@@ -60,7 +60,7 @@ impl Run {
     /// the same samples; else `(ns − epoch)·1e−9`.
     pub fn t(&self, ns: u64) -> f64 {
         let rel = ns.saturating_sub(self.epoch_ns);
-        if rel % self.dt_ns == 0 {
+        if rel.is_multiple_of(self.dt_ns) {
             (rel / self.dt_ns) as f64 * self.config.sim.control_period_s
         } else if ns >= self.epoch_ns {
             rel as f64 * 1e-9

@@ -108,6 +108,7 @@ pub fn fit(terms: &[&str], x: &[Vec<f64>], y: &[f64]) -> Result<LinearFit, Strin
     // R⁻¹ by back substitution (R is p×p upper triangular); (XᵀX)⁻¹ = R⁻¹·R⁻ᵀ, so
     // diag = row sums of squares of R⁻¹.
     let mut rinv = vec![vec![0.0; p]; p];
+    #[allow(clippy::needless_range_loop)] // triangular index arithmetic reads best as indices
     for c in 0..p {
         for i in (0..=c).rev() {
             let mut s = if i == c { 1.0 } else { 0.0 };

@@ -59,7 +59,9 @@ pub struct Aligned {
     pub y_e: Vec<f64>,
     pub theta_e: Vec<f64>,
     pub position_error: Vec<f64>,
-    /// Arc length of the pose's projection on the path (counting laps on closed paths).
+    /// Arc length of the pose's projection on the path, tracked sample to sample (counting
+    /// laps on closed paths, shifted by whole laps to start within half a lap of the reference
+    /// robot's `s`).
     pub path_s: Vec<f64>,
     pub cross_track: Vec<f64>,
     pub along_track: Vec<f64>,

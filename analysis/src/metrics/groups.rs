@@ -47,15 +47,19 @@ pub fn by_lap(a: &Aligned, idx: &[usize], length: f64) -> Vec<Group> {
 }
 
 /// Per segment: the segment `i` with `starts[i] ≤ s < starts[i + 1]` (the first and last
-/// segments also take what lies before and beyond the path). Empty without at least two
-/// waypoints.
-pub fn by_segment(a: &Aligned, idx: &[usize], starts: &[f64]) -> Vec<Group> {
+/// segments also take what lies before and beyond the path). On a closed path (`period` its
+/// length, `starts` ending with it) `s` is taken modulo the length, so every lap adds to the
+/// same segments. Empty without at least two waypoints.
+pub fn by_segment(a: &Aligned, idx: &[usize], starts: &[f64], period: Option<f64>) -> Vec<Group> {
     if starts.len() < 2 {
         return Vec::new();
     }
     let last = starts.len() as i64 - 2;
     grouped(a, idx, |i| {
-        let s = a.path_s[i];
+        let s = match period {
+            Some(l) if l > 0.0 => a.path_s[i].rem_euclid(l),
+            _ => a.path_s[i],
+        };
         let k = starts.partition_point(|&b| b <= s) as i64 - 1;
         k.clamp(0, last)
     })

@@ -74,7 +74,7 @@ pub fn tracking(
         laps: lap_length
             .map(|l| groups::by_lap(a, &after, l))
             .unwrap_or_default(),
-        segments: groups::by_segment(a, &after, segment_starts),
+        segments: groups::by_segment(a, &after, segment_starts, lap_length),
         settle_band_m: band,
         settling_time_s: settling::settling_time(&a.t, &a.cross_track, band),
     }

@@ -406,7 +406,7 @@ pub fn read_log(path: &Path, opts: &ReadOptions<'_>) -> Result<Log, ReadError> {
     let truncation = match truncated {
         None => None,
         Some(reason) => {
-            if st.messages == 0 && st.metadata.is_empty() {
+            if st.messages == 0 {
                 return Err(err(format!(
                     "{reason}, and not one complete chunk or message could be recovered"
                 )));

@@ -508,7 +508,7 @@ pub fn comparison_blocks(runs: &[RunReport]) -> Vec<Block> {
             })
             .collect(),
     });
-    let ct: Vec<Series<'_>> = runs
+    let ct: Vec<Series> = runs
         .iter()
         .enumerate()
         .map(|(i, r)| {
@@ -528,7 +528,7 @@ pub fn comparison_blocks(runs: &[RunReport]) -> Vec<Block> {
         &ct,
         false,
     )));
-    let paths: Vec<Series<'_>> = runs
+    let paths: Vec<Series> = runs
         .iter()
         .enumerate()
         .map(|(i, r)| {

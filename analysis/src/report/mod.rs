@@ -37,10 +37,9 @@ pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Strin
         md_blocks.extend(content::comparison_blocks(runs));
         html_blocks.extend(content::comparison_blocks(runs));
     }
-    let level = if runs.len() > 1 { 2 } else { 2 };
     for r in runs {
-        md_blocks.extend(content::run_blocks(r, level, false));
-        html_blocks.extend(content::run_blocks(r, level, true));
+        md_blocks.extend(content::run_blocks(r, 2, false));
+        html_blocks.extend(content::run_blocks(r, 2, true));
     }
     let mut written = Vec::new();
     let mut put = |name: &str, text: String| -> Result<(), String> {

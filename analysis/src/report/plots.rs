@@ -10,13 +10,12 @@ use plotters::prelude::*;
 pub const MAX_POINTS: usize = 2000;
 
 /// A named series of `(x, y)` points.
-pub struct Series<'a> {
+pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
     pub color: RGBColor,
     /// Drawn as dots instead of a line.
     pub dots: bool,
-    pub _p: std::marker::PhantomData<&'a ()>,
 }
 
 /// The colours of successive series.
@@ -30,7 +29,7 @@ pub const PALETTE: [RGBColor; 6] = [
 ];
 
 /// A series from `x` and `y`, thinned (min and max per bucket, in x order).
-pub fn series(name: &str, x: &[f64], y: &[f64], color: RGBColor, dots: bool) -> Series<'static> {
+pub fn series(name: &str, x: &[f64], y: &[f64], color: RGBColor, dots: bool) -> Series {
     let n = x.len().min(y.len());
     let mut pts = Vec::new();
     if n <= MAX_POINTS {
@@ -66,11 +65,10 @@ pub fn series(name: &str, x: &[f64], y: &[f64], color: RGBColor, dots: bool) -> 
         points: pts,
         color,
         dots,
-        _p: std::marker::PhantomData,
     }
 }
 
-fn range(series: &[Series<'_>], axis: usize, equal_pad: bool) -> (f64, f64) {
+fn range(series: &[Series], axis: usize) -> (f64, f64) {
     let vals = series.iter().flat_map(|s| {
         s.points
             .iter()
@@ -90,11 +88,7 @@ fn range(series: &[Series<'_>], axis: usize, equal_pad: bool) -> (f64, f64) {
     } else {
         lo.abs().max(1.0) * 0.05
     };
-    if equal_pad {
-        (lo - pad, hi + pad)
-    } else {
-        (lo - pad, hi + pad)
-    }
+    (lo - pad, hi + pad)
 }
 
 /// An x-y chart of `series`; `equal_axes` gives both axes the same scale (maps).
@@ -102,12 +96,12 @@ pub fn chart(
     title: &str,
     x_label: &str,
     y_label: &str,
-    series: &[Series<'_>],
+    series: &[Series],
     equal_axes: bool,
 ) -> String {
     let (w, h) = (760u32, if equal_axes { 560u32 } else { 300u32 });
-    let (mut x0, mut x1) = range(series, 0, true);
-    let (mut y0, mut y1) = range(series, 1, true);
+    let (mut x0, mut x1) = range(series, 0);
+    let (mut y0, mut y1) = range(series, 1);
     if equal_axes {
         // Same metres per pixel on both axes (plot area ≈ (w − 70) × (h − 70)).
         let (pw, ph) = ((w - 70) as f64, (h - 70) as f64);
@@ -196,7 +190,6 @@ pub fn histogram(
         points: step,
         color: PALETTE[0],
         dots: false,
-        _p: std::marker::PhantomData,
     }];
     if let Some(f) = density {
         let pts = (0..=200)
@@ -211,7 +204,6 @@ pub fn histogram(
             points: pts,
             color: PALETTE[1],
             dots: false,
-            _p: std::marker::PhantomData,
         });
     }
     chart(title, x_label, "density (1/unit)", &s, false)
