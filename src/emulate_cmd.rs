@@ -50,6 +50,16 @@ pub struct EmulateArgs {
     /// Insert bursts of random bytes between NMEA sentences, this many per second on average.
     #[arg(long, default_value_t = 0.0)]
     pub noise_bursts_per_s: f64,
+    /// Corrupt one character of this many sentences per second on average (wrong checksum).
+    #[arg(long, default_value_t = 0.0)]
+    pub corrupt_per_s: f64,
+    /// Insert this many over-long lines (170 characters) per second on average.
+    #[arg(long, default_value_t = 0.0)]
+    pub overlong_per_s: f64,
+    /// Unplug the GPS port (close the terminal, remove the symlink): `START:DURATION`
+    /// (repeatable).
+    #[arg(long = "gps-unplug", value_name = "START:DURATION")]
+    pub gps_unplug: Vec<String>,
     /// Unplug the motor port (close the terminal, remove the symlink): `START:DURATION`
     /// (repeatable).
     #[arg(long = "motor-unplug", value_name = "START:DURATION")]
@@ -120,6 +130,9 @@ fn build(args: &EmulateArgs) -> Result<EmulatorConfig> {
     e.faults.gps_silent = intervals(&args.gps_silent, "--gps-silent")?;
     e.faults.motor_unplug = intervals(&args.motor_unplug, "--motor-unplug")?;
     e.faults.noise_bursts_per_s = args.noise_bursts_per_s;
+    e.faults.corrupt_per_s = args.corrupt_per_s;
+    e.faults.overlong_per_s = args.overlong_per_s;
+    e.faults.gps_unplug = intervals(&args.gps_unplug, "--gps-unplug")?;
     e.sentences.hdt = args.hdt;
     e.sentences.vtg = args.vtg;
     e.sentences.gst = !args.no_gst;
@@ -177,16 +190,21 @@ pub fn run(args: EmulateArgs) -> Result<()> {
         write_truth(t, &summary)?;
     }
     eprintln!(
-        "furrow emulate: {:.1} s, {} steps ({} late); GPS {} epochs sent, {} silenced, {} bytes \
-         unread by the client, {} noise bursts; motor {} lines, {} velocity commands, {} \
-         unplugs, {} watchdog stops",
+        "furrow emulate: {:.1} s, {} steps ({} late); GPS {} epochs sent, {} silenced, {} lost \
+         unplugged ({} unplugs), {} bytes unread by the client, {} noise bursts, {} corrupted \
+         sentences, {} over-long lines; motor {} lines, {} velocity commands, {} unplugs, {} \
+         watchdog stops",
         summary.sim_time_s,
         summary.steps,
         summary.overruns,
         summary.epochs_sent,
         summary.epochs_silenced,
+        summary.epochs_unplugged,
+        summary.gps_unplugs,
         summary.gps_bytes_dropped,
         summary.noise_bursts,
+        summary.corrupted,
+        summary.overlong,
         summary.motor_lines,
         summary.device.velocity_commands,
         summary.motor_unplugs,

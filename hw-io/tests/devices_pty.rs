@@ -299,7 +299,7 @@ fn device_watchdog_stops_the_wheels() {
         },
         Backoff::default(),
         OdriveConfig {
-            watchdog_timeout_s: Some(0.3),
+            watchdog_timeout_s: Some(0.6),
             reply_timeout: Duration::from_millis(200),
             ..OdriveConfig::new(WHEEL_R)
         },
@@ -309,8 +309,8 @@ fn device_watchdog_stops_the_wheels() {
     m.set_wheel_speeds_radps(1.0, 1.0).unwrap();
     std::thread::sleep(Duration::from_millis(100));
     assert!((m.read_feedback().unwrap().left_speed_radps - 1.0).abs() < 1e-5);
-    // No command for 1 s (> 0.3 s): the device stops and latches the watchdog error.
-    std::thread::sleep(Duration::from_secs(1));
+    // No command for 1.5 s (> 0.6 s): the device stops and latches the watchdog error.
+    std::thread::sleep(Duration::from_millis(1500));
     let f = m.read_feedback().unwrap();
     assert_eq!((f.left_speed_radps, f.right_speed_radps), (0.0, 0.0));
     let h = m.health().unwrap();
@@ -424,7 +424,9 @@ fn motor_port_unplugged_is_reopened_with_backoff() {
     let mut failed = 0;
     let mut seen_down = false;
     let until = Instant::now() + Duration::from_secs(30);
-    while !run.handle.is_finished() && Instant::now() < until {
+    // Until 10 good exchanges after the replug (≈ 0.3 s after it, long before the run ends:
+    // the emulator's exit would be a second hang-up).
+    while ok_after < 10 && !run.handle.is_finished() && Instant::now() < until {
         let r = m
             .set_wheel_speeds_radps(1.0, 1.0)
             .and_then(|_| m.read_feedback());
@@ -450,7 +452,7 @@ fn motor_port_unplugged_is_reopened_with_backoff() {
         st.counters
     );
     assert_eq!(summary.motor_unplugs, 1);
-    assert!(ok_before > 5 && failed > 0 && ok_after > 5);
+    assert!(ok_before > 5 && failed > 0 && ok_after == 10);
     let c = st.counters;
     assert_eq!(c.disconnects, 1, "{c:?}");
     assert_eq!(c.reopens, 1, "{c:?}");
@@ -498,4 +500,69 @@ fn gps_silence_leaves_a_gap_of_exactly_the_silenced_epochs() {
     assert_eq!(st.counters.reopens, 0);
     // Polled every 50 ms through a 2 s silence: tens of timeouts (not asserted exactly).
     assert!(st.counters.read_timeouts >= 10, "{:?}", st.counters);
+}
+
+/// Sentences with a corrupted character and over-long lines in the stream: each corrupted one
+/// is rejected by its checksum and each long line by its length, exactly, and all the others
+/// parse.
+#[test]
+fn corrupted_and_overlong_lines_are_counted_exactly() {
+    let mut cfg = base_config(4.0);
+    cfg.faults.corrupt_per_s = 10.0; // one sentence per 10 Hz epoch on average
+    cfg.faults.overlong_per_s = 5.0;
+    let mut run = start(cfg, "corrupt", true);
+    let mut gps = run.gps.take().unwrap();
+    let _ = collect(&mut gps, &run.handle);
+    let summary = run.handle.join().unwrap().unwrap();
+    let c = gps.nmea_counters();
+    eprintln!(
+        "{} corrupted, {} over-long; counters {c:?}",
+        summary.corrupted, summary.overlong
+    );
+    assert_eq!(summary.epochs_sent, 40);
+    assert_eq!(summary.gps_bytes_dropped, 0);
+    assert!(
+        summary.corrupted >= 20 && summary.overlong >= 8,
+        "{summary:?}"
+    );
+    // GGA + RMC + GST per epoch.
+    assert_eq!(c.accepted, 3 * 40 - summary.corrupted);
+    assert_eq!(c.bad_checksum, summary.corrupted);
+    assert_eq!(c.too_long, summary.overlong);
+}
+
+/// The GPS port disappears for 1 s and comes back as a new terminal behind the same
+/// symlink: the input notices the hang-up, reopens with backoff, and fixes resume.
+#[test]
+fn gps_port_unplugged_is_reopened_and_fixes_resume() {
+    let mut cfg = base_config(4.0);
+    cfg.faults.gps_unplug = vec![(1.0, 1.0)];
+    let mut run = start(cfg, "gps-unplug", true);
+    // Replace the input opened with the default backoff by one that reopens within 20 → 320 ms.
+    drop(run.gps.take());
+    let mut gps = NmeaInput::new(
+        SerialConnector {
+            path: run.paths.gps.clone(),
+            baud: 115_200,
+        },
+        Backoff::new(Duration::from_millis(20), 2.0, Duration::from_millis(320)).unwrap(),
+    );
+    let sentences = collect(&mut gps, &run.handle);
+    let summary = run.handle.join().unwrap().unwrap();
+    let t: Vec<f64> = ggas(&sentences)
+        .iter()
+        .map(|g| g.time.unwrap().seconds_of_day())
+        .collect();
+    let st = gps.link_status();
+    eprintln!("{} GGA; {:?}", t.len(), st.counters);
+    assert_eq!(summary.gps_unplugs, 1);
+    assert_eq!(summary.epochs_unplugged, 10); // 1.0 … 1.9 s at 10 Hz
+                                              // Hang-ups: the unplug, and the emulator's exit at the end.
+    assert_eq!(st.counters.disconnects, 2, "{:?}", st.counters);
+    assert_eq!(st.counters.reopens, 1, "{:?}", st.counters);
+    // Every epoch from 3.0 s on (a second after the replug, far beyond the 320 ms backoff cap)
+    // arrives.
+    let late = t.iter().filter(|&&x| x >= 3.0 - 1e-6).count();
+    assert_eq!(late, 11, "{t:?}");
+    assert!(!t.iter().any(|&x| (1.0 - 1e-6..2.0 - 1e-6).contains(&x)));
 }

@@ -60,6 +60,13 @@ pub struct Faults {
     pub quality: Vec<(f64, FixQuality)>,
     /// Bursts of random bytes between sentences, per second on average.
     pub noise_bursts_per_s: f64,
+    /// Sentences with one character changed (so the checksum no longer matches), per second
+    /// on average.
+    pub corrupt_per_s: f64,
+    /// Lines over the parser's 128-character limit (a valid `$GNTXT` of 170), per second.
+    pub overlong_per_s: f64,
+    /// `(start, duration)`: the GPS port is gone (pty closed, symlink removed).
+    pub gps_unplug: Vec<(f64, f64)>,
     /// `(start, duration)`: the motor port is gone (pty closed, symlink removed).
     pub motor_unplug: Vec<(f64, f64)>,
 }
@@ -158,11 +165,14 @@ impl EmulatorConfig {
                 return Err(format!("emulate: --duration must be > 0 s, got {d}"));
             }
         }
-        if !(self.faults.noise_bursts_per_s >= 0.0 && self.faults.noise_bursts_per_s.is_finite()) {
-            return Err(format!(
-                "emulate: noise bursts per second must be >= 0, got {}",
-                self.faults.noise_bursts_per_s
-            ));
+        for (name, r) in [
+            ("noise bursts", self.faults.noise_bursts_per_s),
+            ("corrupted sentences", self.faults.corrupt_per_s),
+            ("over-long lines", self.faults.overlong_per_s),
+        ] {
+            if !(r >= 0.0 && r.is_finite()) {
+                return Err(format!("emulate: {name} per second must be >= 0, got {r}"));
+            }
         }
         self.wiring.validate()?;
         self.gps.validate()?;
@@ -200,6 +210,14 @@ pub struct Summary {
     pub epochs_sent: u64,
     /// Epochs suppressed by a silence fault.
     pub epochs_silenced: u64,
+    /// Epochs lost while the GPS port was unplugged.
+    pub epochs_unplugged: u64,
+    /// Times the GPS port was unplugged.
+    pub gps_unplugs: u64,
+    /// Sentences sent with a corrupted character.
+    pub corrupted: u64,
+    /// Over-long lines sent.
+    pub overlong: u64,
     /// Noise bursts and bytes injected.
     pub noise_bursts: u64,
     /// Noise bytes injected.
@@ -266,12 +284,15 @@ pub fn run(
         .map_err(|e| format!("cannot create the directory {}: {e}", dir.display()))?;
     let gps_link = dir.join("gps");
     let motor_link = dir.join("motor");
-    let mut gps_port = PtyDevice::create(&gps_link)?;
+    let mut gps_port = Some(PtyDevice::create(&gps_link)?);
     let motor_port = PtyDevice::create(&motor_link)?;
     let paths = Paths {
         gps: gps_link,
         motor: motor_link.clone(),
-        gps_tty: gps_port.tty().to_path_buf(),
+        gps_tty: gps_port
+            .as_ref()
+            .map(|p| p.tty().to_path_buf())
+            .unwrap_or_default(),
         motor_tty: motor_port.tty().to_path_buf(),
     };
 
@@ -283,6 +304,8 @@ pub fn run(
     // shift the receiver's noise sequence.
     let mut rng_mode = Rng::new(cfg.seed ^ 0x6d6f_6465);
     let mut rng_noise = Rng::new(cfg.seed ^ 0x6e6f_6973);
+    let mut rng_corrupt = Rng::new(cfg.seed ^ 0x636f_7272);
+    let gps_link = paths.gps.clone();
 
     let shared = Arc::new(Mutex::new(Shared {
         t: 0.0,
@@ -375,6 +398,17 @@ pub fn run(
         while history.len() > 2 && history[1].0 < t - keep_s {
             history.pop_front();
         }
+        // GPS unplug: drop the terminal (its link goes with it), recreate it afterwards.
+        let unplugged = Faults::in_any(&cfg.faults.gps_unplug, t);
+        if unplugged && gps_port.is_some() {
+            gps_port = None;
+            summary.gps_unplugs += 1;
+        } else if !unplugged && gps_port.is_none() {
+            match PtyDevice::create(&gps_link) {
+                Ok(p) => gps_port = Some(p),
+                Err(e) => break Err(e),
+            }
+        }
         if cfg.gps_enabled {
             if let Some(fix) = gps.tick(t, pose, &mut rng) {
                 let e = fix.valid_t;
@@ -401,23 +435,38 @@ pub fn run(
                     y: truth.y,
                     theta: truth.theta,
                     quality,
-                    sent: !silent,
+                    sent: !silent && gps_port.is_some(),
                 });
                 if silent {
                     summary.epochs_silenced += 1;
-                } else {
+                } else if let Some(port) = gps_port.as_mut() {
                     text.clear();
                     write_epoch(&epoch, &frame, &cfg.sentences, &mut text);
                     let mut bytes = text.clone().into_bytes();
+                    let per_epoch = |r: f64| r / cfg.gps.rate_hz;
+                    corrupt(
+                        &mut bytes,
+                        per_epoch(cfg.faults.corrupt_per_s),
+                        &mut rng_corrupt,
+                        &mut summary,
+                    );
+                    add_overlong(
+                        &mut bytes,
+                        per_epoch(cfg.faults.overlong_per_s),
+                        &mut rng_corrupt,
+                        &mut summary,
+                    );
                     add_noise(
                         &mut bytes,
                         cfg.faults.noise_bursts_per_s / cfg.gps.rate_hz,
                         &mut rng_noise,
                         &mut summary,
                     );
-                    let n = gps_port.write_nonblocking(&bytes);
+                    let n = port.write_nonblocking(&bytes);
                     summary.gps_bytes_dropped += (bytes.len() - n) as u64;
                     summary.epochs_sent += 1;
+                } else {
+                    summary.epochs_unplugged += 1;
                 }
             }
         }
@@ -470,6 +519,74 @@ fn interpolate(h: &VecDeque<(f64, Pose2)>, t: f64) -> Pose2 {
         prev = (ti, p);
     }
     prev.1
+}
+
+/// How many events of mean `p` per epoch happen now: `floor(p)` plus one with probability
+/// `fract(p)`, at most 100.
+fn events(p: f64, rng: &mut Rng) -> u64 {
+    if !(p > 0.0) {
+        return 0;
+    }
+    let mut n = p.floor().min(100.0) as u64;
+    if rng.uniform() < p.fract() {
+        n += 1;
+    }
+    n
+}
+
+/// Start offsets of the lines in `bytes`.
+fn line_starts(bytes: &[u8]) -> Vec<usize> {
+    std::iter::once(0)
+        .chain(
+            bytes
+                .iter()
+                .enumerate()
+                .filter(|(i, &b)| b == b'\n' && i + 1 < bytes.len())
+                .map(|(i, _)| i + 1),
+        )
+        .collect()
+}
+
+/// Changes one character between `$` and `*` of up to `p` (mean) sentences, each at most
+/// once, to another letter or digit: the XOR checksum then cannot match.
+fn corrupt(bytes: &mut [u8], p: f64, rng: &mut Rng, s: &mut Summary) {
+    const ALPHABET: &[u8] = b"0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ";
+    let mut starts = line_starts(bytes);
+    for _ in 0..events(p, rng) {
+        if starts.is_empty() {
+            break;
+        }
+        let i = (rng.uniform() * starts.len() as f64) as usize % starts.len();
+        let a = starts.swap_remove(i);
+        let Some(star) = bytes[a..].iter().position(|&b| b == b'*') else {
+            continue;
+        };
+        if star < 2 {
+            continue;
+        }
+        let at = a + 1 + (rng.uniform() * (star - 1) as f64) as usize % (star - 1);
+        let old = bytes[at];
+        let mut new = ALPHABET[(rng.next_u64() % ALPHABET.len() as u64) as usize];
+        if new == old {
+            new = if old == b'0' { b'1' } else { b'0' };
+        }
+        bytes[at] = new;
+        s.corrupted += 1;
+    }
+}
+
+/// Inserts up to `p` (mean) valid but over-long `$GNTXT` lines (170 characters) at line
+/// boundaries: a parser must drop them by length.
+fn add_overlong(bytes: &mut Vec<u8>, p: f64, rng: &mut Rng, s: &mut Summary) {
+    for _ in 0..events(p, rng) {
+        let mut line = String::new();
+        let body = format!("GNTXT,01,01,02,{}", "X".repeat(150));
+        crate::nmea::writer::write_line(&body, &mut line);
+        let starts = line_starts(bytes);
+        let at = starts[(rng.uniform() * starts.len() as f64) as usize % starts.len()];
+        bytes.splice(at..at, line.into_bytes());
+        s.overlong += 1;
+    }
 }
 
 /// Inserts bursts of 1–64 random bytes at sentence boundaries: `p` bursts per epoch on average.

@@ -294,21 +294,21 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
 
     fn stop(&mut self) -> Result<(), MotorError> {
         self.counters.stops += 1;
-        let (a, b) = (self.cfg.left_axis, self.cfg.right_axis);
-        let zero = |axis| Request::Velocity {
-            axis,
-            turns_per_s: 0.0,
-            torque_ff: 0.0,
-        };
-        let idle = |axis: u8| {
-            Request::Write(
-                Property::new(&format!("axis{axis}.requested_state")).unwrap_or_else(|| {
-                    Property::new("axis0.requested_state").expect("constant is a valid property")
-                }),
-                AXIS_STATE_IDLE as f64,
-            )
-        };
-        self.send(&[zero(a), zero(b), idle(a), idle(b)])
+        let mut reqs = [Request::ClearErrors; 4];
+        for (side, pair) in reqs.chunks_mut(2).enumerate() {
+            let axis = self.cfg.axis(side);
+            let idle = Property::new(&format!("axis{axis}.requested_state")).ok_or_else(|| {
+                MotorError::Protocol(format!("ODrive: no property for axis {axis}"))
+            })?;
+            pair[0] = Request::Velocity {
+                axis,
+                turns_per_s: 0.0,
+                torque_ff: 0.0,
+            };
+            pair[1] = Request::Write(idle, AXIS_STATE_IDLE as f64);
+        }
+        // Both zero speeds go out before the idles, in one write.
+        self.send(&[reqs[0], reqs[2], reqs[1], reqs[3]])
     }
 
     fn feed_watchdog(&mut self) -> Result<(), MotorError> {
