@@ -277,7 +277,9 @@ impl State<'_> {
             LinearReaderOptions::default()
                 .with_skip_start_magic(true)
                 .with_skip_end_magic(true)
-                .with_validate_chunk_crcs(true)
+                // Check the CRC before decoding, so a damaged chunk is reported as damage,
+                // not as a message that does not match its schema.
+                .with_prevalidate_chunk_crcs(true)
                 .with_record_length_limit(RECORD_LIMIT),
         );
         let mut framed = Vec::with_capacity(9 + data.len());

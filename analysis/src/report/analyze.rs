@@ -142,7 +142,11 @@ pub fn analyze(
     let lap = run.path.is_closed().then(|| run.path.length());
     let tracking = metrics::tracking(&aligned, settle_s, opts.band_m, lap, &segment_starts(&run));
     // The fits use the GPS intervals after the settle time, like the statistics.
-    let mut intervals = gps_intervals::intervals(&log)?;
+    // A log without usable GPS or wheel channels still gets its tracking metrics.
+    let mut intervals = gps_intervals::intervals(&log).unwrap_or_else(|e| {
+        warnings.push(format!("slip and calibration fits skipped: {e}"));
+        Vec::new()
+    });
     intervals.retain(|i| run.t(i.mid_ns) >= settle_s);
     let settled: Vec<f64> = (0..aligned.len())
         .filter(|&i| aligned.t[i] >= settle_s)

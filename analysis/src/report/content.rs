@@ -318,6 +318,7 @@ fn plots(r: &RunReport, out: &mut Vec<Block>) {
     out.push(Block::Svg(histogram(
         "Cross-track error after the settle time, with the fitted density",
         "cross-track (m)",
+        "m",
         &settled,
         density.as_ref().map(|f| f as &dyn Fn(f64) -> f64),
     )));

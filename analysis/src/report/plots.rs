@@ -152,10 +152,12 @@ pub fn chart(
     }
 }
 
-/// Histogram of `x` (bars as a step line of density) with the fitted `density` overlaid.
+/// Histogram of `x` (bars as a step line of density, per `x_unit`) with the fitted `density`
+/// overlaid.
 pub fn histogram(
     title: &str,
     x_label: &str,
+    x_unit: &str,
     x: &[f64],
     density: Option<&dyn Fn(f64) -> f64>,
 ) -> String {
@@ -206,5 +208,5 @@ pub fn histogram(
             dots: false,
         });
     }
-    chart(title, x_label, "density (1/unit)", &s, false)
+    chart(title, x_label, &format!("density (1/{x_unit})"), &s, false)
 }
