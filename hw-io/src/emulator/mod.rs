@@ -524,7 +524,7 @@ fn interpolate(h: &VecDeque<(f64, Pose2)>, t: f64) -> Pose2 {
 /// How many events of mean `p` per epoch happen now: `floor(p)` plus one with probability
 /// `fract(p)`, at most 100.
 fn events(p: f64, rng: &mut Rng) -> u64 {
-    if !(p > 0.0) {
+    if p.is_nan() || p <= 0.0 {
         return 0;
     }
     let mut n = p.floor().min(100.0) as u64;
@@ -591,14 +591,7 @@ fn add_overlong(bytes: &mut Vec<u8>, p: f64, rng: &mut Rng, s: &mut Summary) {
 
 /// Inserts bursts of 1–64 random bytes at sentence boundaries: `p` bursts per epoch on average.
 fn add_noise(bytes: &mut Vec<u8>, p: f64, rng: &mut Rng, s: &mut Summary) {
-    if !(p > 0.0) {
-        return;
-    }
-    let mut bursts = p.floor() as u64;
-    if rng.uniform() < p.fract() {
-        bursts += 1;
-    }
-    for _ in 0..bursts.min(100) {
+    for _ in 0..events(p, rng) {
         let boundaries: Vec<usize> = std::iter::once(0)
             .chain(
                 bytes

@@ -425,3 +425,51 @@ mod tests {
         assert_eq!(b.lat_deg, None);
     }
 }
+
+#[cfg(test)]
+mod props {
+    use super::*;
+    use crate::nmea::{parse, Sentence};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 5_000, ..ProptestConfig::default() })]
+        /// Write → parse is the identity to the written precision, for any position, time of
+        /// day, quality and σ (an independent check of both directions: the parser was
+        /// validated against gpsd on real receivers).
+        #[test]
+        fn gga_and_gst_round_trip(lat in -90.0f64..=90.0, lon in -180.0f64..=180.0,
+                                  alt in -500.0f64..9000.0, sod in 0u32..86_400,
+                                  cs in 0u32..100, q in 0u8..9, sigma in 0.0f64..50.0) {
+            let quality = [FixQuality::Invalid, FixQuality::Gps, FixQuality::Dgps,
+                FixQuality::Pps, FixQuality::RtkFixed, FixQuality::RtkFloat,
+                FixQuality::DeadReckoning, FixQuality::Manual, FixQuality::Simulator][q as usize];
+            let time = UtcTime { hour: (sod / 3600) as u8, minute: (sod / 60 % 60) as u8,
+                second: (sod % 60) as u8, nanos: cs * 10_000_000 };
+            let g = Gga { talker: *b"GN", time: Some(time), lat_deg: Some(lat), lon_deg: Some(lon),
+                quality: Some(quality), satellites: Some(12), hdop: Some(0.8),
+                altitude_msl_m: Some(alt), geoid_separation_m: Some(-3.5),
+                dgps_age_s: Some(1.0), dgps_station: Some(7) };
+            let mut s = String::new();
+            write_gga(&g, &mut s);
+            let Ok(Sentence::Gga(b)) = parse(s.trim_end().as_bytes()) else {
+                return Err(TestCaseError::fail(s));
+            };
+            prop_assert_eq!(b.time, Some(time));
+            prop_assert_eq!(b.quality, Some(quality));
+            // Half a unit of the 7th decimal of arc minutes, in degrees.
+            prop_assert!((b.lat_deg.unwrap() - lat).abs() <= 0.84e-9);
+            prop_assert!((b.lon_deg.unwrap() - lon).abs() <= 0.84e-9);
+            prop_assert!((b.altitude_msl_m.unwrap() - alt).abs() <= 5.0e-4);
+            let gst = Gst { talker: *b"GP", time: Some(time), rms: Some(sigma),
+                sigma_major_m: Some(sigma), sigma_minor_m: Some(sigma), orientation_deg: Some(0.0),
+                sigma_lat_m: Some(sigma), sigma_lon_m: Some(sigma), sigma_alt_m: Some(sigma) };
+            let mut s = String::new();
+            write_gst(&gst, &mut s);
+            let Ok(Sentence::Gst(b)) = parse(s.trim_end().as_bytes()) else {
+                return Err(TestCaseError::fail(s));
+            };
+            prop_assert!((b.sigma_lat_m.unwrap() - sigma).abs() <= 5.0e-4);
+        }
+    }
+}

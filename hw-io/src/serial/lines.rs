@@ -183,3 +183,33 @@ mod tests {
         assert_eq!(c.too_long, 0);
     }
 }
+
+#[cfg(test)]
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 5_000, ..ProptestConfig::default() })]
+        /// Any bytes, cut anywhere: no panic, every delivered line is printable ASCII within
+        /// the limit, and the cut does not change what is delivered.
+        #[test]
+        fn any_bytes_any_cut(bytes in proptest::collection::vec(any::<u8>(), 0..600),
+                             cut in 0usize..600) {
+            let mut whole = Vec::new();
+            let mut s = LineSplitter::new();
+            s.push(&bytes, |l| whole.push(l.as_bytes().to_vec()));
+            let mut split = Vec::new();
+            let mut t = LineSplitter::new();
+            let c = cut.min(bytes.len());
+            t.push(&bytes[..c], |l| split.push(l.as_bytes().to_vec()));
+            t.push(&bytes[c..], |l| split.push(l.as_bytes().to_vec()));
+            prop_assert_eq!(&whole, &split);
+            prop_assert_eq!(s.counters(), t.counters());
+            for l in &whole {
+                prop_assert!(!l.is_empty() && l.len() <= MAX_TEXT_LINE);
+                prop_assert!(l.iter().all(|b| (0x20..=0x7e).contains(b)));
+            }
+        }
+    }
+}

@@ -323,10 +323,10 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
         let bus_voltage_v = self.read_number("vbus_voltage")?;
         let mut axis_errors = [0u32; 2];
         let mut closed_loop = true;
-        for side in 0..2 {
+        for (side, err) in axis_errors.iter_mut().enumerate() {
             let a = self.cfg.axis(side);
             let e = self.read_number(&format!("axis{a}.error"))?;
-            axis_errors[side] = e.max(0.0).min(u32::MAX as f64) as u32;
+            *err = e.max(0.0).min(u32::MAX as f64) as u32;
             let s = self.read_number(&format!("axis{a}.current_state"))?;
             closed_loop &= s == AXIS_STATE_CLOSED_LOOP as f64;
         }
