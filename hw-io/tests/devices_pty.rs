@@ -9,6 +9,7 @@
 use furrow_hw_io::emulator::{self, EmulatorConfig, Faults, Paths, Summary};
 use furrow_hw_io::motor::odrive::{OdriveConfig, OdriveDriver};
 use furrow_hw_io::motor::MotorDriver;
+use furrow_hw_io::nmea::fix::FixAssembler;
 use furrow_hw_io::nmea::{FixQuality, Gga, RmcStatus, Sentence};
 use furrow_hw_io::plant::PlantParams;
 use furrow_hw_io::sensors::gps::GpsParams;
@@ -209,6 +210,17 @@ fn nmea_positions_reproduce_the_plant_through_local_frame() {
             max = max.max(de.abs()).max(dn.abs());
             assert_eq!(g.quality, Some(FixQuality::RtkFixed));
         }
+        // One fix per epoch from the assembler, carrying the GST σ the receiver stated.
+        let mut asm = FixAssembler::new();
+        let mut fixes = Vec::new();
+        for s in &sentences {
+            asm.push(s, |f| fixes.push(f));
+        }
+        asm.flush(|f| fixes.push(f));
+        assert_eq!(fixes.len(), 50);
+        assert!(fixes
+            .iter()
+            .all(|f| (f.sigma_m().unwrap() - sigma).abs() < 5e-4 && f.date.is_some()));
         let rms = (sq / (2.0 * pairs.len() as f64)).sqrt();
         eprintln!(
             "σ = {sigma}: {} fixes, per-axis rms {rms:.5} m, max {max:.5} m",

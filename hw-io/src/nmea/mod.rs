@@ -8,6 +8,8 @@
 //!   `*`) and parses GGA, RMC, VTG, HDT and GST from any talker into [`Sentence`].
 //! - [`counters`]: what happened to every line, for the status channel.
 //! - [`Reader`]: the three together.
+//! - [`fix`]: the sentences of one receiver epoch assembled into one [`fix::GnssFix`]
+//!   (position, quality, GST σ, course, HDT heading) for the estimator.
 //! - [`writer`]: the other direction, typed sentences to checksummed text (for the device
 //!   emulator and tests).
 //!
@@ -31,6 +33,7 @@
 //! ```
 
 pub mod counters;
+pub mod fix;
 pub mod framer;
 pub mod sentence;
 pub mod writer;
