@@ -5,12 +5,12 @@
 //! scatter is the model's, not the receiver's). The sine's varying curvature spreads the lateral
 //! acceleration over ±1 m/s², which separates the side-slip slope from a heading bias.
 //!
-//! Tolerances: the GPS course and speed are chords over 0.2 s, while the fits treat them as the
-//! interval's mean direction and speed; at |ω·h| ≤ 0.2 rad the chord is shorter than the arc by
-//! at most 1 − sinc(0.1) = 0.17 %, and the heading at the mid time differs from the mean
-//! velocity direction by a term of order (ω̇·h²). Both are a few 1e−4 in slip ratio and well
-//! under 1 % of the side-slip gain, so: slip ratios within 0.0015, side-slip gain within 1 %,
-//! multipliers within 0.3 %.
+//! Tolerances: the GPS speed is a chord over 0.2 s, corrected to the arc by `1/sinc(Δθ/2)`
+//! (exact for constant `v, ω`); what is left is the encoders' tick quantisation (±1 tick in
+//! about 870 per interval at 1 m/s, 0.1 %, averaging down over ~170 intervals) and `v, ω`
+//! changing within an interval: slip ratios within 2e−4, multipliers within 0.1 %. The
+//! side-slip angle compares the chord's direction with the mid-time heading, which is exact
+//! only for constant `ω`: gain within 1 %.
 
 mod common;
 
@@ -72,17 +72,20 @@ fn per_wheel_slip_ratios_are_recovered() {
     );
     let l = num(&j, "/fits/longitudinal_slip/left/mean/coefficients/0");
     let r = num(&j, "/fits/longitudinal_slip/right/mean/coefficients/0");
-    assert!((l - 0.03).abs() < 0.0015, "left {l}");
-    assert!((r - 0.08).abs() < 0.0015, "right {r}");
-    // Residual scatter of the per-interval ratios stays under 0.003 (chord and tick
-    // quantisation effects only); the regression on acceleration and speed is reported but not
-    // asserted: in simulation it finds a small spurious acceleration slope (see README).
+    assert!((l - 0.03).abs() < 2e-4, "left {l}");
+    assert!((r - 0.08).abs() < 2e-4, "right {r}");
+    // The plant's slip ratio is constant: no dependence on acceleration or speed (each slope
+    // within 3 standard errors of 0).
     for w in ["left", "right"] {
-        let rms = num(
-            &j,
-            &format!("/fits/longitudinal_slip/{w}/mean/residual_rms"),
-        );
-        assert!(rms < 0.003, "{w} residual RMS {rms}");
+        let f = j
+            .pointer(&format!("/fits/longitudinal_slip/{w}/vs_accel_speed"))
+            .filter(|v| !v.is_null())
+            .unwrap_or_else(|| panic!("{w}: regression on acceleration and speed not fitted"));
+        for i in 1..3 {
+            let c = f["coefficients"][i].as_f64().unwrap();
+            let se = f["std_errors"][i].as_f64().unwrap();
+            assert!(c.abs() < 3.0 * se, "{w} slope {i}: {c} ± {se}");
+        }
     }
 }
 
@@ -96,8 +99,8 @@ fn equal_slip_gives_the_wheel_radius_multiplier() {
     );
     let mr = num(&j, "/fits/kinematic_calibration/wheel_radius_multiplier");
     let mb = num(&j, "/fits/kinematic_calibration/track_width_multiplier");
-    assert!((mr - 0.94).abs() < 0.003 * 0.94, "radius × {mr}");
-    assert!((mb - 1.0).abs() < 0.003, "track × {mb}");
+    assert!((mr - 0.94).abs() < 0.001 * 0.94, "radius × {mr}");
+    assert!((mb - 1.0).abs() < 0.001, "track × {mb}");
 }
 
 /// The robot's real track is 0.66 m but its config says 0.60 m: the calibration must report
@@ -135,6 +138,6 @@ fn a_wrong_track_width_is_found() {
     let j = report_json(&log, &d.join("r"));
     let mb = num(&j, "/fits/kinematic_calibration/track_width_multiplier");
     let mr = num(&j, "/fits/kinematic_calibration/wheel_radius_multiplier");
-    assert!((mb - 1.1).abs() < 0.003 * 1.1, "track × {mb}");
-    assert!((mr - 1.0).abs() < 0.003, "radius × {mr}");
+    assert!((mb - 1.1).abs() < 0.001 * 1.1, "track × {mb}");
+    assert!((mr - 1.0).abs() < 0.001, "radius × {mr}");
 }

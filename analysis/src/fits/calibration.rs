@@ -3,7 +3,8 @@
 //!
 //! Odometry with radius multiplier `m_r` and track multiplier `m_b` predicts
 //! `v = m_r·(v_l + v_r)/2` and `ω = m_r·(v_r − v_l)/(m_b·b)`. Two fits through the origin:
-//! `u = c_v·v_odo` with `u = V·cos(χ − θ_mid)` the GPS speed along the heading, and
+//! `u = c_v·v_odo` with `u = V_arc·cos(χ − θ_mid)` the GPS speed along the heading (`V_arc`:
+//! corrected from chord to arc, see [`super::gps_intervals`]), and
 //! `ω = c_ω·ω_odo` with `ω` the mean yaw rate of the interval; then `m_r = c_v` and
 //! `m_b = c_v/c_ω` (standard error by first-order propagation:
 //! `se(m_b) = m_b·√((se_v/c_v)² + (se_ω/c_ω)²)`). Entering `wheel_radius × m_r` and
@@ -39,7 +40,7 @@ pub fn calibration(
         .collect();
     let u: Vec<f64> = use_
         .iter()
-        .map(|i| i.speed * (i.course - i.theta_mid).cos())
+        .map(|i| i.arc_speed * (i.course - i.theta_mid).cos())
         .collect();
     let w: Vec<f64> = use_.iter().map(|i| i.omega).collect();
     let sf = fit(&["v_odometry"], &[v_odo], &u).map_err(|e| format!("calibration (speed): {e}"))?;

@@ -27,6 +27,10 @@ pub struct Interval {
     pub course: f64,
     pub theta_mid: f64,
     pub omega: f64,
+    /// Ground speed along the arc: the chord speed `V` divided by `sinc(Δθ/2)`, `Δθ = ω·h`
+    /// (a chord of an arc turning by `Δθ` is `sinc(Δθ/2)` times its length; exact for constant
+    /// `v` and `ω` over the interval).
+    pub arc_speed: f64,
     /// Pose speed `v` interpolated at the mid time (less noisy than the GPS speed).
     pub v_mid: f64,
     pub v_left: f64,
@@ -50,6 +54,15 @@ fn interp(t: &[f64], y: &[f64], x: f64) -> Option<f64> {
         return Some(y[i - 1]);
     }
     Some(y[i - 1] + (x - t0) / (t1 - t0) * (y[i] - y[i - 1]))
+}
+
+/// `sin(x)/x`, 1 at 0 (series below 1e−4).
+fn sinc(x: f64) -> f64 {
+    if x.abs() < 1e-4 {
+        1.0 - x * x / 6.0
+    } else {
+        x.sin() / x
+    }
 }
 
 /// Heading unwrapped into a continuous angle.
@@ -137,6 +150,7 @@ pub fn intervals(log: &Log) -> Result<Vec<Interval>, String> {
             course: gc[k],
             theta_mid: thm,
             omega: (th1 - th0) / h,
+            arc_speed: gs[k] / sinc(0.5 * (th1 - th0)),
             v_mid: vm,
             v_left: sl / m as f64,
             v_right: sr / m as f64,

@@ -1,6 +1,7 @@
 //! Longitudinal slip of each wheel: `slip = 1 − v_ground / (r·ω_wheel)`.
 //!
-//! Per GPS interval at speed: the ground speed along the heading `u = V·cos(χ − θ_mid)`, and each
+//! Per GPS interval at speed: the ground speed along the heading `u = V_arc·cos(χ − θ_mid)`
+//! (`V_arc`: the GPS speed corrected from chord to arc, see [`super::gps_intervals`]), and each
 //! wheel's ground speed from the body motion, `u_l = u − ω·b/2`, `u_r = u + ω·b/2`; the encoder
 //! gives `r·ω_wheel` (the logged surface speeds). Then `slip_l = 1 − u_l/v_l` (same for the
 //! right), over intervals where the wheel turns (`|v_l| ≥ min_speed`). Two fits per wheel:
@@ -75,7 +76,7 @@ pub fn longitudinal_slip(
             continue;
         }
         let accel = (iv[k + 1].speed - iv[k - 1].speed) / dt;
-        let u = i.speed * (i.course - i.theta_mid).cos();
+        let u = i.arc_speed * (i.course - i.theta_mid).cos();
         let half = 0.5 * i.omega * track_width;
         if i.v_left.abs() >= min_speed {
             l.0.push(1.0 - (u - half) / i.v_left);
