@@ -2,6 +2,7 @@
 
 mod emulate_cmd;
 mod mcap_log;
+mod record;
 mod report_cmd;
 mod sim;
 mod views;

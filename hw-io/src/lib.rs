@@ -36,3 +36,4 @@ pub mod from_config;
 pub mod nmea;
 pub mod plant;
 pub mod sensors;
+pub mod sim_hardware;

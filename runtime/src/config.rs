@@ -363,6 +363,8 @@ pub enum EstimatorKind {
     Truth,
     /// Wheel odometry at the control rate, corrected by each GPS fix.
     GpsOdometry,
+    /// Extended Kalman filter: odometry prediction, gated GPS updates at the fix's epoch.
+    Ekf,
 }
 
 /// `[estimator]`.
@@ -675,8 +677,10 @@ impl Config {
             "in [0, 1]",
             e.heading_gain,
         )?;
-        if e.kind == EstimatorKind::GpsOdometry && !gp.enabled {
-            return Err("estimator.kind = \"gps_odometry\" needs gps.enabled = true".into());
+        if e.kind != EstimatorKind::Truth && !gp.enabled {
+            return Err(
+                "estimator.kind = \"gps_odometry\" or \"ekf\" needs gps.enabled = true".into(),
+            );
         }
         non_negative("metrics.settle_s", self.metrics.settle_s)?;
         Ok(())

@@ -17,6 +17,7 @@ pub mod geometry;
 pub mod ipc;
 pub mod kinematics;
 pub mod msg;
+pub mod node;
 pub mod reference;
 pub mod rng;
 pub mod watchdog;

@@ -50,6 +50,8 @@ pub mod pose_source {
     pub const TRUTH: u32 = 0;
     /// GPS fixes fused with wheel odometry.
     pub const GPS_ODOMETRY: u32 = 1;
+    /// The extended Kalman filter.
+    pub const EKF: u32 = 2;
 }
 
 /// The robot's pose estimate (`/pose`), or the simulator's truth (`/pose/truth`).
@@ -98,8 +100,10 @@ pub struct ReferenceMsg {
     pub s: f64,
     /// Path curvature at `s` (1/m).
     pub curvature: f64,
+    /// Arc length of the robot's projection on the path, tracked continuously (m).
+    pub robot_s: f64,
 }
-stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature]);
+stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature, robot_s]);
 
 /// The velocity command after actuator limits (`/command`).
 #[repr(C)]

@@ -1,0 +1,269 @@
+//! What one control period produced, written to the MCAP log and folded into the summary.
+//!
+//! `furrow sim` and the logger process both go through [`Recorder`], so the two logs and the
+//! two summaries are made by the same code from the same messages.
+
+use anyhow::Result;
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+
+use furrow_analysis::summary::{summarize, RunInfo, Sample, Summary};
+use furrow_runtime::config::Config;
+use furrow_runtime::geometry::Pose2;
+use furrow_runtime::kinematics::tracking_error;
+use furrow_runtime::msg::{
+    topic, CommandMsg, GpsFixMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg,
+};
+use furrow_runtime::node::seconds;
+use furrow_runtime::reference::{build_path, cross_track, Path};
+
+use crate::mcap_log::{Channel, LogWriter};
+use crate::views;
+
+/// The messages of one control period.
+#[derive(Debug, Clone, Copy)]
+pub struct Step {
+    pub wheels: Option<WheelsMsg>,
+    pub gps: Option<GpsFixMsg>,
+    pub truth: PoseMsg,
+    pub pose: PoseMsg,
+    pub reference: ReferenceMsg,
+    pub error: TrackingErrorMsg,
+    pub command: CommandMsg,
+}
+
+/// The log's channels, added in a fixed order so every writer produces the same file layout.
+struct Channels {
+    pose: Channel,
+    truth: Channel,
+    reference: Channel,
+    command: Channel,
+    wheels: Channel,
+    gps: Channel,
+    error: Channel,
+    views: Option<ViewChannels>,
+}
+
+struct ViewChannels {
+    robot: Channel,
+    truth: Channel,
+    reference: Channel,
+    gps: Channel,
+}
+
+/// Builds the summary from the true pose against the reference, period by period.
+pub struct SummaryRecorder {
+    path: Box<dyn Path>,
+    truth_s: Option<f64>,
+    origin_ns: u64,
+    samples: Vec<Sample>,
+    info: RunInfo,
+    dt: f64,
+}
+
+impl SummaryRecorder {
+    pub fn new(cfg: &Config, origin_ns: u64) -> Result<Self> {
+        let steps = cfg.steps() as usize;
+        Ok(SummaryRecorder {
+            path: build_path(&cfg.reference).map_err(anyhow::Error::msg)?,
+            truth_s: None,
+            origin_ns,
+            samples: Vec::with_capacity(steps),
+            info: RunInfo {
+                robot: cfg.robot.name.clone(),
+                controller: cfg.controller.kind.name().to_string(),
+                reference: format!("{:?}", cfg.reference.kind).to_lowercase(),
+                timing: format!("{:?}", cfg.reference.timing).to_lowercase(),
+                error_source: "truth".to_string(),
+                duration_s: 0.0,
+                settle_s: cfg.metrics.settle_s,
+            },
+            dt: cfg.sim.control_period_s,
+        })
+    }
+
+    /// Folds in one period.
+    pub fn record(&mut self, truth: &PoseMsg, r: &ReferenceMsg, cmd: &CommandMsg) {
+        let te = tracking_error(
+            Pose2 {
+                x: truth.x,
+                y: truth.y,
+                theta: truth.theta,
+            },
+            Pose2 {
+                x: r.x,
+                y: r.y,
+                theta: r.theta,
+            },
+        );
+        let ts = self.path.project(truth.x, truth.y, self.truth_s);
+        self.truth_s = Some(ts);
+        self.samples.push(Sample {
+            t: seconds(truth.valid_ns, self.origin_ns),
+            x_e: te.x_e,
+            y_e: te.y_e,
+            theta_e: te.theta_e,
+            cross_track: cross_track(self.path.as_ref(), truth.x, truth.y, ts),
+            v: cmd.v,
+            omega: cmd.omega,
+            saturated: cmd.saturated,
+        });
+    }
+
+    /// The summary of the periods recorded.
+    pub fn finish(mut self) -> Summary {
+        self.info.duration_s = self.samples.len() as f64 * self.dt;
+        summarize(&self.info, &self.samples)
+    }
+}
+
+/// Writes periods to the log (optional) and the summary.
+pub struct Recorder<W: Write + Seek> {
+    log: Option<(LogWriter<W>, Channels)>,
+    view_every: u64,
+    summary: SummaryRecorder,
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    /// Starts recording a run of `cfg`: metadata, channels and the path view first.
+    pub fn start(
+        cfg: &Config,
+        log: Option<LogWriter<W>>,
+        origin_ns: u64,
+        clock: &str,
+    ) -> Result<Self> {
+        let summary = SummaryRecorder::new(cfg, origin_ns)?;
+        let log = match log {
+            None => None,
+            Some(mut l) => {
+                l.metadata(
+                    "furrow.config",
+                    BTreeMap::from([("config.toml".to_string(), cfg.to_toml())]),
+                )?;
+                l.metadata(
+                    "furrow.run",
+                    BTreeMap::from([
+                        (
+                            "furrow_version".to_string(),
+                            env!("CARGO_PKG_VERSION").to_string(),
+                        ),
+                        ("robot".to_string(), cfg.robot.name.clone()),
+                        (
+                            "controller".to_string(),
+                            cfg.controller.kind.name().to_string(),
+                        ),
+                        ("clock".to_string(), clock.to_string()),
+                    ]),
+                )?;
+                let mut ch = Channels {
+                    pose: l.channel::<PoseMsg>(topic::POSE)?,
+                    truth: l.channel::<PoseMsg>(topic::POSE_TRUTH)?,
+                    reference: l.channel::<ReferenceMsg>(topic::REFERENCE)?,
+                    command: l.channel::<CommandMsg>(topic::COMMAND)?,
+                    wheels: l.channel::<WheelsMsg>(topic::WHEELS)?,
+                    gps: l.channel::<GpsFixMsg>(topic::GPS)?,
+                    error: l.channel::<TrackingErrorMsg>(topic::TRACKING_ERROR)?,
+                    views: None,
+                };
+                if cfg.log.views {
+                    use foxglove::schemas::{LocationFix, PoseInFrame, SceneUpdate};
+                    let mut path_ch = l.channel::<SceneUpdate>(topic::VIEW_PATH)?;
+                    ch.views = Some(ViewChannels {
+                        robot: l.channel::<PoseInFrame>(topic::VIEW_ROBOT)?,
+                        truth: l.channel::<PoseInFrame>(topic::VIEW_ROBOT_TRUTH)?,
+                        reference: l.channel::<PoseInFrame>(topic::VIEW_REFERENCE)?,
+                        gps: l.channel::<LocationFix>(topic::VIEW_GPS)?,
+                    });
+                    let path = summary.path.as_ref();
+                    let scene = views::path_scene(path, 0.0, path.length(), origin_ns);
+                    l.write(&mut path_ch, origin_ns, origin_ns, &scene)?;
+                }
+                Some((l, ch))
+            }
+        };
+        // Views at 50 Hz at most: enough for the 3D panel, a fraction of the log.
+        let view_every = ((0.02 / cfg.sim.control_period_s).round() as u64).max(1);
+        Ok(Recorder {
+            log,
+            view_every,
+            summary,
+        })
+    }
+
+    /// Records one period; each message is logged at its publish time.
+    pub fn step(&mut self, s: &Step) -> Result<()> {
+        self.summary.record(&s.truth, &s.reference, &s.command);
+        let Some((l, ch)) = self.log.as_mut() else {
+            return Ok(());
+        };
+        if let Some(w) = &s.wheels {
+            l.write(&mut ch.wheels, w.publish_ns, w.publish_ns, w)?;
+        }
+        if let Some(g) = &s.gps {
+            l.write(&mut ch.gps, g.publish_ns, g.publish_ns, g)?;
+            if let Some(v) = ch.views.as_mut() {
+                l.write(
+                    &mut v.gps,
+                    g.publish_ns,
+                    g.publish_ns,
+                    &views::location_fix(g),
+                )?;
+            }
+        }
+        l.write(
+            &mut ch.truth,
+            s.truth.publish_ns,
+            s.truth.publish_ns,
+            &s.truth,
+        )?;
+        l.write(&mut ch.pose, s.pose.publish_ns, s.pose.publish_ns, &s.pose)?;
+        l.write(
+            &mut ch.reference,
+            s.reference.publish_ns,
+            s.reference.publish_ns,
+            &s.reference,
+        )?;
+        l.write(
+            &mut ch.error,
+            s.error.publish_ns,
+            s.error.publish_ns,
+            &s.error,
+        )?;
+        l.write(
+            &mut ch.command,
+            s.command.publish_ns,
+            s.command.publish_ns,
+            &s.command,
+        )?;
+        if let Some(v) = ch.views.as_mut() {
+            if s.pose.seq % self.view_every == 0 {
+                let ns = s.pose.publish_ns;
+                l.write(&mut v.robot, ns, ns, &views::pose_in_frame(&s.pose))?;
+                l.write(&mut v.truth, ns, ns, &views::pose_in_frame(&s.truth))?;
+                l.write(
+                    &mut v.reference,
+                    ns,
+                    ns,
+                    &views::reference_in_frame(&s.reference),
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Closes the current chunk so it is readable after a crash.
+    pub fn flush(&mut self) -> Result<()> {
+        if let Some((l, _)) = self.log.as_mut() {
+            l.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the log (summary section, footer) and returns the run summary.
+    pub fn finish(self) -> Result<Summary> {
+        if let Some((l, _)) = self.log {
+            l.finish()?;
+        }
+        Ok(self.summary.finish())
+    }
+}
