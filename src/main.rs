@@ -2,6 +2,7 @@
 
 mod emulate_cmd;
 mod mcap_log;
+mod procs;
 mod record;
 mod report_cmd;
 mod sim;
@@ -39,6 +40,19 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run the whole stack as separate processes over iceoryx2 (the launcher).
+    Run(procs::launcher::RunArgs),
+    /// The hardware process: plant/devices, watchdog (started by `furrow run`).
+    #[command(name = "hw-io")]
+    HwIo(procs::common::NodeArgs),
+    /// The estimator process.
+    Estimator(procs::common::NodeArgs),
+    /// The reference process.
+    Reference(procs::common::NodeArgs),
+    /// The controller process.
+    Controller(procs::common::NodeArgs),
+    /// The logger process.
+    Logger(procs::logger::LoggerArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
     Report(report_cmd::ReportArgs),
     /// Run the simulated robot behind pseudo-terminals that speak NMEA and the motor protocol.
@@ -54,6 +68,12 @@ fn main() -> ExitCode {
             set,
             quiet,
         } => sim::run_command(&config, &out, &set, quiet),
+        Command::Run(a) => procs::launcher::run(a),
+        Command::HwIo(a) => procs::hw_io::run(a),
+        Command::Estimator(a) => procs::estimator::run(a),
+        Command::Reference(a) => procs::reference::run(a),
+        Command::Controller(a) => procs::controller::run(a),
+        Command::Logger(a) => procs::logger::run(a),
         Command::Report(a) => report_cmd::run(a),
         Command::Emulate(a) => emulate_cmd::run(a),
     };

@@ -49,6 +49,69 @@ pub struct Config {
     pub metrics: MetricsConfig,
     #[serde(default)]
     pub log: LogConfig,
+    #[serde(default)]
+    pub runtime: RuntimeConfig,
+}
+
+/// What the launcher does when a process dies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// Stop the whole stack safely.
+    #[default]
+    Never,
+    /// Start the process again (up to 3 times).
+    OnFailure,
+}
+
+/// `[runtime.restart]`: a policy per process.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RestartConfig {
+    #[serde(default)]
+    pub estimator: RestartPolicy,
+    #[serde(default)]
+    pub reference: RestartPolicy,
+    #[serde(default)]
+    pub controller: RestartPolicy,
+}
+
+/// `[runtime]`: the multi-process stack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RuntimeConfig {
+    /// hw-io stops the wheels when no command arrived for this long (s).
+    #[serde(default = "default_command_timeout")]
+    pub command_timeout_s: f64,
+    /// The controller commands a stop when the pose is older than this (s).
+    #[serde(default = "default_pose_timeout")]
+    pub pose_timeout_s: f64,
+    /// Real-time clock: SCHED_FIFO priority (1..=99) of the control processes; absent = normal.
+    pub sched_fifo_priority: Option<i32>,
+    /// Real-time clock: lock the processes' memory (mlockall).
+    #[serde(default)]
+    pub mlockall: bool,
+    #[serde(default)]
+    pub restart: RestartConfig,
+}
+
+fn default_command_timeout() -> f64 {
+    0.2
+}
+fn default_pose_timeout() -> f64 {
+    0.3
+}
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        RuntimeConfig {
+            command_timeout_s: default_command_timeout(),
+            pose_timeout_s: default_pose_timeout(),
+            sched_fifo_priority: None,
+            mlockall: false,
+            restart: RestartConfig::default(),
+        }
+    }
 }
 
 /// `[robot]`: the machine.
@@ -683,6 +746,17 @@ impl Config {
             );
         }
         non_negative("metrics.settle_s", self.metrics.settle_s)?;
+        let rt = &self.runtime;
+        positive("runtime.command_timeout_s", rt.command_timeout_s)?;
+        positive("runtime.pose_timeout_s", rt.pose_timeout_s)?;
+        if let Some(p) = rt.sched_fifo_priority {
+            check(
+                (1..=99).contains(&p),
+                "runtime.sched_fifo_priority",
+                "in 1..=99",
+                p as f64,
+            )?;
+        }
         Ok(())
     }
 

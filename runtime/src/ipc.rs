@@ -14,7 +14,13 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+/// The bound of every message type sent through a [`Bus`].
+pub use iceoryx2::prelude::ZeroCopySend;
 use iceoryx2::prelude::*;
+
+/// Messages a receiver can hold before the oldest is overwritten: 1024 periods, 1 s at 1 kHz,
+/// covers a logger that stalls for a chunk compression or a page fault without loss.
+pub const BUFFER: usize = 1024;
 
 /// An IPC failure, with what was being done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -48,7 +54,8 @@ impl Bus {
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(&config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
+            // SIGINT/SIGTERM become a stop request the loops poll (`stop_requested`).
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(ctx(format!("cannot create iceoryx2 node {name}")))?;
         Ok(Bus {
@@ -66,6 +73,11 @@ impl Bus {
     /// The iceoryx2 config in use (its prefix).
     pub fn config(&self) -> &Config {
         &self.config
+    }
+
+    /// True once SIGINT or SIGTERM arrived.
+    pub fn stop_requested(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
     }
 
     fn services<T: ZeroCopySend + Debug + Copy + 'static>(
@@ -89,9 +101,9 @@ impl Bus {
             .publish_subscribe::<T>()
             // A late or slow receiver gets the newest data, never stalls the sender.
             .enable_safe_overflow(true)
-            .subscriber_max_buffer_size(64)
+            .subscriber_max_buffer_size(BUFFER)
             .history_size(1)
-            .max_publishers(2)
+            .max_publishers(8)
             .max_subscribers(8)
             .open_or_create()
             .map_err(ctx(format!("cannot open publish-subscribe service {name}")))?;
@@ -99,6 +111,8 @@ impl Bus {
             .node
             .service_builder(&sname)
             .event()
+            .max_notifiers(8)
+            .max_listeners(8)
             .open_or_create()
             .map_err(ctx(format!("cannot open event service {name}")))?;
         Ok((ps, ev))
@@ -123,6 +137,7 @@ impl Bus {
             publisher,
             notifier,
             name,
+            factory: ps,
         })
     }
 
@@ -135,6 +150,7 @@ impl Bus {
         let name = self.service_name(topic);
         let subscriber = ps
             .subscriber_builder()
+            .buffer_size(BUFFER)
             .create()
             .map_err(ctx(format!("cannot create subscriber {name}")))?;
         let listener = ev
@@ -154,6 +170,7 @@ pub struct Sender<T: ZeroCopySend + Debug + Copy + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
     name: String,
+    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
@@ -171,6 +188,12 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
             .notify()
             .map_err(ctx(format!("cannot notify {}", self.name)))?;
         Ok(())
+    }
+
+    /// Number of receivers connected to the channel (all processes).
+    pub fn receivers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory as _;
+        self.factory.dynamic_config().number_of_subscribers()
     }
 
     /// Connects to receivers that appeared since the last call.
@@ -204,11 +227,62 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
             return Ok(Some(m));
         }
         // Drain every pending notification: one wake-up may stand for several sends.
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(ctx(format!("cannot wait on {}", self.name)))?;
+        match self.listener.timed_wait(|_| {}, timeout) {
+            Ok(_) => {}
+            // A signal (SIGTERM from the launcher) ends the wait; the caller checks for a stop.
+            Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => return Ok(None),
+            Err(e) => return Err(IpcError(format!("cannot wait on {}: {e:?}", self.name))),
+        }
         self.try_recv()
     }
+}
+
+/// Removes every file iceoryx2 created under a run's unique `prefix` in /dev/shm and
+/// /tmp/iceoryx2, once all of the run's processes have ended; returns how many.
+pub fn remove_prefix_files(prefix: &str) -> usize {
+    let mut n = 0;
+    for dir in [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/nodes",
+        "/tmp/iceoryx2/services",
+    ] {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                let p = e.path();
+                if std::fs::remove_file(&p)
+                    .or_else(|_| std::fs::remove_dir_all(&p))
+                    .is_ok()
+                {
+                    n += 1;
+                }
+            }
+        }
+    }
+    n
+}
+
+/// Removes what dead nodes (crashed processes) left under `prefix`; returns how many.
+pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<usize, IpcError> {
+    let mut config = Config::default();
+    if let Some(p) = prefix {
+        config.global.prefix =
+            FileName::new(p.as_bytes()).map_err(ctx(format!("'{p}' is not a valid prefix")))?;
+    }
+    let mut n = 0;
+    Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::<ipc::Service>::Dead(view) = state {
+            if view.try_remove_stale_resources().is_ok() {
+                n += 1;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ctx("cannot list iceoryx2 nodes".to_string()))?;
+    Ok(n)
 }
 
 #[cfg(test)]

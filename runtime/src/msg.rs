@@ -246,6 +246,50 @@ mod tests {
     }
 }
 
+/// Which process a [`StatusMsg`] is from.
+pub mod process {
+    pub const HW_IO: u32 = 0;
+    pub const ESTIMATOR: u32 = 1;
+    pub const REFERENCE: u32 = 2;
+    pub const CONTROLLER: u32 = 3;
+    pub const LOGGER: u32 = 4;
+    /// Names, indexed by the constants above.
+    pub const NAMES: [&str; 5] = ["hw-io", "estimator", "reference", "controller", "logger"];
+}
+
+/// States of a process, in [`StatusMsg::state`].
+pub mod state {
+    pub const STARTING: u32 = 0;
+    /// Ports connected; ready for the first period.
+    pub const RUNNING: u32 = 1;
+    /// Running with a fault (stale input, watchdog fired, lost GPS).
+    pub const DEGRADED: u32 = 2;
+    /// Shutting down; for hw-io in lockstep: the last period is done.
+    pub const STOPPING: u32 = 3;
+}
+
+/// A process's state and counters (`/status`), published on every change and once a second.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct StatusMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// One of [`process`].
+    pub process: u32,
+    /// One of [`state`].
+    pub state: u32,
+    /// Control periods done.
+    pub periods: u64,
+    /// Times a watchdog fired (hw-io: command timeout; controller: stale pose).
+    pub watchdog_fired: u64,
+    /// Messages rejected for non-finite fields.
+    pub rejected: u64,
+    /// Messages lost (sequence gaps seen by the receiver).
+    pub dropped: u64,
+}
+stamped!(StatusMsg, []);
+
 /// Log channel (MCAP topic) names. The multi-process runtime prefixes service names with the
 /// robot's name; the log keeps these names so logs of different robots compare directly.
 pub mod topic {
@@ -256,6 +300,7 @@ pub mod topic {
     pub const WHEELS: &str = "/wheels";
     pub const GPS: &str = "/gps";
     pub const TRACKING_ERROR: &str = "/tracking_error";
+    pub const STATUS: &str = "/status";
     /// Foxglove views (well-known schemas, for the 3D and Map panels).
     pub const VIEW_ROBOT: &str = "/foxglove/robot";
     pub const VIEW_ROBOT_TRUTH: &str = "/foxglove/robot_truth";

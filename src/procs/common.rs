@@ -1,0 +1,170 @@
+//! What every process shares: its arguments, config, bus and status reporting.
+
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use std::time::Duration;
+
+use furrow_runtime::config::{self, Config};
+use furrow_runtime::ipc::{Bus, Receiver, Sender};
+use furrow_runtime::msg::{process, state, topic, StatusMsg};
+
+use super::clock::{monotonic_ns, realtime_ns, ClockMode};
+
+/// Arguments of every process command.
+#[derive(clap::Args, Clone, Debug)]
+pub struct NodeArgs {
+    /// The scenario (TOML).
+    pub config: PathBuf,
+    /// Override a config field (repeatable), as for `furrow sim`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Clock mode.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub clock: ClockMode,
+    /// iceoryx2 `global.prefix` (the launcher gives each run its own).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Origin of the run clock (ns since the Unix epoch); default: the config's epoch in
+    /// lockstep, the launcher's start time in realtime.
+    #[arg(long)]
+    pub origin_ns: Option<u64>,
+}
+
+/// A started process: config, bus, clock and status publisher.
+pub struct Node {
+    pub cfg: Config,
+    pub bus: Bus,
+    pub clock: ClockMode,
+    pub origin_ns: u64,
+    status_tx: Sender<StatusMsg>,
+    pub status: StatusMsg,
+    last_status_mono: u64,
+}
+
+impl Node {
+    /// Loads the config and joins the robot's bus as `process` (one of `msg::process`).
+    pub fn start(args: &NodeArgs, proc_id: u32) -> Result<Self> {
+        let cfg = config::load(&args.config, &args.set)?;
+        let name = process::NAMES[proc_id as usize];
+        let bus = Bus::new(&cfg.robot.name, name, args.prefix.as_deref()).with_context(|| {
+            format!("{name}: cannot join the bus of robot '{}'", cfg.robot.name)
+        })?;
+        let origin_ns = args
+            .origin_ns
+            .unwrap_or(cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000));
+        let status_tx = bus.sender::<StatusMsg>(topic::STATUS)?;
+        let status = StatusMsg {
+            process: proc_id,
+            state: state::STARTING,
+            ..Default::default()
+        };
+        let mut n = Node {
+            cfg,
+            bus,
+            clock: args.clock,
+            origin_ns,
+            status_tx,
+            status,
+            last_status_mono: 0,
+        };
+        n.publish_status()?;
+        Ok(n)
+    }
+
+    /// The process's current time: simulated (`sim_ns`) in lockstep, CLOCK_REALTIME otherwise.
+    pub fn now(&self, sim_ns: u64) -> u64 {
+        match self.clock {
+            ClockMode::Lockstep => sim_ns,
+            ClockMode::Realtime => realtime_ns(),
+        }
+    }
+
+    /// Publishes the status now.
+    pub fn publish_status(&mut self) -> Result<()> {
+        let ns = realtime_ns();
+        self.status.seq += 1;
+        self.status.valid_ns = ns;
+        self.status.publish_ns = ns;
+        self.status_tx.send(&self.status)?;
+        self.last_status_mono = monotonic_ns();
+        Ok(())
+    }
+
+    /// Sets the state, publishing on change and at least once a second.
+    pub fn set_state(&mut self, s: u32) -> Result<()> {
+        if s != self.status.state
+            || monotonic_ns().saturating_sub(self.last_status_mono) > 1_000_000_000
+        {
+            self.status.state = s;
+            self.publish_status()?;
+        }
+        Ok(())
+    }
+
+    /// Waits until every sender has at least its expected number of receivers, then reports
+    /// RUNNING. Gives up after 20 s with an error naming the channel.
+    pub fn wait_connected(&mut self, expected: &[(&str, &dyn Fn() -> usize, usize)]) -> Result<()> {
+        let deadline = monotonic_ns() + 20_000_000_000;
+        for (name, count, want) in expected {
+            while count() < *want {
+                if self.bus.stop_requested() {
+                    anyhow::bail!("stopped while waiting for receivers of {name}");
+                }
+                if monotonic_ns() > deadline {
+                    anyhow::bail!(
+                        "{name}: only {} of {want} receivers connected after 20 s",
+                        count()
+                    );
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        self.set_state(state::RUNNING)
+    }
+}
+
+/// Drains `rx` until a message with `seq` is found (older ones are skipped and counted);
+/// `pending` keeps a newer message for the next call.
+pub fn take_seq<
+    T: Copy + std::fmt::Debug + furrow_runtime::msg::Stamped + furrow_runtime::ipc::ZeroCopySend,
+>(
+    rx: &Receiver<T>,
+    pending: &mut Option<T>,
+    seq: u64,
+    skipped: &mut u64,
+) -> Result<Option<T>> {
+    loop {
+        let m = match pending.take() {
+            Some(m) => m,
+            None => match rx.try_recv()? {
+                Some(m) => m,
+                None => return Ok(None),
+            },
+        };
+        if m.seq() == seq {
+            return Ok(Some(m));
+        }
+        if m.seq() > seq {
+            *pending = Some(m);
+            return Ok(None);
+        }
+        *skipped += 1;
+    }
+}
+
+/// Waits on `rx` for up to 100 ms at a time until a message arrives or a stop is requested,
+/// keeping the status heartbeat going meanwhile.
+pub fn next<T: Copy + std::fmt::Debug + furrow_runtime::ipc::ZeroCopySend>(
+    node: &mut Node,
+    rx: &Receiver<T>,
+) -> Result<Option<T>> {
+    loop {
+        if let Some(m) = rx.wait(Duration::from_millis(100))? {
+            return Ok(Some(m));
+        }
+        if node.bus.stop_requested() {
+            return Ok(None);
+        }
+        node.set_state(node.status.state)?;
+    }
+}

@@ -1,0 +1,149 @@
+//! `furrow logger`: subscribes to every channel and writes the MCAP log and the summary, as
+//! `furrow sim` does. It closes a chunk at least every second, so a crash loses at most the
+//! last second; it never blocks a publisher (channels overflow oldest-first and the gaps are
+//! counted as drops).
+
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use std::time::Duration;
+
+use furrow_runtime::msg::{
+    process, state, topic, CommandMsg, GpsFixMsg, PoseMsg, ReferenceMsg, StatusMsg,
+    TrackingErrorMsg, WheelsMsg,
+};
+
+use super::clock::monotonic_ns;
+use super::common::{take_seq, Node, NodeArgs};
+use crate::mcap_log::LogWriter;
+use crate::record::{Recorder, Step};
+
+/// Arguments of `furrow logger`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct LoggerArgs {
+    #[command(flatten)]
+    pub node: NodeArgs,
+    /// Output directory for run.mcap and summary.json.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+}
+
+/// Keeps the one message a receiver handed out early (wheels, GPS: at most one per period).
+fn take_until<T: Copy + std::fmt::Debug + furrow_runtime::ipc::ZeroCopySend>(
+    rx: &furrow_runtime::ipc::Receiver<T>,
+    pending: &mut Option<T>,
+    publish_ns: impl Fn(&T) -> u64,
+    until_ns: u64,
+) -> Result<Option<T>> {
+    let mut found = None;
+    loop {
+        let m = match pending.take() {
+            Some(m) => m,
+            None => match rx.try_recv()? {
+                Some(m) => m,
+                None => return Ok(found),
+            },
+        };
+        if publish_ns(&m) > until_ns {
+            *pending = Some(m);
+            return Ok(found);
+        }
+        found = Some(m);
+    }
+}
+
+pub fn run(args: LoggerArgs) -> Result<()> {
+    let mut node = Node::start(&args.node, process::LOGGER)?;
+    let cfg = node.cfg.clone();
+    let truth_rx = node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?;
+    let pose_rx = node.bus.receiver::<PoseMsg>(topic::POSE)?;
+    let ref_rx = node.bus.receiver::<ReferenceMsg>(topic::REFERENCE)?;
+    let err_rx = node
+        .bus
+        .receiver::<TrackingErrorMsg>(topic::TRACKING_ERROR)?;
+    let cmd_rx = node.bus.receiver::<CommandMsg>(topic::COMMAND)?;
+    let wheels_rx = node.bus.receiver::<WheelsMsg>(topic::WHEELS)?;
+    let gps_rx = node.bus.receiver::<GpsFixMsg>(topic::GPS)?;
+    let status_rx = node.bus.receiver::<StatusMsg>(topic::STATUS)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let log = LogWriter::create(&args.out.join("run.mcap"), cfg.log.compress)?;
+    let mut rec = Recorder::start(&cfg, Some(log), node.origin_ns, args.node.clock.name())?;
+    node.set_state(state::RUNNING)?;
+    let (mut p_truth, mut p_pose, mut p_ref, mut p_err, mut p_wheels, mut p_gps) =
+        (None, None, None, None, None, None);
+    let mut dropped = 0u64;
+    let mut recorded = 0u64;
+    let mut last_flush = monotonic_ns();
+    let mut hw_done = false;
+    let steps = cfg.steps();
+    let result = (|| -> Result<()> {
+        while recorded < steps {
+            while let Some(s) = status_rx.try_recv()? {
+                if s.process == process::HW_IO && s.state == state::STOPPING {
+                    hw_done = true;
+                }
+            }
+            let Some(c) = cmd_rx.wait(Duration::from_millis(50))? else {
+                if node.bus.stop_requested() || (hw_done && cmd_rx.try_recv()?.is_none()) {
+                    break;
+                }
+                continue;
+            };
+            if c.seq >= u64::MAX / 2 {
+                continue; // the controller's stop commands while its input is stale
+            }
+            let k = c.seq;
+            let truth = take_seq(&truth_rx, &mut p_truth, k, &mut dropped)?;
+            let pose = take_seq(&pose_rx, &mut p_pose, k, &mut dropped)?;
+            let reference = take_seq(&ref_rx, &mut p_ref, k, &mut dropped)?;
+            let error = take_seq(&err_rx, &mut p_err, k, &mut dropped)?;
+            let (Some(truth), Some(pose), Some(reference), Some(error)) =
+                (truth, pose, reference, error)
+            else {
+                dropped += 1;
+                continue;
+            };
+            let wheels = take_until(
+                &wheels_rx,
+                &mut p_wheels,
+                |w| w.publish_ns,
+                truth.publish_ns,
+            )?;
+            let gps = take_until(&gps_rx, &mut p_gps, |g| g.publish_ns, truth.publish_ns)?;
+            rec.step(&Step {
+                wheels,
+                gps,
+                truth,
+                pose,
+                reference,
+                error,
+                command: c,
+            })?;
+            recorded += 1;
+            if monotonic_ns().saturating_sub(last_flush) >= 1_000_000_000 {
+                rec.flush()?;
+                last_flush = monotonic_ns();
+                node.status.periods = recorded;
+                node.status.dropped = dropped;
+                node.set_state(state::RUNNING)?;
+            }
+        }
+        Ok(())
+    })();
+    let summary = rec.finish();
+    result?;
+    let summary = summary?;
+    node.status.periods = recorded;
+    node.status.dropped = dropped;
+    node.status.state = state::STOPPING;
+    node.publish_status()?;
+    let json = serde_json::to_string_pretty(&summary)? + "\n";
+    std::fs::write(args.out.join("summary.json"), json)
+        .with_context(|| format!("cannot write {}/summary.json", args.out.display()))?;
+    if dropped > 0 {
+        eprintln!(
+            "logger: {dropped} messages were lost or out of order; {recorded} periods recorded"
+        );
+    }
+    Ok(())
+}

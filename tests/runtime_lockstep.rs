@@ -1,0 +1,140 @@
+//! The multi-process stack in lockstep produces the messages of `furrow sim`, message for
+//! message: five processes over iceoryx2 run the same node code on the same messages, so any
+//! difference is a plumbing bug (a lost, duplicated, reordered or re-stamped message).
+
+mod common;
+use common::{fresh_dir, furrow};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Per channel: (log time, publish time, payload) of every message, in file order.
+fn messages(path: &Path) -> BTreeMap<String, Vec<(u64, u64, Vec<u8>)>> {
+    let bytes = std::fs::read(path).unwrap();
+    let mut out: BTreeMap<String, Vec<_>> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        out.entry(m.channel.topic.clone()).or_default().push((
+            m.log_time,
+            m.publish_time,
+            m.data.to_vec(),
+        ));
+    }
+    out
+}
+
+/// Fails on the first difference, naming the channel, the index and what differs.
+fn assert_same_messages(run: &Path, sim: &Path) {
+    let a = messages(run);
+    let b = messages(sim);
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "channel sets differ"
+    );
+    for (topic, xs) in &a {
+        let ys = &b[topic];
+        for (i, (x, y)) in xs.iter().zip(ys).enumerate() {
+            assert_eq!(
+                x.0, y.0,
+                "{topic} message {i}: log time {} (run) vs {} (sim)",
+                x.0, y.0
+            );
+            assert_eq!(x.1, y.1, "{topic} message {i}: publish time differs");
+            assert!(
+                x.2 == y.2,
+                "{topic} message {i} at {}: payload bytes differ",
+                x.0
+            );
+        }
+        assert_eq!(
+            xs.len(),
+            ys.len(),
+            "{topic}: {} messages (run) vs {} (sim)",
+            xs.len(),
+            ys.len()
+        );
+    }
+}
+
+fn shm_entries(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .filter(|n| n.starts_with(prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn equivalent(config: &str, name: &str) {
+    let run = fresh_dir(&format!("lockstep_run_{name}"));
+    let sim = fresh_dir(&format!("lockstep_sim_{name}"));
+    let prefix = format!("furrow_test_lockstep_{name}_{}_", std::process::id());
+    let o = furrow(&[
+        "run",
+        config,
+        "--out",
+        run.to_str().unwrap(),
+        "--clock",
+        "lockstep",
+        "--prefix",
+        &prefix,
+        "--quiet",
+    ]);
+    assert!(
+        o.status.success(),
+        "furrow run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = furrow(&["sim", config, "--out", sim.to_str().unwrap(), "--quiet"]);
+    assert!(
+        o.status.success(),
+        "furrow sim failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_same_messages(&run.join("run.mcap"), &sim.join("run.mcap"));
+    assert_eq!(
+        std::fs::read_to_string(run.join("summary.json")).unwrap(),
+        std::fs::read_to_string(sim.join("summary.json")).unwrap(),
+        "summary.json differs"
+    );
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
+
+#[test]
+fn lockstep_run_equals_sim_on_paper_circle() {
+    equivalent("configs/paper-circle.toml", "paper_circle");
+}
+
+#[test]
+fn lockstep_run_equals_sim_on_field_circle() {
+    equivalent("configs/field-circle-7m.toml", "field_circle");
+}
+
+#[test]
+fn the_comparison_detects_a_difference() {
+    // Guard: a different seed changes the GPS noise, and the comparison must say so.
+    let a = fresh_dir("lockstep_guard_a");
+    let b = fresh_dir("lockstep_guard_b");
+    common::sim("configs/field-circle-7m.toml", &a, &["sim.duration_s=5"]);
+    common::sim(
+        "configs/field-circle-7m.toml",
+        &b,
+        &["sim.duration_s=5", "sim.seed=99"],
+    );
+    let r =
+        std::panic::catch_unwind(|| assert_same_messages(&a.join("run.mcap"), &b.join("run.mcap")));
+    let msg = r.expect_err("logs of different seeds compared equal");
+    let text = msg.downcast_ref::<String>().cloned().unwrap_or_default();
+    // Channels are compared in name order; the first to differ is the command of period 5
+    // (the first after the first fix at 0.05 s moved the estimate).
+    assert!(
+        text.contains("message") && text.contains("payload bytes differ"),
+        "names the difference: {text}"
+    );
+}
