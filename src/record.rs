@@ -12,7 +12,7 @@ use furrow_runtime::config::Config;
 use furrow_runtime::geometry::Pose2;
 use furrow_runtime::kinematics::tracking_error;
 use furrow_runtime::msg::{
-    topic, CommandMsg, GpsFixMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg,
+    topic, CommandMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg,
 };
 use furrow_runtime::node::seconds;
 use furrow_runtime::reference::{build_path, cross_track, Path};
@@ -42,6 +42,8 @@ struct Channels {
     gps: Channel,
     error: Channel,
     views: Option<ViewChannels>,
+    /// Real-time runs only: hw-io's applied command and latencies.
+    latency: Option<Channel>,
 }
 
 struct ViewChannels {
@@ -164,6 +166,11 @@ impl<W: Write + Seek> Recorder<W> {
                     gps: l.channel::<GpsFixMsg>(topic::GPS)?,
                     error: l.channel::<TrackingErrorMsg>(topic::TRACKING_ERROR)?,
                     views: None,
+                    latency: if clock == "realtime" {
+                        Some(l.channel::<LatencyMsg>(topic::LATENCY)?)
+                    } else {
+                        None
+                    },
                 };
                 if cfg.log.views {
                     use foxglove::schemas::{LocationFix, PoseInFrame, SceneUpdate};
@@ -246,6 +253,16 @@ impl<W: Write + Seek> Recorder<W> {
                     ns,
                     &views::reference_in_frame(&s.reference),
                 )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Logs one of hw-io's latency records (real-time runs).
+    pub fn latency(&mut self, m: &LatencyMsg) -> Result<()> {
+        if let Some((l, ch)) = self.log.as_mut() {
+            if let Some(c) = ch.latency.as_mut() {
+                l.write(c, m.publish_ns, m.publish_ns, m)?;
             }
         }
         Ok(())

@@ -3,69 +3,7 @@
 //! difference is a plumbing bug (a lost, duplicated, reordered or re-stamped message).
 
 mod common;
-use common::{fresh_dir, furrow};
-use std::collections::BTreeMap;
-use std::path::Path;
-
-/// Per channel: (log time, publish time, payload) of every message, in file order.
-fn messages(path: &Path) -> BTreeMap<String, Vec<(u64, u64, Vec<u8>)>> {
-    let bytes = std::fs::read(path).unwrap();
-    let mut out: BTreeMap<String, Vec<_>> = BTreeMap::new();
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        out.entry(m.channel.topic.clone()).or_default().push((
-            m.log_time,
-            m.publish_time,
-            m.data.to_vec(),
-        ));
-    }
-    out
-}
-
-/// Fails on the first difference, naming the channel, the index and what differs.
-fn assert_same_messages(run: &Path, sim: &Path) {
-    let a = messages(run);
-    let b = messages(sim);
-    assert_eq!(
-        a.keys().collect::<Vec<_>>(),
-        b.keys().collect::<Vec<_>>(),
-        "channel sets differ"
-    );
-    for (topic, xs) in &a {
-        let ys = &b[topic];
-        for (i, (x, y)) in xs.iter().zip(ys).enumerate() {
-            assert_eq!(
-                x.0, y.0,
-                "{topic} message {i}: log time {} (run) vs {} (sim)",
-                x.0, y.0
-            );
-            assert_eq!(x.1, y.1, "{topic} message {i}: publish time differs");
-            assert!(
-                x.2 == y.2,
-                "{topic} message {i} at {}: payload bytes differ",
-                x.0
-            );
-        }
-        assert_eq!(
-            xs.len(),
-            ys.len(),
-            "{topic}: {} messages (run) vs {} (sim)",
-            xs.len(),
-            ys.len()
-        );
-    }
-}
-
-fn shm_entries(prefix: &str) -> Vec<String> {
-    std::fs::read_dir("/dev/shm")
-        .map(|rd| {
-            rd.flatten()
-                .map(|e| e.file_name().to_string_lossy().to_string())
-                .filter(|n| n.starts_with(prefix))
-                .collect()
-        })
-        .unwrap_or_default()
-}
+use common::{assert_same_messages, fresh_dir, furrow, shm_entries};
 
 fn equivalent(config: &str, name: &str) {
     let run = fresh_dir(&format!("lockstep_run_{name}"));

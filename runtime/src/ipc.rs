@@ -102,7 +102,8 @@ impl Bus {
             // A late or slow receiver gets the newest data, never stalls the sender.
             .enable_safe_overflow(true)
             .subscriber_max_buffer_size(BUFFER)
-            .history_size(1)
+            // A receiver whose connection is established late still gets what it missed.
+            .history_size(BUFFER / 2)
             .max_publishers(8)
             .max_subscribers(8)
             .open_or_create()

@@ -290,6 +290,30 @@ pub struct StatusMsg {
 }
 stamped!(StatusMsg, []);
 
+/// What hw-io applied in a real-time period and how late (`/latency`).
+///
+/// `seq` is the period; the command is the one applied for it (the newest received).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct LatencyMsg {
+    pub seq: u64,
+    /// Start of the period (the pose of this period is valid then).
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// Pose valid → command published (ns), for this period's command; −1 if none arrived.
+    pub pose_to_command_ns: i64,
+    /// Command published → taken by hw-io (ns); −1 if none arrived.
+    pub command_to_applied_ns: i64,
+    /// True when this period's command did not arrive before the next period began.
+    pub deadline_miss: bool,
+    /// The twist applied to the wheels for the period.
+    pub applied_v: f64,
+    pub applied_omega: f64,
+    /// Watchdog state: 0 waiting, 1 running, 2 stopped (fired).
+    pub watchdog: u32,
+}
+stamped!(LatencyMsg, [applied_v, applied_omega]);
+
 /// Log channel (MCAP topic) names. The multi-process runtime prefixes service names with the
 /// robot's name; the log keeps these names so logs of different robots compare directly.
 pub mod topic {
@@ -301,6 +325,9 @@ pub mod topic {
     pub const GPS: &str = "/gps";
     pub const TRACKING_ERROR: &str = "/tracking_error";
     pub const STATUS: &str = "/status";
+    pub const LATENCY: &str = "/latency";
+    /// Lockstep only: the logger's progress (`StatusMsg::periods`), which paces hw-io.
+    pub const LOGGED: &str = "/logged";
     /// Foxglove views (well-known schemas, for the 3D and Map panels).
     pub const VIEW_ROBOT: &str = "/foxglove/robot";
     pub const VIEW_ROBOT_TRUTH: &str = "/foxglove/robot_truth";

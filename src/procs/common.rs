@@ -39,6 +39,22 @@ pub struct Node {
     status_tx: Sender<StatusMsg>,
     pub status: StatusMsg,
     last_status_mono: u64,
+    fault: Option<Fault>,
+    started_mono: u64,
+}
+
+/// Misbehaviour on purpose, for the launcher's fault tests (as dora-rs's fault-injection nodes):
+/// `FURROW_FAULT=<process>:hang:<after_s>` stops answering (no messages, no heartbeat) after
+/// that many seconds; `FURROW_FAULT=<process>:ignore-sigterm` ignores SIGTERM.
+#[derive(Debug, Clone, Copy)]
+enum Fault {
+    HangAfter(f64),
+}
+
+fn fault_for(name: &str) -> Option<&'static str> {
+    let spec = std::env::var("FURROW_FAULT").ok()?;
+    let (who, what) = spec.split_once(':')?;
+    (who == name).then(|| &*Box::leak(what.to_string().into_boxed_str()))
 }
 
 impl Node {
@@ -58,6 +74,26 @@ impl Node {
             state: state::STARTING,
             ..Default::default()
         };
+        let name = process::NAMES[proc_id as usize];
+        let mut fault = None;
+        match fault_for(name) {
+            Some("ignore-sigterm") => {
+                // Blocked, not ignored: iceoryx2 installs its own handler lazily, which would
+                // replace SIG_IGN; a blocked signal stays pending whatever the handler.
+                // SAFETY: sigset operations on a local set, then sigprocmask on this thread.
+                unsafe {
+                    let mut set: libc::sigset_t = std::mem::zeroed();
+                    libc::sigemptyset(&mut set);
+                    libc::sigaddset(&mut set, libc::SIGTERM);
+                    libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+                }
+                eprintln!("{name}: fault injection: ignoring SIGTERM");
+            }
+            Some(f) if f.starts_with("hang:") => {
+                fault = Some(Fault::HangAfter(f[5..].parse().unwrap_or(1.0)));
+            }
+            _ => {}
+        }
         let mut n = Node {
             cfg,
             bus,
@@ -66,6 +102,8 @@ impl Node {
             status_tx,
             status,
             last_status_mono: 0,
+            fault,
+            started_mono: monotonic_ns(),
         };
         n.publish_status()?;
         Ok(n)
@@ -92,6 +130,17 @@ impl Node {
 
     /// Sets the state, publishing on change and at least once a second.
     pub fn set_state(&mut self, s: u32) -> Result<()> {
+        if let Some(Fault::HangAfter(after)) = self.fault {
+            if monotonic_ns().saturating_sub(self.started_mono) as f64 * 1e-9 > after {
+                eprintln!(
+                    "{}: fault injection: hanging",
+                    process::NAMES[self.status.process as usize]
+                );
+                loop {
+                    std::thread::sleep(Duration::from_secs(1));
+                }
+            }
+        }
         if s != self.status.state
             || monotonic_ns().saturating_sub(self.last_status_mono) > 1_000_000_000
         {

@@ -29,6 +29,10 @@ pub fn run(args: NodeArgs) -> Result<()> {
         ("tracking_error", &|| err_tx.receivers(), 1),
         ("command", &|| cmd_tx.receivers(), 2),
     ])?;
+    // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
+    err_tx.update_connections()?;
+    cmd_tx.update_connections()?;
+
     let mut pending = None;
     let mut skipped = 0;
     let mut last: Option<(PoseMsg, ReferenceMsg)> = None;

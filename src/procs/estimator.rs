@@ -17,6 +17,9 @@ pub fn run(args: NodeArgs) -> Result<()> {
     let mut est = EstimatorNode::new(&node.cfg, node.origin_ns).map_err(anyhow::Error::msg)?;
     // Reference, controller and logger read the pose.
     node.wait_connected(&[("pose", &|| pose_tx.receivers(), 3)])?;
+    // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
+    pose_tx.update_connections()?;
+
     // The true pose closes each period: the sensor messages before it are already queued.
     while let Some(truth) = next(&mut node, &truth_rx)? {
         while let Some(w) = wheels_rx.try_recv()? {

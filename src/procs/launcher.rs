@@ -105,6 +105,16 @@ pub fn run(args: RunArgs) -> Result<()> {
         if id == process::LOGGER {
             c.arg("--out").arg(&args.out);
         }
+        // A child must not outlive the launcher (killed, or its terminal gone): it gets
+        // SIGTERM when the launcher dies.
+        // SAFETY: prctl in the forked child before exec; async-signal-safe.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            c.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
         c.spawn().with_context(|| format!("cannot start {name}"))
     };
     let order = [
@@ -132,6 +142,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let mut failure: Option<String> = None;
     let mut hw_done = false;
+    let mut logger_failed = false;
     let mut hw_done_at = 0;
     loop {
         std::thread::sleep(Duration::from_millis(20));
@@ -170,11 +181,23 @@ pub fn run(args: RunArgs) -> Result<()> {
                 hw_done_at = now;
                 continue;
             }
-            // The logger ends by itself once it has recorded the last period.
-            if p.id == process::LOGGER && st.success() {
+            // The logger ends by itself once it has recorded the last period. If it dies, the
+            // robot is not at risk: report it and let the run go on (the log stays readable up
+            // to its last flushed chunk).
+            if p.id == process::LOGGER {
+                if !st.success() {
+                    eprintln!(
+                        "run: logger died ({}); the run goes on without a log",
+                        describe(&st)
+                    );
+                    logger_failed = true;
+                }
                 continue;
             }
             if hw_done {
+                if !st.success() {
+                    eprintln!("run: {name} ended with {} after the run", describe(&st));
+                }
                 continue;
             }
             eprintln!("run: {name} died ({})", describe(&st));
@@ -197,6 +220,21 @@ pub fn run(args: RunArgs) -> Result<()> {
         if hw_done && (logger_done || now.saturating_sub(hw_done_at) > 30_000_000_000) {
             break;
         }
+    }
+    // A process died: hw-io's watchdog brings the robot to a stop within the command timeout
+    // plus the ramp down from full speed; keep hw-io and the logger running that long so the
+    // stop happens, and is logged, before the stack goes down.
+    if failure.as_deref().is_some_and(|f| f != "interrupted") && !hw_done {
+        let ramp = match (
+            cfg.robot.max_wheel_speed_mps,
+            cfg.robot.max_wheel_accel_mps2,
+        ) {
+            (Some(v), Some(a)) => v / a,
+            _ => 0.0,
+        };
+        let wait = cfg.runtime.command_timeout_s + ramp + 0.3;
+        eprintln!("run: stopping the robot ({wait:.1} s for the watchdog and the ramp)");
+        std::thread::sleep(Duration::from_secs_f64(wait));
     }
     // Stop whatever is still running: SIGTERM, then SIGKILL after 3 s.
     let mut ignored = Vec::new();
@@ -230,6 +268,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     drop(bus);
     let _ = cleanup_dead_nodes(Some(&prefix));
     remove_prefix_files(&prefix);
+    if logger_failed && failure.is_none() {
+        failure = Some("the logger died; run.mcap holds what it had flushed".into());
+    }
     if let Some(f) = failure {
         bail!(
             "{f}; the stack was stopped (log so far in {})",

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use furrow_runtime::msg::{
-    process, state, topic, CommandMsg, GpsFixMsg, PoseMsg, ReferenceMsg, StatusMsg,
+    process, state, topic, CommandMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg,
     TrackingErrorMsg, WheelsMsg,
 };
 
@@ -54,7 +54,6 @@ fn take_until<T: Copy + std::fmt::Debug + furrow_runtime::ipc::ZeroCopySend>(
 pub fn run(args: LoggerArgs) -> Result<()> {
     let mut node = Node::start(&args.node, process::LOGGER)?;
     let cfg = node.cfg.clone();
-    let truth_rx = node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?;
     let pose_rx = node.bus.receiver::<PoseMsg>(topic::POSE)?;
     let ref_rx = node.bus.receiver::<ReferenceMsg>(topic::REFERENCE)?;
     let err_rx = node
@@ -64,9 +63,21 @@ pub fn run(args: LoggerArgs) -> Result<()> {
     let wheels_rx = node.bus.receiver::<WheelsMsg>(topic::WHEELS)?;
     let gps_rx = node.bus.receiver::<GpsFixMsg>(topic::GPS)?;
     let status_rx = node.bus.receiver::<StatusMsg>(topic::STATUS)?;
+    // Created after the others: made first, this port lost its connection to hw-io in about a
+    // third of lockstep runs (iceoryx2 0.10; under investigation), after it none in 30.
+    let truth_rx = node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?;
+    let latency_rx = node.bus.receiver::<LatencyMsg>(topic::LATENCY)?;
+    let logged_tx = node.bus.sender::<StatusMsg>(topic::LOGGED)?;
+    let lockstep = args.node.clock == super::clock::ClockMode::Lockstep;
+    let mut pose_to_cmd_us: Vec<f64> = Vec::new();
+    let mut cmd_to_applied_us: Vec<f64> = Vec::new();
+    let mut pose_to_applied_us: Vec<f64> = Vec::new();
+    let mut deadline_misses = 0u64;
+    let mut latency_records = 0u64;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let log = LogWriter::create(&args.out.join("run.mcap"), cfg.log.compress)?;
+    logged_tx.update_connections()?;
     let mut rec = Recorder::start(&cfg, Some(log), node.origin_ns, args.node.clock.name())?;
     node.set_state(state::RUNNING)?;
     let (mut p_truth, mut p_pose, mut p_ref, mut p_err, mut p_wheels, mut p_gps) =
@@ -83,6 +94,19 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                     hw_done = true;
                 }
             }
+            while let Some(m) = latency_rx.try_recv()? {
+                latency_records += 1;
+                if m.deadline_miss {
+                    deadline_misses += 1;
+                } else {
+                    pose_to_cmd_us.push(m.pose_to_command_ns as f64 * 1e-3);
+                    cmd_to_applied_us.push(m.command_to_applied_ns as f64 * 1e-3);
+                    pose_to_applied_us
+                        .push((m.pose_to_command_ns + m.command_to_applied_ns) as f64 * 1e-3);
+                }
+                rec.latency(&m)?;
+            }
+            node.set_state(state::RUNNING)?;
             let Some(c) = cmd_rx.wait(Duration::from_millis(50))? else {
                 if node.bus.stop_requested() || (hw_done && cmd_rx.try_recv()?.is_none()) {
                     break;
@@ -120,6 +144,14 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                 command: c,
             })?;
             recorded += 1;
+            if lockstep && recorded % 32 == 0 {
+                let m = StatusMsg {
+                    process: process::LOGGER,
+                    periods: recorded,
+                    ..Default::default()
+                };
+                logged_tx.send(&m)?;
+            }
             if monotonic_ns().saturating_sub(last_flush) >= 1_000_000_000 {
                 rec.flush()?;
                 last_flush = monotonic_ns();
@@ -127,6 +159,22 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                 node.status.dropped = dropped;
                 node.set_state(state::RUNNING)?;
             }
+        }
+        // hw-io's last latency record follows the last command: take it before closing.
+        let until = monotonic_ns() + 500_000_000;
+        while !lockstep && !hw_done && monotonic_ns() < until {
+            while let Some(m) = latency_rx.try_recv()? {
+                latency_records += 1;
+                rec.latency(&m)?;
+            }
+            while let Some(s) = status_rx.try_recv()? {
+                hw_done |= s.process == process::HW_IO && s.state == state::STOPPING;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        while let Some(m) = latency_rx.try_recv()? {
+            latency_records += 1;
+            rec.latency(&m)?;
         }
         Ok(())
     })();
@@ -137,7 +185,26 @@ pub fn run(args: LoggerArgs) -> Result<()> {
     node.status.dropped = dropped;
     node.status.state = state::STOPPING;
     node.publish_status()?;
-    let json = serde_json::to_string_pretty(&summary)? + "\n";
+    let mut json = serde_json::to_value(&summary)?;
+    if args.node.clock == super::clock::ClockMode::Realtime {
+        let pct = |xs: &mut Vec<f64>| {
+            xs.sort_by(f64::total_cmp);
+            let q = |p: f64| furrow_analysis::stats::percentile_sorted(xs, p);
+            serde_json::json!({"p50": q(0.5), "p99": q(0.99), "p999": q(0.999), "max": xs.last().copied().unwrap_or(f64::NAN)})
+        };
+        json["latency_us"] = pct(&mut pose_to_applied_us);
+        json["latency_us_pose_to_command"] = pct(&mut pose_to_cmd_us);
+        json["latency_us_command_to_applied"] = pct(&mut cmd_to_applied_us);
+        json["deadline_misses"] = serde_json::json!(deadline_misses);
+        json["latency_records"] = serde_json::json!(latency_records);
+        json["messages_lost"] = serde_json::json!(dropped);
+    }
+    // Lockstep: the struct itself, so the file is byte for byte `furrow sim`'s.
+    let json = if lockstep {
+        serde_json::to_string_pretty(&summary)?
+    } else {
+        serde_json::to_string_pretty(&json)?
+    } + "\n";
     std::fs::write(args.out.join("summary.json"), json)
         .with_context(|| format!("cannot write {}/summary.json", args.out.display()))?;
     if dropped > 0 {

@@ -15,6 +15,9 @@ pub fn run(args: NodeArgs) -> Result<()> {
     let mut gen = ReferenceNode::new(&node.cfg, node.origin_ns).map_err(anyhow::Error::msg)?;
     // Controller and logger read the reference.
     node.wait_connected(&[("reference", &|| ref_tx.receivers(), 2)])?;
+    // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
+    ref_tx.update_connections()?;
+
     while let Some(pose) = next(&mut node, &pose_rx)? {
         if !pose.is_finite() {
             node.status.rejected += 1;

@@ -98,3 +98,126 @@ pub fn python_with_mcap() -> PathBuf {
     assert!(ready(&py), "mcap still not importable after installing it");
     py
 }
+
+/// Per channel: (log time, publish time, payload) of every message in `path`, in file order,
+/// read with the `mcap` crate. A file that ends early (no summary, cut chunk) is read up to the
+/// last complete record.
+pub fn mcap_messages(path: &Path) -> std::collections::BTreeMap<String, Vec<(u64, u64, Vec<u8>)>> {
+    let bytes = std::fs::read(path).unwrap();
+    let mut out: std::collections::BTreeMap<String, Vec<_>> = std::collections::BTreeMap::new();
+    let opts = enumset::enum_set!(mcap::read::Options::IgnoreEndMagic);
+    for m in mcap::MessageStream::new_with_options(&bytes, opts).unwrap() {
+        let Ok(m) = m else { break };
+        out.entry(m.channel.topic.clone()).or_default().push((
+            m.log_time,
+            m.publish_time,
+            m.data.to_vec(),
+        ));
+    }
+    out
+}
+
+/// A protobuf field value of a flat message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Field {
+    Varint(u64),
+    Double(f64),
+}
+
+/// Decodes a flat protobuf message (varint and 64-bit fields only, as all of Furrow's are)
+/// into field number → value; fields the encoder skipped (proto3 defaults) are absent.
+/// Written here so the test does not trust the encoder it checks.
+pub fn decode_flat(mut b: &[u8]) -> std::collections::BTreeMap<u32, Field> {
+    fn varint(b: &mut &[u8]) -> u64 {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let byte = b[0];
+            *b = &b[1..];
+            v |= ((byte & 0x7f) as u64) << shift;
+            if byte & 0x80 == 0 {
+                break;
+            }
+        }
+        v
+    }
+    let mut out = std::collections::BTreeMap::new();
+    while !b.is_empty() {
+        let key = varint(&mut b);
+        let (num, wire) = ((key >> 3) as u32, key & 7);
+        match wire {
+            0 => {
+                out.insert(num, Field::Varint(varint(&mut b)));
+            }
+            1 => {
+                let v = f64::from_le_bytes(b[..8].try_into().unwrap());
+                b = &b[8..];
+                out.insert(num, Field::Double(v));
+            }
+            w => panic!("unexpected wire type {w}"),
+        }
+    }
+    out
+}
+
+/// Field `n` as f64 (absent = 0, the proto3 default).
+pub fn f(m: &std::collections::BTreeMap<u32, Field>, n: u32) -> f64 {
+    match m.get(&n) {
+        Some(Field::Double(v)) => *v,
+        Some(Field::Varint(v)) => *v as f64,
+        None => 0.0,
+    }
+}
+
+/// Field `n` as u64 (absent = 0).
+pub fn u(m: &std::collections::BTreeMap<u32, Field>, n: u32) -> u64 {
+    match m.get(&n) {
+        Some(Field::Varint(v)) => *v,
+        _ => 0,
+    }
+}
+
+/// Fails on the first message that differs between two logs, naming channel, index and what.
+pub fn assert_same_messages(run: &Path, sim: &Path) {
+    let a = mcap_messages(run);
+    let b = mcap_messages(sim);
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "channel sets differ"
+    );
+    for (topic, xs) in &a {
+        let ys = &b[topic];
+        for (i, (x, y)) in xs.iter().zip(ys).enumerate() {
+            assert_eq!(
+                x.0, y.0,
+                "{topic} message {i}: log time {} (run) vs {} (sim)",
+                x.0, y.0
+            );
+            assert_eq!(x.1, y.1, "{topic} message {i}: publish time differs");
+            assert!(
+                x.2 == y.2,
+                "{topic} message {i} at {}: payload bytes differ",
+                x.0
+            );
+        }
+        assert_eq!(
+            xs.len(),
+            ys.len(),
+            "{topic}: {} messages (run) vs {} (sim)",
+            xs.len(),
+            ys.len()
+        );
+    }
+}
+
+/// Names of /dev/shm entries under `prefix` (what a run left behind).
+pub fn shm_entries(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .filter(|n| n.starts_with(prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}

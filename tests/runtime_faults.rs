@@ -1,0 +1,384 @@
+//! The multi-process stack under faults: a killed controller, a killed logger, a hung process,
+//! a process that ignores SIGTERM, two robots on one machine, and a real-time run.
+//! Each run has its own iceoryx2 prefix and leaves nothing in /dev/shm.
+
+mod common;
+use common::{
+    assert_same_messages, decode_flat, f, fresh_dir, furrow, mcap_messages, shm_entries, u,
+};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The stacks of these tests run one at a time: six processes each on a 2-core machine.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn run_cmd(config: &str, out: &std::path::Path, prefix: &str, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_furrow"));
+    c.current_dir(common::root())
+        .args([
+            "run",
+            config,
+            "--out",
+            out.to_str().unwrap(),
+            "--prefix",
+            prefix,
+            "--quiet",
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    c
+}
+
+/// The pid of the running `furrow <process>` of the run with `prefix`.
+fn pid_of(process: &str, prefix: &str) -> Option<i32> {
+    let o = Command::new("pgrep")
+        .args(["-f", &format!("furrow {process} .*--prefix {prefix}")])
+        .output()
+        .ok()?;
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .next()?
+        .trim()
+        .parse()
+        .ok()
+}
+
+fn kill9_after(process: &str, prefix: &str, after: Duration) {
+    let t0 = Instant::now();
+    std::thread::sleep(after);
+    loop {
+        if let Some(pid) = pid_of(process, prefix) {
+            let ok = Command::new("kill")
+                .args(["-9", &pid.to_string()])
+                .status()
+                .unwrap()
+                .success();
+            assert!(ok, "kill -9 {process} ({pid})");
+            return;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "{process} never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// /latency records: (period, deadline miss, applied v, applied ω, watchdog state).
+fn latency(path: &std::path::Path) -> Vec<(u64, bool, f64, f64, u64)> {
+    // LatencyMsg fields: 1 seq, 2 valid_ns, 3 publish_ns, 4 pose_to_command_ns,
+    // 5 command_to_applied_ns, 6 deadline_miss, 7 applied_v, 8 applied_omega, 9 watchdog.
+    mcap_messages(path)["/latency"]
+        .iter()
+        .map(|(_, _, d)| {
+            let m = decode_flat(d);
+            (u(&m, 1), u(&m, 6) == 1, f(&m, 7), f(&m, 8), u(&m, 9))
+        })
+        .collect()
+}
+
+#[test]
+fn killed_controller_stops_the_wheels_within_timeout_and_ramp() {
+    let _one_at_a_time = serial();
+    let out = fresh_dir("fault_kill_controller");
+    let prefix = format!("furrow_test_killctl_{}_", std::process::id());
+    // smc on the field circle, 100 Hz, no restart; the run starts 3 s after launch.
+    let child = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=20",
+            "--set",
+            "controller.kind=smc",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    kill9_after("controller", &prefix, Duration::from_secs(6));
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("controller died (signal 9)"),
+        "the launcher reports the death: {err}"
+    );
+    assert!(!o.status.success());
+    let rec = latency(&out.join("run.mcap"));
+    // The outage: the first run of 20 missed commands (0.2 s, the command timeout); a loaded
+    // machine may miss the odd single period before it.
+    let first_miss = (0..rec.len().saturating_sub(20))
+        .find(|&i| rec[i..i + 20].iter().all(|r| r.1))
+        .expect("the kill shows as missed commands");
+    let (_, _, v0, w0, _) = rec[first_miss - 1];
+    assert!(v0 > 0.5, "the robot was moving ({v0} m/s)");
+    // Timeout 0.2 s, then each wheel ramps down at 2 m/s² from its last speed (b = 0.6);
+    // two periods of slack for where the kill fell in its period.
+    let wheel = v0.abs() + w0.abs() * 0.3;
+    let bound = ((0.2 + wheel / 2.0) / 0.01).ceil() as usize + 2;
+    let zero = rec[first_miss..]
+        .iter()
+        .position(|r| r.2 == 0.0 && r.3 == 0.0)
+        .expect("wheels reach zero");
+    assert!(
+        zero <= bound,
+        "zero after {zero} periods, bound {bound} (wheel {wheel} m/s)"
+    );
+    assert_eq!(rec[first_miss + zero].4, 2, "the watchdog fired");
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
+
+#[test]
+fn restarted_controller_resumes_and_the_run_completes() {
+    let _one_at_a_time = serial();
+    let out = fresh_dir("fault_restart_controller");
+    let prefix = format!("furrow_test_restart_{}_", std::process::id());
+    let child = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=10",
+            "--set",
+            "controller.kind=smc",
+            "--set",
+            "runtime.restart.controller=on-failure",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    kill9_after("controller", &prefix, Duration::from_secs(6));
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("controller died (signal 9)"), "{err}");
+    assert!(err.contains("restarting controller"), "{err}");
+    assert!(
+        o.status.success(),
+        "the run completes after the restart: {err}"
+    );
+    let rec = latency(&out.join("run.mcap"));
+    assert_eq!(rec.len(), 1000, "hw-io kept its 1000 periods");
+    // Commands flowed in the last second: the new controller drives the robot.
+    let tail = &rec[900..];
+    assert!(
+        tail.iter().filter(|r| !r.1).count() >= 90,
+        "commands arrive at the end"
+    );
+    assert!(tail.iter().all(|r| r.2 > 0.5), "and the robot moves");
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
+
+#[test]
+fn killed_logger_leaves_the_loop_running_and_a_readable_partial_log() {
+    let _one_at_a_time = serial();
+    let out = fresh_dir("fault_kill_logger");
+    let prefix = format!("furrow_test_killlog_{}_", std::process::id());
+    let child = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=6",
+            "--set",
+            "controller.kind=smc",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    // 3 s to start, then 2.5 s of logging: at least two chunks flushed (once a second).
+    kill9_after("logger", &prefix, Duration::from_millis(5500));
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("logger died (signal 9)"), "{err}");
+    // The control loop did all its periods, and commands never stopped flowing.
+    assert!(
+        err.contains("hw-io: 600 periods, command watchdog fired 0 times"),
+        "{err}"
+    );
+    assert!(!o.status.success(), "the launcher reports the lost log");
+    let msgs = mcap_messages(&out.join("run.mcap"));
+    let n = msgs.get("/pose/truth").map_or(0, |v| v.len());
+    assert!(
+        n >= 100,
+        "at least one flushed second of periods is readable, got {n}"
+    );
+    assert!(n < 600, "the file really is partial ({n} periods)");
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
+
+#[test]
+fn a_hung_process_is_detected_and_the_stack_stopped() {
+    let _one_at_a_time = serial();
+    let out = fresh_dir("fault_hang");
+    let prefix = format!("furrow_test_hang_{}_", std::process::id());
+    let o = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &["--set", "sim.duration_s=600"],
+    )
+    .env("FURROW_FAULT", "reference:hang:0.2")
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("reference stopped answering"), "{err}");
+    assert!(err.contains("reference died (signal 9)"), "{err}");
+    assert!(!o.status.success());
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
+
+#[test]
+fn a_process_ignoring_sigterm_is_killed_at_shutdown() {
+    let _one_at_a_time = serial();
+    let out = fresh_dir("fault_sigterm");
+    let prefix = format!("furrow_test_sigterm_{}_", std::process::id());
+    let o = run_cmd(
+        "configs/row-offset.toml",
+        &out,
+        &prefix,
+        &["--set", "sim.duration_s=2"],
+    )
+    .env("FURROW_FAULT", "estimator:ignore-sigterm")
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("estimator ignored SIGTERM for 3 s; killed"),
+        "{err}"
+    );
+    assert!(o.status.success(), "the run itself was complete: {err}");
+    let sim = fresh_dir("fault_sigterm_sim");
+    common::sim("configs/row-offset.toml", &sim, &["sim.duration_s=2"]);
+    assert_same_messages(&out.join("run.mcap"), &sim.join("run.mcap"));
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
+
+#[test]
+fn two_robots_share_a_machine_and_a_prefix_without_crosstalk() {
+    let _one_at_a_time = serial();
+    // Same iceoryx2 prefix on purpose: only the robot names keep the services apart.
+    let prefix = format!("furrow_test_two_{}_", std::process::id());
+    let a = fresh_dir("two_robots_a");
+    let b = fresh_dir("two_robots_b");
+    let ca = run_cmd(
+        "configs/field-circle-7m.toml",
+        &a,
+        &prefix,
+        &["--set", "sim.duration_s=20"],
+    )
+    .spawn()
+    .unwrap();
+    let cb = run_cmd("configs/row-offset.toml", &b, &prefix, &[])
+        .spawn()
+        .unwrap();
+    let (oa, ob) = (
+        ca.wait_with_output().unwrap(),
+        cb.wait_with_output().unwrap(),
+    );
+    assert!(
+        oa.status.success(),
+        "{}",
+        String::from_utf8_lossy(&oa.stderr)
+    );
+    assert!(
+        ob.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ob.stderr)
+    );
+    let (sa, sb) = (fresh_dir("two_robots_sim_a"), fresh_dir("two_robots_sim_b"));
+    common::sim("configs/field-circle-7m.toml", &sa, &["sim.duration_s=20"]);
+    common::sim("configs/row-offset.toml", &sb, &[]);
+    // Any crosstalk would put the other robot's messages (or lose some) in a log.
+    assert_same_messages(&a.join("run.mcap"), &sa.join("run.mcap"));
+    assert_same_messages(&b.join("run.mcap"), &sb.join("run.mcap"));
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
+
+#[test]
+fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
+    let _one_at_a_time = serial();
+    let out = fresh_dir("realtime_30s");
+    let prefix = format!("furrow_test_rt_{}_", std::process::id());
+    // smc: the saturated, chattering xue2018 of this config amplifies any timing difference
+    // (its lockstep p95 itself moves by 20 % between 30 s and 100 s runs).
+    let sets = ["--set", "sim.duration_s=30", "--set", "controller.kind=smc"];
+    let o = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[&["--clock", "realtime"][..], &sets].concat(),
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rt: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let ls = common::sim(
+        "configs/field-circle-7m.toml",
+        &fresh_dir("realtime_30s_lockstep"),
+        &["sim.duration_s=30", "controller.kind=smc"],
+    );
+    let (p_rt, p_ls) = (
+        common::num(&rt, "/cross_track_error_m/p95"),
+        common::num(&ls, "/cross_track_error_m/p95"),
+    );
+    eprintln!(
+        "cross-track p95: realtime {p_rt} m, lockstep {p_ls} m; latency {}",
+        rt["latency_us"]
+    );
+    assert!(
+        (p_rt - p_ls).abs() <= 0.2 * p_ls,
+        "realtime p95 {p_rt} vs lockstep {p_ls}"
+    );
+    assert_eq!(rt["steps"], 3000, "every period recorded");
+    assert_eq!(
+        rt["messages_lost"], 0,
+        "no message lost on the control path"
+    );
+    assert!(
+        rt["latency_us"]["p50"].as_f64().unwrap() > 0.0,
+        "latency measured"
+    );
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}
