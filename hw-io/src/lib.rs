@@ -39,3 +39,4 @@ pub mod nmea;
 pub mod plant;
 pub mod sensors;
 pub mod serial;
+pub mod sim_hardware;

@@ -50,6 +50,8 @@ pub mod pose_source {
     pub const TRUTH: u32 = 0;
     /// GPS fixes fused with wheel odometry.
     pub const GPS_ODOMETRY: u32 = 1;
+    /// The extended Kalman filter.
+    pub const EKF: u32 = 2;
 }
 
 /// The robot's pose estimate (`/pose`), or the simulator's truth (`/pose/truth`).
@@ -98,8 +100,10 @@ pub struct ReferenceMsg {
     pub s: f64,
     /// Path curvature at `s` (1/m).
     pub curvature: f64,
+    /// Arc length of the robot's projection on the path, tracked continuously (m).
+    pub robot_s: f64,
 }
-stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature]);
+stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature, robot_s]);
 
 /// The velocity command after actuator limits (`/command`).
 #[repr(C)]
@@ -242,6 +246,74 @@ mod tests {
     }
 }
 
+/// Which process a [`StatusMsg`] is from.
+pub mod process {
+    pub const HW_IO: u32 = 0;
+    pub const ESTIMATOR: u32 = 1;
+    pub const REFERENCE: u32 = 2;
+    pub const CONTROLLER: u32 = 3;
+    pub const LOGGER: u32 = 4;
+    /// Names, indexed by the constants above.
+    pub const NAMES: [&str; 5] = ["hw-io", "estimator", "reference", "controller", "logger"];
+}
+
+/// States of a process, in [`StatusMsg::state`].
+pub mod state {
+    pub const STARTING: u32 = 0;
+    /// Ports connected; ready for the first period.
+    pub const RUNNING: u32 = 1;
+    /// Running with a fault (stale input, watchdog fired, lost GPS).
+    pub const DEGRADED: u32 = 2;
+    /// Shutting down; for hw-io in lockstep: the last period is done.
+    pub const STOPPING: u32 = 3;
+}
+
+/// A process's state and counters (`/status`), published on every change and once a second.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct StatusMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// One of [`process`].
+    pub process: u32,
+    /// One of [`state`].
+    pub state: u32,
+    /// Control periods done.
+    pub periods: u64,
+    /// Times a watchdog fired (hw-io: command timeout; controller: stale pose).
+    pub watchdog_fired: u64,
+    /// Messages rejected for non-finite fields.
+    pub rejected: u64,
+    /// Messages lost (sequence gaps seen by the receiver).
+    pub dropped: u64,
+}
+stamped!(StatusMsg, []);
+
+/// What hw-io applied in a real-time period and how late (`/latency`).
+///
+/// `seq` is the period; the command is the one applied for it (the newest received).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct LatencyMsg {
+    pub seq: u64,
+    /// Start of the period (the pose of this period is valid then).
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// Pose valid → command published (ns), for this period's command; −1 if none arrived.
+    pub pose_to_command_ns: i64,
+    /// Command published → taken by hw-io (ns); −1 if none arrived.
+    pub command_to_applied_ns: i64,
+    /// True when this period's command did not arrive before the next period began.
+    pub deadline_miss: bool,
+    /// The twist applied to the wheels for the period.
+    pub applied_v: f64,
+    pub applied_omega: f64,
+    /// Watchdog state: 0 waiting, 1 running, 2 stopped (fired).
+    pub watchdog: u32,
+}
+stamped!(LatencyMsg, [applied_v, applied_omega]);
+
 /// Log channel (MCAP topic) names. The multi-process runtime prefixes service names with the
 /// robot's name; the log keeps these names so logs of different robots compare directly.
 pub mod topic {
@@ -252,6 +324,10 @@ pub mod topic {
     pub const WHEELS: &str = "/wheels";
     pub const GPS: &str = "/gps";
     pub const TRACKING_ERROR: &str = "/tracking_error";
+    pub const STATUS: &str = "/status";
+    pub const LATENCY: &str = "/latency";
+    /// Lockstep only: the logger's progress (`StatusMsg::periods`), which paces hw-io.
+    pub const LOGGED: &str = "/logged";
     /// Foxglove views (well-known schemas, for the 3D and Map panels).
     pub const VIEW_ROBOT: &str = "/foxglove/robot";
     pub const VIEW_ROBOT_TRUTH: &str = "/foxglove/robot_truth";
