@@ -127,7 +127,15 @@ pub fn fit(terms: &[&str], x: &[Vec<f64>], y: &[f64]) -> Result<LinearFit, Strin
         terms: terms.iter().map(|s| s.to_string()).collect(),
         coefficients: coef,
         std_errors: se,
-        r_squared: if tss > 0.0 { 1.0 - rss / tss } else { f64::NAN },
+        // R² compares with the intercept-only model, so that model itself has R² = 0 (not
+        // the rounding noise of 1 − rss/tss).
+        r_squared: if p == 1 && x[0].iter().all(|&v| v == x[0][0]) {
+            0.0
+        } else if tss > 0.0 {
+            1.0 - rss / tss
+        } else {
+            f64::NAN
+        },
         n: n as u64,
         residual_mean: mean,
         residual_std: (res.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / nf).sqrt(),
