@@ -4,7 +4,7 @@
 
 mod common;
 use common::{
-    assert_same_messages, decode_flat, f, fresh_dir, furrow, mcap_messages, shm_entries, u,
+    assert_same_messages, decode_flat, f, fresh_dir, mcap_messages, shm_entries, u,
 };
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
