@@ -180,14 +180,14 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
         let sample = self
             .publisher
             .loan_uninit()
-            .map_err(ctx(format!("cannot loan a sample on {}", self.name)))?;
+            .map_err(|e| IpcError(format!("cannot loan a sample on {}: {e:?}", self.name)))?;
         sample
             .write_payload(*msg)
             .send()
-            .map_err(ctx(format!("cannot send on {}", self.name)))?;
+            .map_err(|e| IpcError(format!("cannot send on {}: {e:?}", self.name)))?;
         self.notifier
             .notify()
-            .map_err(ctx(format!("cannot notify {}", self.name)))?;
+            .map_err(|e| IpcError(format!("cannot notify {}: {e:?}", self.name)))?;
         Ok(())
     }
 
@@ -201,7 +201,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
     pub fn update_connections(&self) -> Result<(), IpcError> {
         self.publisher
             .update_connections()
-            .map_err(ctx(format!("cannot update connections of {}", self.name)))
+            .map_err(|e| IpcError(format!("cannot update connections of {}: {e:?}", self.name)))
     }
 }
 
@@ -218,7 +218,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
         let s = self
             .subscriber
             .receive()
-            .map_err(ctx(format!("cannot receive on {}", self.name)))?;
+            .map_err(|e| IpcError(format!("cannot receive on {}: {e:?}", self.name)))?;
         Ok(s.map(|s| *s))
     }
 
