@@ -12,7 +12,8 @@ use furrow_runtime::config::Config;
 use furrow_runtime::geometry::Pose2;
 use furrow_runtime::kinematics::tracking_error;
 use furrow_runtime::msg::{
-    topic, CommandMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg,
+    topic, CommandMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg, TrackingErrorMsg,
+    WheelsMsg,
 };
 use furrow_runtime::node::seconds;
 use furrow_runtime::reference::{build_path, cross_track, Path};
@@ -42,8 +43,9 @@ struct Channels {
     gps: Channel,
     error: Channel,
     views: Option<ViewChannels>,
-    /// Real-time runs only: hw-io's applied command and latencies.
+    /// Real-time runs only: hw-io's applied command and latencies, and every process's status.
     latency: Option<Channel>,
+    status: Option<Channel>,
 }
 
 struct ViewChannels {
@@ -171,6 +173,11 @@ impl<W: Write + Seek> Recorder<W> {
                     } else {
                         None
                     },
+                    status: if clock == "realtime" {
+                        Some(l.channel::<StatusMsg>(topic::STATUS)?)
+                    } else {
+                        None
+                    },
                 };
                 if cfg.log.views {
                     use foxglove::schemas::{LocationFix, PoseInFrame, SceneUpdate};
@@ -262,6 +269,16 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn latency(&mut self, m: &LatencyMsg) -> Result<()> {
         if let Some((l, ch)) = self.log.as_mut() {
             if let Some(c) = ch.latency.as_mut() {
+                l.write(c, m.publish_ns, m.publish_ns, m)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Logs a process status (real-time runs).
+    pub fn status(&mut self, m: &StatusMsg) -> Result<()> {
+        if let Some((l, ch)) = self.log.as_mut() {
+            if let Some(c) = ch.status.as_mut() {
                 l.write(c, m.publish_ns, m.publish_ns, m)?;
             }
         }

@@ -3,9 +3,7 @@
 //! Each run has its own iceoryx2 prefix and leaves nothing in /dev/shm.
 
 mod common;
-use common::{
-    assert_same_messages, decode_flat, f, fresh_dir, mcap_messages, shm_entries, u,
-};
+use common::{assert_same_messages, decode_flat, f, fresh_dir, mcap_messages, shm_entries, u};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -132,6 +130,14 @@ fn killed_controller_stops_the_wheels_within_timeout_and_ramp() {
         "zero after {zero} periods, bound {bound} (wheel {wheel} m/s)"
     );
     assert_eq!(rec[first_miss + zero].4, 2, "the watchdog fired");
+    // The status channel in the log says so: hw-io (process 0) degraded (state 2) with the
+    // command-watchdog flag (8). StatusMsg fields: 4 process, 5 state, 7 watchdog_fired, 10 flags.
+    let status = &mcap_messages(&out.join("run.mcap"))["/status"];
+    let hw_fired = status
+        .iter()
+        .map(|(_, _, d)| decode_flat(d))
+        .any(|m| u(&m, 4) == 0 && u(&m, 5) == 2 && u(&m, 10) & 8 == 8 && u(&m, 7) >= 1);
+    assert!(hw_fired, "hw-io reported the fired watchdog on /status");
     assert!(
         shm_entries(&prefix).is_empty(),
         "left in /dev/shm: {:?}",

@@ -287,8 +287,22 @@ pub struct StatusMsg {
     pub rejected: u64,
     /// Messages lost (sequence gaps seen by the receiver).
     pub dropped: u64,
+    /// Faults now active, bits of [`status_flags`].
+    pub flags: u32,
 }
 stamped!(StatusMsg, []);
+
+/// Bits of [`StatusMsg::flags`].
+pub mod status_flags {
+    /// Estimator: no GPS fix accepted for longer than the EKF's timeout.
+    pub const GPS_LOST: u32 = 1;
+    /// Estimator: position uncertainty above the EKF's alarm level and growing.
+    pub const COVARIANCE_GROWING: u32 = 2;
+    /// Controller: the pose is stale; commanding a stop.
+    pub const POSE_STALE: u32 = 4;
+    /// hw-io: the command watchdog has stopped the wheels.
+    pub const COMMAND_WATCHDOG: u32 = 8;
+}
 
 /// What hw-io applied in a real-time period and how late (`/latency`).
 ///

@@ -43,7 +43,13 @@ static GLOBAL: Counting = Counting;
 fn process_loop_allocates_only_in_iceoryx2_notify() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
     let text = std::fs::read_to_string(dir.join("field-circle-7m.toml")).unwrap();
-    let cfg = from_str(&text, "field-circle-7m.toml", &dir, &["estimator.kind=ekf".to_string()]).unwrap();
+    let cfg = from_str(
+        &text,
+        "field-circle-7m.toml",
+        &dir,
+        &["estimator.kind=ekf".to_string()],
+    )
+    .unwrap();
     let prefix = format!("furrow_test_loopalloc_{}_", std::process::id());
     let bus = Bus::new("alloc", "test", Some(&prefix)).unwrap();
     // The channels of the three processes, both ends in this thread.
@@ -55,7 +61,9 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     let pose_rx = bus.receiver::<PoseMsg>(topic::POSE).unwrap();
     let ref_tx = bus.sender::<ReferenceMsg>(topic::REFERENCE).unwrap();
     let ref_rx = bus.receiver::<ReferenceMsg>(topic::REFERENCE).unwrap();
-    let err_tx = bus.sender::<TrackingErrorMsg>(topic::TRACKING_ERROR).unwrap();
+    let err_tx = bus
+        .sender::<TrackingErrorMsg>(topic::TRACKING_ERROR)
+        .unwrap();
     let cmd_tx = bus.sender::<CommandMsg>(topic::COMMAND).unwrap();
     let cmd_rx = bus.receiver::<CommandMsg>(topic::COMMAND).unwrap();
     for s in [&truth_tx, &pose_tx] {
@@ -71,8 +79,22 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     let mut ctl = ControllerNode::new(&cfg, f64::INFINITY).unwrap();
     let mut iteration = |k: u64| {
         let ns = k * 10_000_000;
-        let truth = PoseMsg { seq: k, valid_ns: ns, publish_ns: ns, x: 7.0, theta: 1.6, ..Default::default() };
-        let w = WheelsMsg { seq: k, valid_ns: ns, publish_ns: ns, left_mps: 1.0, right_mps: 1.05, ..Default::default() };
+        let truth = PoseMsg {
+            seq: k,
+            valid_ns: ns,
+            publish_ns: ns,
+            x: 7.0,
+            theta: 1.6,
+            ..Default::default()
+        };
+        let w = WheelsMsg {
+            seq: k,
+            valid_ns: ns,
+            publish_ns: ns,
+            left_mps: 1.0,
+            right_mps: 1.05,
+            ..Default::default()
+        };
         wheels_tx.send(&w).unwrap();
         truth_tx.send(&truth).unwrap();
         // estimator
@@ -90,7 +112,14 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
         err_tx.send(&e).unwrap();
         cmd_tx.send(&c).unwrap();
         // hw-io takes the command
-        assert_eq!(cmd_rx.wait(Duration::from_millis(100)).unwrap().unwrap().seq, k);
+        assert_eq!(
+            cmd_rx
+                .wait(Duration::from_millis(100))
+                .unwrap()
+                .unwrap()
+                .seq,
+            k
+        );
     };
     // Start-up: the first iterations may set up lazily.
     for k in 0..10 {
@@ -103,7 +132,11 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     let n = COUNT.with(|c| c.take()).unwrap_or(0);
     drop(iteration);
     let sends_per_iteration = 6;
-    assert_eq!(n, sends_per_iteration * 10_000, "{n} heap allocations in 10 000 loop iterations");
+    assert_eq!(
+        n,
+        sends_per_iteration * 10_000,
+        "{n} heap allocations in 10 000 loop iterations"
+    );
     // Guard: the counter counts.
     COUNT.with(|c| c.set(Some(0)));
     drop(std::hint::black_box(vec![0u8; 8]));

@@ -69,7 +69,17 @@ pub fn run(args: NodeArgs) -> Result<()> {
         node.status.watchdog_fired = ctl.stale_poses;
         node.status.rejected = ctl.rejected;
         node.status.dropped = skipped;
-        let s = if ctl.stale_poses > 0 {
+        let stale = last.is_some_and(|(p, _)| {
+            node.clock == ClockMode::Realtime
+                && node.now(0).saturating_sub(p.valid_ns) as f64 * 1e-9
+                    > node.cfg.runtime.pose_timeout_s
+        });
+        node.status.flags = if stale {
+            furrow_runtime::msg::status_flags::POSE_STALE
+        } else {
+            0
+        };
+        let s = if stale {
             state::DEGRADED
         } else {
             state::RUNNING

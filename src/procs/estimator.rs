@@ -35,7 +35,13 @@ pub fn run(args: NodeArgs) -> Result<()> {
         pose_tx.send(&pose)?;
         node.status.periods += 1;
         node.status.rejected = est.rejected;
-        node.set_state(node.status.state)?;
+        node.status.flags = est.flags(truth.valid_ns);
+        let s = if node.status.flags != 0 {
+            furrow_runtime::msg::state::DEGRADED
+        } else {
+            furrow_runtime::msg::state::RUNNING
+        };
+        node.set_state(s)?;
     }
     Ok(())
 }

@@ -169,7 +169,13 @@ pub fn run(args: NodeArgs) -> Result<()> {
         node.status.watchdog_fired = watchdog.fired;
         node.status.rejected = watchdog.rejected_non_finite;
         node.status.periods = k + 1;
-        node.set_state(if st == WatchdogState::Stopped {
+        let stopped = st == WatchdogState::Stopped;
+        node.status.flags = if stopped {
+            furrow_runtime::msg::status_flags::COMMAND_WATCHDOG
+        } else {
+            0
+        };
+        node.set_state(if stopped {
             state::DEGRADED
         } else {
             state::RUNNING

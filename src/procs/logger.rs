@@ -93,6 +93,7 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                 if s.process == process::HW_IO && s.state == state::STOPPING {
                     hw_done = true;
                 }
+                rec.status(&s)?;
             }
             while let Some(m) = latency_rx.try_recv()? {
                 latency_records += 1;

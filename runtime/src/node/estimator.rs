@@ -98,6 +98,24 @@ impl EstimatorNode {
         }
     }
 
+    /// Health flags ([`crate::msg::status_flags`]) at `now_ns`: the EKF's GPS-loss and
+    /// covariance alarms; always 0 for the other estimators.
+    pub fn flags(&self, now_ns: u64) -> u32 {
+        use crate::msg::status_flags::{COVARIANCE_GROWING, GPS_LOST};
+        match &self.filter {
+            Filter::Ekf(f) => {
+                let s = f.status(seconds(now_ns, self.origin_ns));
+                (if s.gps_lost { GPS_LOST } else { 0 })
+                    | (if s.covariance_growing {
+                        COVARIANCE_GROWING
+                    } else {
+                        0
+                    })
+            }
+            _ => 0,
+        }
+    }
+
     /// The pose for the period of `truth` (which the simulator publishes last in each period;
     /// on a real robot there is no truth and `stamp` carries the period's time).
     pub fn pose(&self, truth: &PoseMsg) -> PoseMsg {
@@ -138,5 +156,49 @@ impl EstimatorNode {
             var_theta,
             source,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::status_flags::GPS_LOST;
+
+    #[test]
+    fn ekf_flags_gps_loss_after_its_timeout() {
+        // The EKF's default GPS timeout is 1 s: with encoder readings only, the flag is clear
+        // at 0.5 s and set at 1.5 s.
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../configs/field-circle-7m.toml"
+        ))
+        .unwrap();
+        let cfg = crate::config::from_str(
+            &text,
+            "field",
+            std::path::Path::new("."),
+            &["estimator.kind=ekf".into()],
+        )
+        .unwrap();
+        let mut est = EstimatorNode::new(&cfg, 0).unwrap();
+        for k in 0..150u64 {
+            let ns = k * 10_000_000;
+            est.on_wheels(&WheelsMsg {
+                seq: k,
+                valid_ns: ns,
+                publish_ns: ns,
+                left_mps: 1.0,
+                right_mps: 1.0,
+                ..Default::default()
+            });
+            if k == 50 {
+                assert_eq!(est.flags(ns) & GPS_LOST, 0, "not lost at 0.5 s");
+            }
+        }
+        assert_eq!(
+            est.flags(1_500_000_000) & GPS_LOST,
+            GPS_LOST,
+            "lost at 1.5 s"
+        );
     }
 }
