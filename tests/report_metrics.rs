@@ -366,3 +366,74 @@ fn per_segment_statistics_of_a_polyline() {
     close(seg[1].errors.cross_track_m.std, 0.0, 1e-9, "segment 1 std");
     assert!(r.tracking.laps.is_empty());
 }
+
+/// A real-time log: the clock starts at an arbitrary wall-clock time (not the config's epoch)
+/// and each period's reference and command are published 3 ms after its pose, so by log time
+/// the pose of period k would meet the reference of period k − 1. Joined on `valid_ns` the
+/// pairs are those of the same period: with the robot 0.10 m left of a row and the reference
+/// level with it, along-track is 0 (1 cm per period if mis-paired at 1 m/s), and the settle cut
+/// counts time from the first period (settle 2 s of 5 s: 300 samples).
+#[test]
+fn real_time_log_pairs_messages_of_the_same_period() {
+    let p = tmp("realtime.mcap");
+    let cfg = config(
+        "kind = \"line\"\ntiming = \"path\"\nspeed_mps = 1.0\na_m = [0.0, 0.0]\nb_m = [100.0, 0.0]",
+        0.01,
+        2.0,
+    );
+    let f = BufWriter::new(std::fs::File::create(&p).unwrap());
+    let mut w = mcap::WriteOptions::new().create(f).unwrap();
+    w.write_metadata(&mcap::records::Metadata {
+        name: "furrow.config".into(),
+        metadata: BTreeMap::from([("config.toml".to_string(), cfg)]),
+    })
+    .unwrap();
+    let mut truth = channel::<PoseMsg>(&mut w, "/pose/truth");
+    let mut refc = channel::<ReferenceMsg>(&mut w, "/reference");
+    let mut cmd = channel::<CommandMsg>(&mut w, "/command");
+    let origin: u64 = 1_800_000_000_123_456_789;
+    for k in 0..500u64 {
+        let ns = origin + k * 10_000_000;
+        let t = k as f64 * 0.01;
+        let pm = PoseMsg {
+            seq: k,
+            valid_ns: ns,
+            publish_ns: ns,
+            x: t,
+            y: 0.1,
+            ..Default::default()
+        };
+        let rm = ReferenceMsg {
+            seq: k,
+            valid_ns: ns,
+            publish_ns: ns + 3_000_000,
+            x: t,
+            s: t,
+            ..Default::default()
+        };
+        let cm = CommandMsg {
+            seq: k,
+            valid_ns: ns,
+            publish_ns: ns + 3_000_000,
+            v: t,
+            ..Default::default()
+        };
+        put(&mut w, &mut truth, ns, &pm);
+        put(&mut w, &mut refc, ns + 3_000_000, &rm);
+        put(&mut w, &mut cmd, ns + 3_000_000, &cm);
+    }
+    w.finish().unwrap();
+    let r = report(&p);
+    assert_eq!(r.run.origin_ns, origin);
+    assert_eq!(r.summary.samples_after_settle, 300);
+    close(
+        r.tracking.all.along_track_m.max_abs,
+        0.0,
+        1e-9,
+        "along-track",
+    );
+    close(r.summary.position_error_m.max, 0.1, 1e-12, "position error");
+    // The command of the last period (v = 4.99), not of the one before.
+    close(r.summary.command.max_abs_v, 4.99, 1e-12, "max |v|");
+    close(r.tracking.all.cross_track_m.bias, 0.1, 1e-12, "cross-track");
+}

@@ -106,6 +106,7 @@ fn hour_log() -> (PathBuf, u64) {
             omega: v / r,
             s: v * t,
             curvature: 1.0 / r,
+            ..Default::default()
         };
         let cm = CommandMsg {
             seq: k,

@@ -1,8 +1,11 @@
 //! What a log says about its run: the resolved config stored in the `furrow.config` metadata
 //! record, the path rebuilt from it, and the clock (epoch and control period).
 
+use crate::frame::u64s;
+use crate::read::columns::LOG_TIME;
 use crate::read::Log;
 use furrow_runtime::config::{self, Config};
+use furrow_runtime::msg::topic;
 use furrow_runtime::reference::{build_path, Path as RefPath};
 
 /// Name of the metadata record holding the config, and its key.
@@ -14,8 +17,12 @@ pub struct Run {
     pub config: Config,
     /// The reference path, exactly as the run built it.
     pub path: Box<dyn RefPath>,
-    /// Log time of t = 0 (ns).
+    /// `sim.epoch_unix_s` of the config (ns).
     pub epoch_ns: u64,
+    /// Time of t = 0 (ns): the config's epoch when the first pose sample is stamped there
+    /// (`furrow sim`, lockstep `furrow run`), else the first pose sample's `valid_ns` (a
+    /// real-time run starts on the wall clock).
+    pub origin_ns: u64,
     /// Control period (ns).
     pub dt_ns: u64,
 }
@@ -47,25 +54,39 @@ impl Run {
             .map_err(|e| format!("{name}: cannot rebuild the reference path: {e}"))?;
         let epoch_ns = cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000);
         let dt_ns = ((cfg.sim.control_period_s * 1e9).round() as u64).max(1);
+        let first = [topic::POSE_TRUTH, topic::POSE]
+            .iter()
+            .find_map(|t| log.channel(t).map(|df| (*t, df)))
+            .and_then(|(t, df)| {
+                u64s(df, t, "valid_ns")
+                    .or_else(|_| u64s(df, t, LOG_TIME))
+                    .ok()
+            })
+            .and_then(|v| v.first().copied());
+        let origin_ns = match first {
+            Some(f) if f < epoch_ns || f - epoch_ns > dt_ns => f,
+            _ => epoch_ns,
+        };
         Ok(Run {
             config: cfg,
             path,
             epoch_ns,
+            origin_ns,
             dt_ns,
         })
     }
 
-    /// Time since t = 0 (s) of a log time, computed as the simulation computed it: `k·dt` when
-    /// the time falls on the control grid `epoch + k·dt_ns`, so the settle-time cut selects
-    /// the same samples; else `(ns − epoch)·1e−9`.
+    /// Time since t = 0 (s) of a stamp, computed as the simulation computed it: `k·dt` when
+    /// the stamp falls on the control grid `origin + k·dt_ns`, so the settle-time cut selects
+    /// the same samples; else `(ns − origin)·1e−9`.
     pub fn t(&self, ns: u64) -> f64 {
-        let rel = ns.saturating_sub(self.epoch_ns);
+        let rel = ns.saturating_sub(self.origin_ns);
         if rel.is_multiple_of(self.dt_ns) {
             (rel / self.dt_ns) as f64 * self.config.sim.control_period_s
-        } else if ns >= self.epoch_ns {
+        } else if ns >= self.origin_ns {
             rel as f64 * 1e-9
         } else {
-            -((self.epoch_ns - ns) as f64 * 1e-9)
+            -((self.origin_ns - ns) as f64 * 1e-9)
         }
     }
 }

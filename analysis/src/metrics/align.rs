@@ -2,8 +2,10 @@
 //! the reference robot and against the path.
 //!
 //! For each pose sample (the true pose `/pose/truth` when the log has it, else the estimate
-//! `/pose`) at log time `t`, the reference and command are the last ones logged at or before
-//! `t` (an as-of join; in a `furrow sim` log they carry the same stamp). Then:
+//! `/pose`) valid at `t`, the reference and command are the last ones valid at or before `t`
+//! (an as-of join on `valid_ns`, the time the content is for: in a real-time log the reference
+//! and command of a period are published after its pose; logs without `valid_ns` fields join on
+//! the log time). Then:
 //!
 //! - eq. (5) against the reference robot: `x_e`, `y_e`, `θ_e = wrap(θ_r − θ)`
 //!   ([`tracking_error`]), position error `√(x_e² + y_e²)`;
@@ -45,6 +47,7 @@ impl PoseSource {
 /// The aligned samples, one vector per quantity (struct of arrays, all the same length).
 #[derive(Debug, Clone, Default)]
 pub struct Aligned {
+    /// The pose sample's join time: `valid_ns` (or the log time without it).
     pub log_time: Vec<u64>,
     /// Time since t = 0 (s), see [`Run::t`].
     pub t: Vec<f64>,
@@ -115,21 +118,42 @@ pub fn align(log: &Log, run: &Run) -> Result<(Aligned, PoseSource), String> {
         )
     })?;
     let ctx = |e: String| format!("{name}: {e}");
-    let pt = u64s(pose, pose_topic, LOG_TIME).map_err(ctx)?;
+    // Join on `valid_ns` when every channel has it in order, else on the log time.
+    let sorted = |v: &Vec<u64>| v.windows(2).all(|w| w[0] <= w[1]);
+    let key = |df: &polars::prelude::DataFrame, t: &str| -> Option<Vec<u64>> {
+        u64s(df, t, "valid_ns").ok().filter(sorted)
+    };
+    let command = log.channel(topic::COMMAND);
+    let valid = (
+        key(pose, pose_topic),
+        key(reference, topic::REFERENCE),
+        command.map(|c| key(c, topic::COMMAND)),
+    );
+    let (pt, rt, ct_valid) = match valid {
+        (Some(p), Some(r), Some(Some(c))) => (p, r, Some(c)),
+        (Some(p), Some(r), None) => (p, r, None),
+        _ => (
+            u64s(pose, pose_topic, LOG_TIME).map_err(ctx)?,
+            u64s(reference, topic::REFERENCE, LOG_TIME).map_err(ctx)?,
+            None,
+        ),
+    };
     let px = f64s(pose, pose_topic, "x").map_err(ctx)?;
     let py = f64s(pose, pose_topic, "y").map_err(ctx)?;
     let pth = f64s(pose, pose_topic, "theta").map_err(ctx)?;
     let r = topic::REFERENCE;
-    let rt = u64s(reference, r, LOG_TIME).map_err(ctx)?;
     let rx = f64s(reference, r, "x").map_err(ctx)?;
     let ry = f64s(reference, r, "y").map_err(ctx)?;
     let rth = f64s(reference, r, "theta").map_err(ctx)?;
     let rs = f64s(reference, r, "s").map_err(ctx)?;
-    let (ct, cv, cw, csat) = match log.channel(topic::COMMAND) {
+    let (ct, cv, cw, csat) = match command {
         Some(c) => {
             let t = topic::COMMAND;
             (
-                u64s(c, t, LOG_TIME).map_err(ctx)?,
+                match ct_valid {
+                    Some(v) => v,
+                    None => u64s(c, t, LOG_TIME).map_err(ctx)?,
+                },
                 f64s(c, t, "v").map_err(ctx)?,
                 f64s(c, t, "omega").map_err(ctx)?,
                 bools(c, t, "saturated").map_err(ctx)?,

@@ -35,7 +35,7 @@ pub fn errors_frame(r: &RunReport) -> Result<DataFrame, String> {
     let a = &r.aligned;
     let f = |n: &str, v: &Vec<f64>| Column::new(n.into(), v.clone());
     let cols = vec![
-        Column::new("log_time".into(), a.log_time.clone()),
+        Column::new("time_ns".into(), a.log_time.clone()),
         f("t", &a.t),
         f("x", &a.x),
         f("y", &a.y),
