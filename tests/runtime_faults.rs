@@ -388,3 +388,60 @@ fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
         shm_entries(&prefix)
     );
 }
+
+#[test]
+fn realtime_settings_are_applied_or_warned_about() {
+    let _one_at_a_time = serial();
+    let out = fresh_dir("rt_settings");
+    let prefix = format!("furrow_test_rtset_{}_", std::process::id());
+    let child = run_cmd(
+        "configs/row-offset.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=4",
+            "--set",
+            "runtime.rt.hw_io.cpu=1",
+            "--set",
+            "runtime.rt.hw_io.sched_fifo_priority=10",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    // hw-io applies its settings once connected, before period 0 (3 s after launch).
+    std::thread::sleep(Duration::from_secs(4));
+    let pid = pid_of("hw-io", &prefix).expect("hw-io running");
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    // proc(5): Cpus_allowed_list in status; policy is field 41 of stat (1 = SCHED_FIFO), counted
+    // after the command name in parentheses.
+    let pinned = status
+        .lines()
+        .any(|l| l.starts_with("Cpus_allowed_list:") && l.split_whitespace().nth(1) == Some("1"));
+    let after_comm = &stat[stat.rfind(')').unwrap() + 2..];
+    let policy: u32 = after_comm
+        .split_whitespace()
+        .nth(41 - 3)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        pinned || err.contains("pinning to CPU 1 refused"),
+        "neither pinned nor warned: {status}"
+    );
+    assert!(
+        policy == 1 || err.contains("SCHED_FIFO priority 10 refused"),
+        "policy {policy}, no warning: {err}"
+    );
+    assert!(
+        shm_entries(&prefix).is_empty(),
+        "left in /dev/shm: {:?}",
+        shm_entries(&prefix)
+    );
+}

@@ -93,6 +93,56 @@ pub struct RuntimeConfig {
     pub mlockall: bool,
     #[serde(default)]
     pub restart: RestartConfig,
+    /// Real-time clock: per-process overrides (`[runtime.rt.hw_io]`, …).
+    #[serde(default)]
+    pub rt: RtProcesses,
+}
+
+/// Real-time settings of one process.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RtSettings {
+    /// SCHED_FIFO priority (1..=99); absent = `runtime.sched_fifo_priority`.
+    pub sched_fifo_priority: Option<i32>,
+    /// mlockall; absent = `runtime.mlockall`.
+    pub mlockall: Option<bool>,
+    /// Pin the process to this CPU.
+    pub cpu: Option<usize>,
+}
+
+/// `[runtime.rt.<process>]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RtProcesses {
+    #[serde(default)]
+    pub hw_io: RtSettings,
+    #[serde(default)]
+    pub estimator: RtSettings,
+    #[serde(default)]
+    pub reference: RtSettings,
+    #[serde(default)]
+    pub controller: RtSettings,
+    #[serde(default)]
+    pub logger: RtSettings,
+}
+
+impl RuntimeConfig {
+    /// The effective real-time settings of `process` (`hw-io`, `estimator`, …): its own, else
+    /// the runtime-wide priority and mlockall.
+    pub fn rt_for(&self, process: &str) -> RtSettings {
+        let own = match process {
+            "hw-io" => &self.rt.hw_io,
+            "estimator" => &self.rt.estimator,
+            "reference" => &self.rt.reference,
+            "controller" => &self.rt.controller,
+            _ => &self.rt.logger,
+        };
+        RtSettings {
+            sched_fifo_priority: own.sched_fifo_priority.or(self.sched_fifo_priority),
+            mlockall: Some(own.mlockall.unwrap_or(self.mlockall)),
+            cpu: own.cpu,
+        }
+    }
 }
 
 fn default_command_timeout() -> f64 {
@@ -110,6 +160,7 @@ impl Default for RuntimeConfig {
             sched_fifo_priority: None,
             mlockall: false,
             restart: RestartConfig::default(),
+            rt: RtProcesses::default(),
         }
     }
 }
@@ -749,6 +800,30 @@ impl Config {
         let rt = &self.runtime;
         positive("runtime.command_timeout_s", rt.command_timeout_s)?;
         positive("runtime.pose_timeout_s", rt.pose_timeout_s)?;
+        for (name, r) in [
+            ("hw_io", &rt.rt.hw_io),
+            ("estimator", &rt.rt.estimator),
+            ("reference", &rt.rt.reference),
+            ("controller", &rt.rt.controller),
+            ("logger", &rt.rt.logger),
+        ] {
+            if let Some(p) = r.sched_fifo_priority {
+                check(
+                    (1..=99).contains(&p),
+                    &format!("runtime.rt.{name}.sched_fifo_priority"),
+                    "in 1..=99",
+                    p as f64,
+                )?;
+            }
+            if let Some(c) = r.cpu {
+                check(
+                    c < 1024,
+                    &format!("runtime.rt.{name}.cpu"),
+                    "a CPU index below 1024",
+                    c as f64,
+                )?;
+            }
+        }
         if let Some(p) = rt.sched_fifo_priority {
             check(
                 (1..=99).contains(&p),

@@ -62,9 +62,25 @@ pub fn sleep_until(deadline_ns: u64) {
     }
 }
 
-/// Asks for SCHED_FIFO at `priority` and/or mlockall; each refusal gives one warning and the
-/// process goes on with normal scheduling. Returns whether real-time scheduling was granted.
-pub fn apply_realtime(process: &str, priority: Option<i32>, lock_memory: bool) -> bool {
+/// Applies a process's real-time settings: CPU pinning, SCHED_FIFO, mlockall. Each refusal gives
+/// one warning and the process goes on without it. Returns whether SCHED_FIFO was granted.
+pub fn apply_realtime(process: &str, rt: &furrow_runtime::config::RtSettings) -> bool {
+    if let Some(cpu) = rt.cpu {
+        // SAFETY: CPU_SET on a zeroed local set, then sched_setaffinity for this process.
+        let ok = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(cpu, &mut set);
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+        };
+        if !ok {
+            eprintln!(
+                "warning: {process}: pinning to CPU {cpu} refused ({}); running unpinned",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+    let priority = rt.sched_fifo_priority;
+    let lock_memory = rt.mlockall.unwrap_or(false);
     let mut granted = false;
     if let Some(p) = priority {
         let param = libc::sched_param { sched_priority: p };

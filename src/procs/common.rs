@@ -105,6 +105,10 @@ impl Node {
             fault,
             started_mono: monotonic_ns(),
         };
+        // hw-io applies its settings itself once connected, just before its first tick.
+        if n.clock == ClockMode::Realtime && proc_id != process::HW_IO {
+            super::clock::apply_realtime(name, &n.cfg.runtime.rt_for(name));
+        }
         n.publish_status()?;
         Ok(n)
     }

@@ -49,11 +49,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
     latency_tx.update_connections()?;
 
     if node.clock == ClockMode::Realtime {
-        apply_realtime(
-            "hw-io",
-            cfg.runtime.sched_fifo_priority,
-            cfg.runtime.mlockall,
-        );
+        apply_realtime("hw-io", &cfg.runtime.rt_for("hw-io"));
     }
     // Realtime: period 0 starts at the launcher's origin (CLOCK_REALTIME), on CLOCK_MONOTONIC.
     let start_mono = match node.clock {
