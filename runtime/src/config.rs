@@ -475,7 +475,8 @@ pub enum EstimatorKind {
     /// The simulator's ground truth (the paper's simulations).
     #[default]
     Truth,
-    /// Wheel odometry at the control rate, corrected by each GPS fix.
+    /// Wheel odometry at the control rate, corrected by each GPS fix (`"gps"` is accepted too).
+    #[serde(alias = "gps")]
     GpsOdometry,
     /// Extended Kalman filter: odometry prediction, gated GPS updates at the fix's epoch.
     Ekf,
