@@ -51,6 +51,14 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     )
     .unwrap();
     let prefix = format!("furrow_test_loopalloc_{}_", std::process::id());
+    // Removes what this test's iceoryx2 node left in /dev/shm, also when an assertion fails.
+    struct Cleanup(String);
+    impl Drop for Cleanup {
+        fn drop(&mut self) {
+            furrow_runtime::ipc::remove_prefix_files(&self.0);
+        }
+    }
+    let _cleanup = Cleanup(prefix.clone());
     let bus = Bus::new("alloc", "test", Some(&prefix)).unwrap();
     // The channels of the three processes, both ends in this thread.
     let truth_tx = bus.sender::<PoseMsg>(topic::POSE_TRUTH).unwrap();
@@ -142,5 +150,4 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     drop(std::hint::black_box(vec![0u8; 8]));
     assert!(COUNT.with(|c| c.take()).unwrap_or(0) >= 1);
     drop(bus);
-    furrow_runtime::ipc::remove_prefix_files(&prefix);
 }
