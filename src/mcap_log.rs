@@ -104,7 +104,6 @@ impl<W: Write + Seek> LogWriter<W> {
         Ok(())
     }
 
-    #[allow(dead_code)] // used by the logger process (runtime issue)
     /// Closes the current chunk so it is on disk (the logger does this at least every second).
     pub fn flush(&mut self) -> Result<()> {
         self.w.flush()?;

@@ -3,7 +3,7 @@
 //! Each run has its own iceoryx2 prefix and leaves nothing in /dev/shm.
 
 mod common;
-use common::{assert_same_messages, decode_flat, f, fresh_dir, mcap_messages, shm_entries, u};
+use common::{assert_no_shm, assert_same_messages, decode_flat, f, fresh_dir, mcap_messages, u};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -12,6 +12,22 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// One test's stack: the serial lock, a fresh output directory and a unique iceoryx2 prefix.
+fn stack(
+    name: &str,
+) -> (
+    std::sync::MutexGuard<'static, ()>,
+    std::path::PathBuf,
+    String,
+) {
+    let guard = serial();
+    (
+        guard,
+        fresh_dir(name),
+        format!("furrow_test_{name}_{}_", std::process::id()),
+    )
 }
 
 fn run_cmd(config: &str, out: &std::path::Path, prefix: &str, extra: &[&str]) -> Command {
@@ -82,9 +98,7 @@ fn latency(path: &std::path::Path) -> Vec<(u64, bool, f64, f64, u64)> {
 
 #[test]
 fn killed_controller_stops_the_wheels_within_timeout_and_ramp() {
-    let _one_at_a_time = serial();
-    let out = fresh_dir("fault_kill_controller");
-    let prefix = format!("furrow_test_killctl_{}_", std::process::id());
+    let (_one_at_a_time, out, prefix) = stack("fault_kill_controller");
     // smc on the field circle, 100 Hz, no restart; the run starts 3 s after launch.
     let child = run_cmd(
         "configs/field-circle-7m.toml",
@@ -138,18 +152,12 @@ fn killed_controller_stops_the_wheels_within_timeout_and_ramp() {
         .map(|(_, _, d)| decode_flat(d))
         .any(|m| u(&m, 4) == 0 && u(&m, 5) == 2 && u(&m, 10) & 8 == 8 && u(&m, 7) >= 1);
     assert!(hw_fired, "hw-io reported the fired watchdog on /status");
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]
 fn restarted_controller_resumes_and_the_run_completes() {
-    let _one_at_a_time = serial();
-    let out = fresh_dir("fault_restart_controller");
-    let prefix = format!("furrow_test_restart_{}_", std::process::id());
+    let (_one_at_a_time, out, prefix) = stack("fault_restart_controller");
     let child = run_cmd(
         "configs/field-circle-7m.toml",
         &out,
@@ -185,18 +193,12 @@ fn restarted_controller_resumes_and_the_run_completes() {
         "commands arrive at the end"
     );
     assert!(tail.iter().all(|r| r.2 > 0.5), "and the robot moves");
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]
 fn killed_logger_leaves_the_loop_running_and_a_readable_partial_log() {
-    let _one_at_a_time = serial();
-    let out = fresh_dir("fault_kill_logger");
-    let prefix = format!("furrow_test_killlog_{}_", std::process::id());
+    let (_one_at_a_time, out, prefix) = stack("fault_kill_logger");
     let child = run_cmd(
         "configs/field-circle-7m.toml",
         &out,
@@ -230,18 +232,12 @@ fn killed_logger_leaves_the_loop_running_and_a_readable_partial_log() {
         "at least one flushed second of periods is readable, got {n}"
     );
     assert!(n < 600, "the file really is partial ({n} periods)");
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]
 fn a_hung_process_is_detected_and_the_stack_stopped() {
-    let _one_at_a_time = serial();
-    let out = fresh_dir("fault_hang");
-    let prefix = format!("furrow_test_hang_{}_", std::process::id());
+    let (_one_at_a_time, out, prefix) = stack("fault_hang");
     let o = run_cmd(
         "configs/field-circle-7m.toml",
         &out,
@@ -255,18 +251,12 @@ fn a_hung_process_is_detected_and_the_stack_stopped() {
     assert!(err.contains("reference stopped answering"), "{err}");
     assert!(err.contains("reference died (signal 9)"), "{err}");
     assert!(!o.status.success());
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]
 fn a_process_ignoring_sigterm_is_killed_at_shutdown() {
-    let _one_at_a_time = serial();
-    let out = fresh_dir("fault_sigterm");
-    let prefix = format!("furrow_test_sigterm_{}_", std::process::id());
+    let (_one_at_a_time, out, prefix) = stack("fault_sigterm");
     let o = run_cmd(
         "configs/row-offset.toml",
         &out,
@@ -285,11 +275,7 @@ fn a_process_ignoring_sigterm_is_killed_at_shutdown() {
     let sim = fresh_dir("fault_sigterm_sim");
     common::sim("configs/row-offset.toml", &sim, &["sim.duration_s=2"]);
     assert_same_messages(&out.join("run.mcap"), &sim.join("run.mcap"));
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]
@@ -330,18 +316,12 @@ fn two_robots_share_a_machine_and_a_prefix_without_crosstalk() {
     // Any crosstalk would put the other robot's messages (or lose some) in a log.
     assert_same_messages(&a.join("run.mcap"), &sa.join("run.mcap"));
     assert_same_messages(&b.join("run.mcap"), &sb.join("run.mcap"));
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]
 fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
-    let _one_at_a_time = serial();
-    let out = fresh_dir("realtime_30s");
-    let prefix = format!("furrow_test_rt_{}_", std::process::id());
+    let (_one_at_a_time, out, prefix) = stack("realtime_30s");
     // smc: the saturated, chattering xue2018 of this config amplifies any timing difference
     // (its lockstep p95 itself moves by 20 % between 30 s and 100 s runs).
     let sets = ["--set", "sim.duration_s=30", "--set", "controller.kind=smc"];
@@ -382,18 +362,12 @@ fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
         rt["latency_us"]["p50"].as_f64().unwrap() > 0.0,
         "latency measured"
     );
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]
 fn realtime_settings_are_applied_or_warned_about() {
-    let _one_at_a_time = serial();
-    let out = fresh_dir("rt_settings");
-    let prefix = format!("furrow_test_rtset_{}_", std::process::id());
+    let (_one_at_a_time, out, prefix) = stack("rt_settings");
     let child = run_cmd(
         "configs/row-offset.toml",
         &out,
@@ -439,9 +413,5 @@ fn realtime_settings_are_applied_or_warned_about() {
         policy == 1 || err.contains("SCHED_FIFO priority 10 refused"),
         "policy {policy}, no warning: {err}"
     );
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }

@@ -3,7 +3,7 @@
 //! difference is a plumbing bug (a lost, duplicated, reordered or re-stamped message).
 
 mod common;
-use common::{assert_same_messages, fresh_dir, furrow, shm_entries};
+use common::{assert_no_shm, assert_same_messages, fresh_dir, furrow};
 
 fn equivalent(config: &str, name: &str) {
     let run = fresh_dir(&format!("lockstep_run_{name}"));
@@ -37,11 +37,7 @@ fn equivalent(config: &str, name: &str) {
         std::fs::read_to_string(sim.join("summary.json")).unwrap(),
         "summary.json differs"
     );
-    assert!(
-        shm_entries(&prefix).is_empty(),
-        "left in /dev/shm: {:?}",
-        shm_entries(&prefix)
-    );
+    assert_no_shm(&prefix);
 }
 
 #[test]

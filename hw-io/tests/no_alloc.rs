@@ -3,9 +3,6 @@
 //! predict/correct, plant step and sensor ticks, over 10 000 iterations. A counting global
 //! allocator counts allocations made on this test's thread only.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use furrow_hw_io::from_config::plant_params;
 use furrow_hw_io::plant::DiffDrivePlant;
 use furrow_hw_io::sensors::encoder::{EncoderParams, Encoders};
@@ -18,34 +15,12 @@ use furrow_runtime::kinematics::tracking_error;
 use furrow_runtime::reference::{build_generator, cross_track};
 use furrow_runtime::rng::Rng;
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<Option<u64>> = const { Cell::new(None) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+#[path = "../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::{count_allocations, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-fn count_allocations(f: impl FnOnce()) -> u64 {
-    COUNT.with(|c| c.set(Some(0)));
-    f();
-    COUNT.with(|c| c.take()).unwrap_or(0)
-}
 
 const SCENARIOS: [&str; 5] = [
     "paper-circle.toml",

@@ -7,8 +7,6 @@
 //! direction (our code allocating, or iceoryx2 no longer allocating) fails it. The hw-io side's
 //! plant and sensors are covered by hw-io/tests/no_alloc.rs.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::Duration;
 
 use furrow_runtime::config::from_str;
@@ -16,25 +14,9 @@ use furrow_runtime::ipc::Bus;
 use furrow_runtime::msg::{topic, CommandMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg};
 use furrow_runtime::node::{ControllerNode, EstimatorNode, ReferenceNode};
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<Option<u64>> = const { Cell::new(None) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+#[path = "../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::{count_allocations, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -133,11 +115,11 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     for k in 0..10 {
         iteration(k);
     }
-    COUNT.with(|c| c.set(Some(0)));
-    for k in 10..10_010 {
-        iteration(k);
-    }
-    let n = COUNT.with(|c| c.take()).unwrap_or(0);
+    let n = count_allocations(|| {
+        for k in 10..10_010 {
+            iteration(k);
+        }
+    });
     drop(iteration);
     let sends_per_iteration = 6;
     assert_eq!(
@@ -146,8 +128,6 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
         "{n} heap allocations in 10 000 loop iterations"
     );
     // Guard: the counter counts.
-    COUNT.with(|c| c.set(Some(0)));
-    drop(std::hint::black_box(vec![0u8; 8]));
-    assert!(COUNT.with(|c| c.take()).unwrap_or(0) >= 1);
+    assert!(count_allocations(|| drop(std::hint::black_box(vec![0u8; 8]))) >= 1);
     drop(bus);
 }

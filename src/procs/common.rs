@@ -51,10 +51,10 @@ enum Fault {
     HangAfter(f64),
 }
 
-fn fault_for(name: &str) -> Option<&'static str> {
+fn fault_for(name: &str) -> Option<String> {
     let spec = std::env::var("FURROW_FAULT").ok()?;
     let (who, what) = spec.split_once(':')?;
-    (who == name).then(|| &*Box::leak(what.to_string().into_boxed_str()))
+    (who == name).then(|| what.to_string())
 }
 
 impl Node {
@@ -76,7 +76,7 @@ impl Node {
         };
         let name = process::NAMES[proc_id as usize];
         let mut fault = None;
-        match fault_for(name) {
+        match fault_for(name).as_deref() {
             Some("ignore-sigterm") => {
                 // Blocked, not ignored: iceoryx2 installs its own handler lazily, which would
                 // replace SIG_IGN; a blocked signal stays pending whatever the handler.

@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use furrow_runtime::config::{self, RestartPolicy};
 use furrow_runtime::ipc::{cleanup_dead_nodes, remove_prefix_files, Bus};
-use furrow_runtime::msg::{process, state, topic, StatusMsg};
+use furrow_runtime::msg::{process, topic, StatusMsg};
 
 use super::clock::{monotonic_ns, realtime_ns, ClockMode};
 
@@ -150,9 +150,6 @@ pub fn run(args: RunArgs) -> Result<()> {
         while let Some(s) = status_rx.try_recv()? {
             if let Some(p) = procs.iter_mut().find(|p| p.id == s.process) {
                 p.last_status_mono = now;
-            }
-            if s.state == state::DEGRADED {
-                // Reported once per change by the process; echo for the operator.
             }
         }
         if bus.stop_requested() {

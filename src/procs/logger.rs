@@ -109,7 +109,7 @@ pub fn run(args: LoggerArgs) -> Result<()> {
             }
             node.set_state(state::RUNNING)?;
             let Some(c) = cmd_rx.wait(Duration::from_millis(50))? else {
-                if node.bus.stop_requested() || (hw_done && cmd_rx.try_recv()?.is_none()) {
+                if node.bus.stop_requested() || hw_done {
                     break;
                 }
                 continue;

@@ -221,3 +221,9 @@ pub fn shm_entries(prefix: &str) -> Vec<String> {
         })
         .unwrap_or_default()
 }
+
+/// Asserts that a run left nothing under `prefix` in /dev/shm.
+pub fn assert_no_shm(prefix: &str) {
+    let left = shm_entries(prefix);
+    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+}
