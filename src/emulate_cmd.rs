@@ -76,6 +76,10 @@ pub struct EmulateArgs {
     /// Write the plant's truth at every GPS epoch to this CSV file at the end.
     #[arg(long)]
     pub truth: Option<PathBuf>,
+    /// Send times from `sim.epoch_unix_s` on (as `furrow sim`) instead of the system clock's
+    /// UTC (as a real receiver, which `furrow run` with `hw.kind = "serial"` expects).
+    #[arg(long)]
+    pub sim_epoch: bool,
 }
 
 fn quality(s: &str) -> Result<FixQuality> {
@@ -136,6 +140,7 @@ fn build(args: &EmulateArgs) -> Result<EmulatorConfig> {
     e.sentences.hdt = args.hdt;
     e.sentences.vtg = args.vtg;
     e.sentences.gst = !args.no_gst;
+    e.utc_now = !args.sim_epoch;
     e.validate()
         .map_err(|m| anyhow::anyhow!("{}: {m}", args.config.display()))?;
     Ok(e)

@@ -9,11 +9,12 @@ use std::io::{Seek, Write};
 
 use furrow_analysis::summary::{summarize, RunInfo, Sample, Summary};
 use furrow_runtime::config::Config;
+use furrow_runtime::config::HwKind;
 use furrow_runtime::geometry::Pose2;
 use furrow_runtime::kinematics::tracking_error;
 use furrow_runtime::msg::{
-    topic, CommandMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg, TrackingErrorMsg,
-    WheelsMsg,
+    topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg,
+    TrackingErrorMsg, WheelsMsg,
 };
 use furrow_runtime::node::seconds;
 use furrow_runtime::reference::{build_path, cross_track, Path};
@@ -26,7 +27,8 @@ use crate::views;
 pub struct Step {
     pub wheels: Option<WheelsMsg>,
     pub gps: Option<GpsFixMsg>,
-    pub truth: PoseMsg,
+    /// The simulator's true pose; `None` on real hardware.
+    pub truth: Option<PoseMsg>,
     pub pose: PoseMsg,
     pub reference: ReferenceMsg,
     pub error: TrackingErrorMsg,
@@ -36,7 +38,7 @@ pub struct Step {
 /// The log's channels, added in a fixed order so every writer produces the same file layout.
 struct Channels {
     pose: Channel,
-    truth: Channel,
+    truth: Option<Channel>,
     reference: Channel,
     command: Channel,
     wheels: Channel,
@@ -46,16 +48,19 @@ struct Channels {
     /// Real-time runs only: hw-io's applied command and latencies, and every process's status.
     latency: Option<Channel>,
     status: Option<Channel>,
+    /// Real hardware only: device counters.
+    devices: Option<Channel>,
 }
 
 struct ViewChannels {
     robot: Channel,
-    truth: Channel,
+    truth: Option<Channel>,
     reference: Channel,
     gps: Channel,
 }
 
-/// Builds the summary from the true pose against the reference, period by period.
+/// Builds the summary from the true pose against the reference, period by period (on real
+/// hardware, which has no truth, from the estimated pose: `error_source = "estimate"`).
 pub struct SummaryRecorder {
     path: Box<dyn Path>,
     truth_s: Option<f64>,
@@ -78,7 +83,11 @@ impl SummaryRecorder {
                 controller: cfg.controller.kind.name().to_string(),
                 reference: format!("{:?}", cfg.reference.kind).to_lowercase(),
                 timing: format!("{:?}", cfg.reference.timing).to_lowercase(),
-                error_source: "truth".to_string(),
+                error_source: match cfg.hw.kind {
+                    HwKind::Sim => "truth",
+                    HwKind::Serial => "estimate",
+                }
+                .to_string(),
                 duration_s: 0.0,
                 settle_s: cfg.metrics.settle_s,
             },
@@ -159,9 +168,14 @@ impl<W: Write + Seek> Recorder<W> {
                         ("clock".to_string(), clock.to_string()),
                     ]),
                 )?;
+                let sim = cfg.hw.kind == HwKind::Sim;
                 let mut ch = Channels {
                     pose: l.channel::<PoseMsg>(topic::POSE)?,
-                    truth: l.channel::<PoseMsg>(topic::POSE_TRUTH)?,
+                    truth: if sim {
+                        Some(l.channel::<PoseMsg>(topic::POSE_TRUTH)?)
+                    } else {
+                        None
+                    },
                     reference: l.channel::<ReferenceMsg>(topic::REFERENCE)?,
                     command: l.channel::<CommandMsg>(topic::COMMAND)?,
                     wheels: l.channel::<WheelsMsg>(topic::WHEELS)?,
@@ -178,13 +192,22 @@ impl<W: Write + Seek> Recorder<W> {
                     } else {
                         None
                     },
+                    devices: if sim {
+                        None
+                    } else {
+                        Some(l.channel::<DeviceStatusMsg>(topic::DEVICES)?)
+                    },
                 };
                 if cfg.log.views {
                     use foxglove::schemas::{LocationFix, PoseInFrame, SceneUpdate};
                     let mut path_ch = l.channel::<SceneUpdate>(topic::VIEW_PATH)?;
                     ch.views = Some(ViewChannels {
                         robot: l.channel::<PoseInFrame>(topic::VIEW_ROBOT)?,
-                        truth: l.channel::<PoseInFrame>(topic::VIEW_ROBOT_TRUTH)?,
+                        truth: if sim {
+                            Some(l.channel::<PoseInFrame>(topic::VIEW_ROBOT_TRUTH)?)
+                        } else {
+                            None
+                        },
                         reference: l.channel::<PoseInFrame>(topic::VIEW_REFERENCE)?,
                         gps: l.channel::<LocationFix>(topic::VIEW_GPS)?,
                     });
@@ -206,7 +229,11 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Records one period; each message is logged at its publish time.
     pub fn step(&mut self, s: &Step) -> Result<()> {
-        self.summary.record(&s.truth, &s.reference, &s.command);
+        self.summary.record(
+            s.truth.as_ref().unwrap_or(&s.pose),
+            &s.reference,
+            &s.command,
+        );
         let Some((l, ch)) = self.log.as_mut() else {
             return Ok(());
         };
@@ -224,12 +251,9 @@ impl<W: Write + Seek> Recorder<W> {
                 )?;
             }
         }
-        l.write(
-            &mut ch.truth,
-            s.truth.publish_ns,
-            s.truth.publish_ns,
-            &s.truth,
-        )?;
+        if let (Some(c), Some(t)) = (ch.truth.as_mut(), &s.truth) {
+            l.write(c, t.publish_ns, t.publish_ns, t)?;
+        }
         l.write(&mut ch.pose, s.pose.publish_ns, s.pose.publish_ns, &s.pose)?;
         l.write(
             &mut ch.reference,
@@ -250,10 +274,12 @@ impl<W: Write + Seek> Recorder<W> {
             &s.command,
         )?;
         if let Some(v) = ch.views.as_mut() {
-            if s.pose.seq % self.view_every == 0 {
+            if s.pose.seq.is_multiple_of(self.view_every) {
                 let ns = s.pose.publish_ns;
                 l.write(&mut v.robot, ns, ns, &views::pose_in_frame(&s.pose))?;
-                l.write(&mut v.truth, ns, ns, &views::pose_in_frame(&s.truth))?;
+                if let (Some(c), Some(t)) = (v.truth.as_mut(), &s.truth) {
+                    l.write(c, ns, ns, &views::pose_in_frame(t))?;
+                }
                 l.write(
                     &mut v.reference,
                     ns,
@@ -279,6 +305,16 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn status(&mut self, m: &StatusMsg) -> Result<()> {
         if let Some((l, ch)) = self.log.as_mut() {
             if let Some(c) = ch.status.as_mut() {
+                l.write(c, m.publish_ns, m.publish_ns, m)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Logs hw-io's device counters (real hardware).
+    pub fn devices(&mut self, m: &DeviceStatusMsg) -> Result<()> {
+        if let Some((l, ch)) = self.log.as_mut() {
+            if let Some(c) = ch.devices.as_mut() {
                 l.write(c, m.publish_ns, m.publish_ns, m)?;
             }
         }

@@ -91,7 +91,7 @@ pub fn simulate<W: Write + Seek>(cfg: &Config, log: Option<LogWriter<W>>) -> Res
             rec.step(&Step {
                 wheels: s.wheels,
                 gps: s.gps,
-                truth: s.truth,
+                truth: Some(s.truth),
                 pose,
                 reference: r,
                 error,

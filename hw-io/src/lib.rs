@@ -39,4 +39,5 @@ pub mod nmea;
 pub mod plant;
 pub mod sensors;
 pub mod serial;
+pub mod serial_hardware;
 pub mod sim_hardware;

@@ -38,6 +38,7 @@ fn base_config(duration_s: f64) -> EmulatorConfig {
         gps_enabled: true,
         origin: ORIGIN,
         epoch_unix_s: 1_777_593_600.0,
+        utc_now: false,
         seed: 11,
         step_hz: 100.0,
         wiring: OdriveConfig::new(WHEEL_R),

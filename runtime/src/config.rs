@@ -11,6 +11,9 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::controller::{AnyController, Kanayama, PurePursuit, Smc, Stanley, Switching, Xue2018};
+pub use crate::hw_config::{
+    GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode,
+};
 use crate::kinematics::Limits;
 
 /// A configuration error: the source (file or `--set`) and what to do about it.
@@ -51,6 +54,8 @@ pub struct Config {
     pub log: LogConfig,
     #[serde(default)]
     pub runtime: RuntimeConfig,
+    #[serde(default)]
+    pub hw: HwConfig,
 }
 
 /// What the launcher does when a process dies.
@@ -86,6 +91,10 @@ pub struct RuntimeConfig {
     /// The controller commands a stop when the pose is older than this (s).
     #[serde(default = "default_pose_timeout")]
     pub pose_timeout_s: f64,
+    /// The controller commands a stop when the pose has been dead-reckoned (no GPS fix
+    /// accepted) for longer than this (s): odometry alone drifts on a wet field.
+    #[serde(default = "default_max_dead_reckoning")]
+    pub max_dead_reckoning_s: f64,
     /// Real-time clock: SCHED_FIFO priority (1..=99) of the control processes; absent = normal.
     pub sched_fifo_priority: Option<i32>,
     /// Real-time clock: lock the processes' memory (mlockall).
@@ -151,12 +160,16 @@ fn default_command_timeout() -> f64 {
 fn default_pose_timeout() -> f64 {
     0.3
 }
+fn default_max_dead_reckoning() -> f64 {
+    1.0
+}
 
 impl Default for RuntimeConfig {
     fn default() -> Self {
         RuntimeConfig {
             command_timeout_s: default_command_timeout(),
             pose_timeout_s: default_pose_timeout(),
+            max_dead_reckoning_s: default_max_dead_reckoning(),
             sched_fifo_priority: None,
             mlockall: false,
             restart: RestartConfig::default(),
@@ -494,6 +507,44 @@ pub struct EstimatorConfig {
     /// Fraction of the GPS course innovation applied per fix when moving, in [0, 1].
     #[serde(default = "default_heading_gain")]
     pub heading_gain: f64,
+    /// Fixes of lower quality are ignored: `"gps"` (any fix), `"dgps"`, `"rtk_float"`, or
+    /// `"rtk_fixed"` (centimetre fixes only).
+    #[serde(default)]
+    pub min_fix_quality: MinFixQuality,
+}
+
+/// The lowest GPS fix quality the estimator uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MinFixQuality {
+    #[default]
+    Gps,
+    Dgps,
+    RtkFloat,
+    RtkFixed,
+}
+
+impl MinFixQuality {
+    /// Whether a fix of NMEA GGA quality `q` ([`crate::msg::fix_quality`]) is good enough.
+    /// Ranks: none < GPS < DGPS < RTK float < RTK fixed; other codes (PPS, dead reckoning,
+    /// manual, simulation) are never used.
+    pub fn accepts(self, q: u32) -> bool {
+        use crate::msg::fix_quality as f;
+        let rank = |q: u32| match q {
+            f::GPS => 1,
+            f::DGPS => 2,
+            f::RTK_FLOAT => 3,
+            f::RTK_FIXED => 4,
+            _ => 0,
+        };
+        let min = match self {
+            MinFixQuality::Gps => 1,
+            MinFixQuality::Dgps => 2,
+            MinFixQuality::RtkFloat => 3,
+            MinFixQuality::RtkFixed => 4,
+        };
+        rank(q) >= min
+    }
 }
 
 fn default_pos_gain() -> f64 {
@@ -509,6 +560,7 @@ impl Default for EstimatorConfig {
             kind: EstimatorKind::Truth,
             position_gain: default_pos_gain(),
             heading_gain: default_heading_gain(),
+            min_fix_quality: MinFixQuality::Gps,
         }
     }
 }
@@ -801,6 +853,20 @@ impl Config {
         let rt = &self.runtime;
         positive("runtime.command_timeout_s", rt.command_timeout_s)?;
         positive("runtime.pose_timeout_s", rt.pose_timeout_s)?;
+        check(
+            rt.max_dead_reckoning_s > 0.0,
+            "runtime.max_dead_reckoning_s",
+            "> 0 (inf: never stop for lack of GPS)",
+            rt.max_dead_reckoning_s,
+        )?;
+        self.hw.validate(self.sim.control_period_s)?;
+        if self.hw.kind == HwKind::Serial && e.kind == EstimatorKind::Truth {
+            return Err(
+                "estimator.kind = \"truth\" needs the simulated hardware: with hw.kind = \"serial\" \
+                 there is no ground truth; use \"gps_odometry\" or \"ekf\""
+                    .into(),
+            );
+        }
         for (name, r) in [
             ("hw_io", &rt.rt.hw_io),
             ("estimator", &rt.rt.estimator),

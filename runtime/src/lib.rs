@@ -14,6 +14,7 @@ pub mod ekf;
 pub mod estimator;
 pub mod geodesy;
 pub mod geometry;
+pub mod hw_config;
 pub mod ipc;
 pub mod kinematics;
 pub mod msg;

@@ -77,10 +77,15 @@ pub struct PoseMsg {
     pub var_y: f64,
     /// Heading variance (rad²).
     pub var_theta: f64,
+    /// Seconds since the estimator last accepted a GPS fix (dead reckoning since); 0 for truth.
+    pub fix_age_s: f64,
     /// One of [`pose_source`].
     pub source: u32,
 }
-stamped!(PoseMsg, [x, y, theta, v, omega, var_x, var_y, var_theta]);
+stamped!(
+    PoseMsg,
+    [x, y, theta, v, omega, var_x, var_y, var_theta, fix_age_s]
+);
 
 /// The reference robot's state (`/reference`), eq. (3).
 #[repr(C)]
@@ -229,7 +234,7 @@ mod tests {
     fn messages_are_fixed_size_plain_data() {
         // Three u64 header words plus payload, no hidden pointers: sizes are what the fields add
         // up to (with C alignment padding at the end for the u32/bool tails).
-        assert_eq!(std::mem::size_of::<PoseMsg>(), 3 * 8 + 8 * 8 + 8);
+        assert_eq!(std::mem::size_of::<PoseMsg>(), 3 * 8 + 9 * 8 + 8);
         assert_eq!(std::mem::size_of::<CommandMsg>(), 3 * 8 + 6 * 8 + 8);
         assert_eq!(std::mem::size_of::<TrackingErrorMsg>(), 3 * 8 + 6 * 8);
     }
@@ -302,7 +307,84 @@ pub mod status_flags {
     pub const POSE_STALE: u32 = 4;
     /// hw-io: the command watchdog has stopped the wheels.
     pub const COMMAND_WATCHDOG: u32 = 8;
+    /// Controller: the pose has been dead-reckoned too long (`runtime.max_dead_reckoning_s`);
+    /// commanding a stop.
+    pub const DEAD_RECKONING: u32 = 16;
+    /// hw-io: the GPS device is not open (unplugged, refused); reopening with backoff.
+    pub const GPS_PORT_DOWN: u32 = 32;
+    /// hw-io: the motor controller is not open or not answering.
+    pub const MOTOR_PORT_DOWN: u32 = 64;
+    /// hw-io: no NMEA fix for longer than 1 s although the port is open.
+    pub const GPS_SILENT: u32 = 128;
 }
+
+/// The period marker of real hardware (`/tick`): hw-io publishes it after the period's sensor
+/// messages, as the simulator publishes the true pose; the estimator answers it with a pose.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct TickMsg {
+    /// The control period.
+    pub seq: u64,
+    /// Start of the period.
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+}
+stamped!(TickMsg, []);
+
+/// hw-io's devices and what they went through (`/status/devices`, once a second and on
+/// every change of a port's state). Counters are totals since start.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, foxglove::Encode)]
+pub struct DeviceStatusMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// The GPS port is open.
+    pub gps_up: bool,
+    /// Successful reopens after the GPS device was lost.
+    pub gps_reopens: u64,
+    /// Open attempts that failed.
+    pub gps_open_failures: u64,
+    /// Sentences that parsed (any type, valid checksum).
+    pub nmea_sentences: u64,
+    /// Lines with a wrong checksum.
+    pub nmea_bad_checksum: u64,
+    /// Lines over 128 characters (NMEA's limit is 82; high-precision sentences reach 103).
+    pub nmea_too_long: u64,
+    /// Lines that did not parse (bad fields, unknown talker syntax).
+    pub nmea_malformed: u64,
+    /// Bytes outside any sentence (noise, partial lines at start-up).
+    pub nmea_garbage_bytes: u64,
+    /// Fixes published on `/gps`.
+    pub fixes: u64,
+    /// Epochs without a position (GGA quality 0: the receiver has no fix); not published.
+    pub epochs_no_fix: u64,
+    /// Epochs not published: superseded by a newer one in the same control period (a receiver
+    /// faster than the control rate), or more than 64 queued.
+    pub fixes_overflow: u64,
+    /// Fixes whose UTC time disagreed with the system clock by more than 2 s (stamped with
+    /// the receive time instead).
+    pub fix_time_mismatch: u64,
+    /// GGA quality of the last fix ([`fix_quality`]).
+    pub last_quality: u32,
+    /// The motor port is open.
+    pub motor_up: bool,
+    pub motor_reopens: u64,
+    pub motor_open_failures: u64,
+    /// Speed commands sent.
+    pub motor_commands: u64,
+    /// Feedback readings that succeeded.
+    pub motor_feedback_ok: u64,
+    /// Requests without a reply in time.
+    pub motor_timeouts: u64,
+    /// Replies that did not parse or reported a device error.
+    pub motor_bad_replies: u64,
+    /// Emergency stops sent to the device (command watchdog, shutdown).
+    pub motor_stops: u64,
+    /// Times the axes were (re)armed: start and after every reopen.
+    pub motor_enables: u64,
+}
+stamped!(DeviceStatusMsg, []);
 
 /// What hw-io applied in a real-time period and how late (`/latency`).
 ///
@@ -340,6 +422,10 @@ pub mod topic {
     pub const TRACKING_ERROR: &str = "/tracking_error";
     pub const STATUS: &str = "/status";
     pub const LATENCY: &str = "/latency";
+    /// Real hardware only: the period marker ([`TickMsg`]).
+    pub const TICK: &str = "/tick";
+    /// Real hardware only: device counters ([`DeviceStatusMsg`]).
+    pub const DEVICES: &str = "/status/devices";
     /// Lockstep only: the logger's progress (`StatusMsg::periods`), which paces hw-io.
     pub const LOGGED: &str = "/logged";
     /// Foxglove views (well-known schemas, for the 3D and Map panels).

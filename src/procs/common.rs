@@ -39,6 +39,8 @@ pub struct Node {
     status_tx: Sender<StatusMsg>,
     pub status: StatusMsg,
     last_status_mono: u64,
+    /// Flags of the last published status: a change is published at once.
+    published_flags: u32,
     fault: Option<Fault>,
     started_mono: u64,
 }
@@ -102,6 +104,7 @@ impl Node {
             status_tx,
             status,
             last_status_mono: 0,
+            published_flags: 0,
             fault,
             started_mono: monotonic_ns(),
         };
@@ -128,6 +131,7 @@ impl Node {
         self.status.valid_ns = ns;
         self.status.publish_ns = ns;
         self.status_tx.send(&self.status)?;
+        self.published_flags = self.status.flags;
         self.last_status_mono = monotonic_ns();
         Ok(())
     }
@@ -146,6 +150,7 @@ impl Node {
             }
         }
         if s != self.status.state
+            || self.status.flags != self.published_flags
             || monotonic_ns().saturating_sub(self.last_status_mono) > 1_000_000_000
         {
             self.status.state = s;

@@ -74,12 +74,14 @@ pub fn run(args: NodeArgs) -> Result<()> {
                 && node.now(0).saturating_sub(p.valid_ns) as f64 * 1e-9
                     > node.cfg.runtime.pose_timeout_s
         });
-        node.status.flags = if stale {
-            furrow_runtime::msg::status_flags::POSE_STALE
-        } else {
-            0
-        };
-        let s = if stale {
+        use furrow_runtime::msg::status_flags::{DEAD_RECKONING, POSE_STALE};
+        node.status.flags = if stale { POSE_STALE } else { 0 }
+            | if ctl.dead_reckoning {
+                DEAD_RECKONING
+            } else {
+                0
+            };
+        let s = if node.status.flags != 0 {
             state::DEGRADED
         } else {
             state::RUNNING

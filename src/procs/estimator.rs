@@ -2,15 +2,26 @@
 
 use anyhow::Result;
 
-use furrow_runtime::msg::{process, topic, GpsFixMsg, PoseMsg, WheelsMsg};
+use furrow_runtime::config::HwKind;
+use furrow_runtime::ipc::Receiver;
+use furrow_runtime::msg::{process, topic, GpsFixMsg, PoseMsg, TickMsg, WheelsMsg};
 use furrow_runtime::node::EstimatorNode;
 
 use super::clock::ClockMode;
 use super::common::{next, Node, NodeArgs};
 
+/// What closes a period: the simulator's true pose, or real hardware's tick.
+enum Closer {
+    Truth(Receiver<PoseMsg>),
+    Tick(Receiver<TickMsg>),
+}
+
 pub fn run(args: NodeArgs) -> Result<()> {
     let mut node = Node::start(&args, process::ESTIMATOR)?;
-    let truth_rx = node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?;
+    let closer = match node.cfg.hw.kind {
+        HwKind::Sim => Closer::Truth(node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?),
+        HwKind::Serial => Closer::Tick(node.bus.receiver::<TickMsg>(topic::TICK)?),
+    };
     let wheels_rx = node.bus.receiver::<WheelsMsg>(topic::WHEELS)?;
     let gps_rx = node.bus.receiver::<GpsFixMsg>(topic::GPS)?;
     let pose_tx = node.bus.sender::<PoseMsg>(topic::POSE)?;
@@ -20,28 +31,50 @@ pub fn run(args: NodeArgs) -> Result<()> {
     // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
     pose_tx.update_connections()?;
 
-    // The true pose closes each period: the sensor messages before it are already queued.
-    while let Some(truth) = next(&mut node, &truth_rx)? {
-        while let Some(w) = wheels_rx.try_recv()? {
-            est.on_wheels(&w);
-        }
-        while let Some(g) = gps_rx.try_recv()? {
-            est.on_gps(&g);
-        }
-        let mut pose = est.pose(&truth);
+    // The closing message of each period follows its sensor messages, already queued.
+    loop {
+        let (mut pose, valid_ns) = match &closer {
+            Closer::Truth(rx) => {
+                let Some(truth) = next(&mut node, rx)? else {
+                    return Ok(());
+                };
+                drain(&mut est, &wheels_rx, &gps_rx)?;
+                (est.pose(&truth), truth.valid_ns)
+            }
+            Closer::Tick(rx) => {
+                let Some(tick) = next(&mut node, rx)? else {
+                    return Ok(());
+                };
+                drain(&mut est, &wheels_rx, &gps_rx)?;
+                (est.pose_for_tick(&tick), tick.valid_ns)
+            }
+        };
         if node.clock == ClockMode::Realtime {
             pose.publish_ns = node.now(0);
         }
         pose_tx.send(&pose)?;
         node.status.periods += 1;
         node.status.rejected = est.rejected;
-        node.status.flags = est.flags(truth.valid_ns);
+        node.status.flags = est.flags(valid_ns);
         let s = if node.status.flags != 0 {
             furrow_runtime::msg::state::DEGRADED
         } else {
             furrow_runtime::msg::state::RUNNING
         };
         node.set_state(s)?;
+    }
+}
+
+fn drain(
+    est: &mut EstimatorNode,
+    wheels_rx: &Receiver<WheelsMsg>,
+    gps_rx: &Receiver<GpsFixMsg>,
+) -> Result<()> {
+    while let Some(w) = wheels_rx.try_recv()? {
+        est.on_wheels(&w);
+    }
+    while let Some(g) = gps_rx.try_recv()? {
+        est.on_gps(&g);
     }
     Ok(())
 }

@@ -29,9 +29,10 @@ pub struct RunArgs {
     /// Output directory for run.mcap and summary.json.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
-    /// Clock mode.
-    #[arg(long, value_enum, default_value = "lockstep")]
-    pub clock: ClockMode,
+    /// Clock mode (default: lockstep on the simulated hardware, realtime with
+    /// `hw.kind = "serial"`, which only runs in real time).
+    #[arg(long, value_enum)]
+    pub clock: Option<ClockMode>,
     /// Override a config field (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -67,6 +68,17 @@ fn signal(child: &Child, sig: i32) {
 
 pub fn run(args: RunArgs) -> Result<()> {
     let cfg = config::load(&args.config, &args.set)?;
+    let serial = cfg.hw.kind == furrow_runtime::config::HwKind::Serial;
+    let clock = match (args.clock, serial) {
+        (None, false) => ClockMode::Lockstep,
+        (None, true) | (Some(ClockMode::Realtime), _) => ClockMode::Realtime,
+        (Some(ClockMode::Lockstep), true) => anyhow::bail!(
+            "{}: hw.kind = \"serial\" drives real devices, which cannot wait for a simulated \
+             clock: use --clock realtime (the default for serial hardware)",
+            args.config.display()
+        ),
+        (Some(ClockMode::Lockstep), false) => ClockMode::Lockstep,
+    };
     let prefix = args
         .prefix
         .clone()
@@ -79,7 +91,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let origin_ns = match args.clock {
+    let origin_ns = match clock {
         ClockMode::Lockstep => cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000),
         // Period 0 starts 3 s from now, time for every process to connect.
         ClockMode::Realtime => realtime_ns() + 3_000_000_000,
@@ -96,7 +108,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
         c.args([
             "--clock",
-            args.clock.name(),
+            clock.name(),
             "--prefix",
             &prefix,
             "--origin-ns",
@@ -283,7 +295,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             "{} on {} ({} clock): {} periods; cross-track p95 {:.4} m, max {:.4} m; wrote {}/run.mcap and summary.json",
             v["controller"].as_str().unwrap_or("?"),
             v["reference"].as_str().unwrap_or("?"),
-            args.clock.name(),
+            clock.name(),
             v["steps"],
             v["cross_track_error_m"]["p95"].as_f64().unwrap_or(f64::NAN),
             v["cross_track_error_m"]["max"].as_f64().unwrap_or(f64::NAN),

@@ -7,9 +7,10 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::time::Duration;
 
+use furrow_runtime::config::HwKind;
 use furrow_runtime::msg::{
-    process, state, topic, CommandMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg,
-    TrackingErrorMsg, WheelsMsg,
+    process, state, topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, PoseMsg,
+    ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
 };
 
 use super::clock::monotonic_ns;
@@ -65,7 +66,18 @@ pub fn run(args: LoggerArgs) -> Result<()> {
     let status_rx = node.bus.receiver::<StatusMsg>(topic::STATUS)?;
     // Created after the others: made first, this port lost its connection to hw-io in about a
     // third of lockstep runs (iceoryx2 0.10; under investigation), after it none in 30.
-    let truth_rx = node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?;
+    // Real hardware has no truth; it has device counters.
+    let sim = cfg.hw.kind == HwKind::Sim;
+    let truth_rx = if sim {
+        Some(node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?)
+    } else {
+        None
+    };
+    let devices_rx = if sim {
+        None
+    } else {
+        Some(node.bus.receiver::<DeviceStatusMsg>(topic::DEVICES)?)
+    };
     let latency_rx = node.bus.receiver::<LatencyMsg>(topic::LATENCY)?;
     let logged_tx = node.bus.sender::<StatusMsg>(topic::LOGGED)?;
     let lockstep = args.node.clock == super::clock::ClockMode::Lockstep;
@@ -107,6 +119,11 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                 }
                 rec.latency(&m)?;
             }
+            if let Some(rx) = &devices_rx {
+                while let Some(m) = rx.try_recv()? {
+                    rec.devices(&m)?;
+                }
+            }
             node.set_state(state::RUNNING)?;
             let Some(c) = cmd_rx.wait(Duration::from_millis(50))? else {
                 if node.bus.stop_requested() || hw_done {
@@ -118,23 +135,28 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                 continue; // the controller's stop commands while its input is stale
             }
             let k = c.seq;
-            let truth = take_seq(&truth_rx, &mut p_truth, k, &mut dropped)?;
+            let truth = match &truth_rx {
+                Some(rx) => match take_seq(rx, &mut p_truth, k, &mut dropped)? {
+                    Some(t) => Some(t),
+                    None => {
+                        dropped += 1;
+                        continue;
+                    }
+                },
+                None => None,
+            };
             let pose = take_seq(&pose_rx, &mut p_pose, k, &mut dropped)?;
             let reference = take_seq(&ref_rx, &mut p_ref, k, &mut dropped)?;
             let error = take_seq(&err_rx, &mut p_err, k, &mut dropped)?;
-            let (Some(truth), Some(pose), Some(reference), Some(error)) =
-                (truth, pose, reference, error)
-            else {
+            let (Some(pose), Some(reference), Some(error)) = (pose, reference, error) else {
                 dropped += 1;
                 continue;
             };
-            let wheels = take_until(
-                &wheels_rx,
-                &mut p_wheels,
-                |w| w.publish_ns,
-                truth.publish_ns,
-            )?;
-            let gps = take_until(&gps_rx, &mut p_gps, |g| g.publish_ns, truth.publish_ns)?;
+            // The period's sensor messages were published before what closes it: the true
+            // pose, or (real hardware) the tick the pose answers.
+            let until = truth.map_or(pose.publish_ns, |t| t.publish_ns);
+            let wheels = take_until(&wheels_rx, &mut p_wheels, |w| w.publish_ns, until)?;
+            let gps = take_until(&gps_rx, &mut p_gps, |g| g.publish_ns, until)?;
             rec.step(&Step {
                 wheels,
                 gps,
@@ -145,7 +167,7 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                 command: c,
             })?;
             recorded += 1;
-            if lockstep && recorded % 32 == 0 {
+            if lockstep && recorded.is_multiple_of(32) {
                 let m = StatusMsg {
                     process: process::LOGGER,
                     periods: recorded,
@@ -170,8 +192,14 @@ pub fn run(args: LoggerArgs) -> Result<()> {
             }
             while let Some(s) = status_rx.try_recv()? {
                 hw_done |= s.process == process::HW_IO && s.state == state::STOPPING;
+                rec.status(&s)?;
             }
             std::thread::sleep(Duration::from_millis(5));
+        }
+        if let Some(rx) = &devices_rx {
+            while let Some(m) = rx.try_recv()? {
+                rec.devices(&m)?;
+            }
         }
         while let Some(m) = latency_rx.try_recv()? {
             latency_records += 1;

@@ -101,6 +101,9 @@ pub struct EmulatorConfig {
     pub origin: [f64; 3],
     /// Unix time of t = 0.
     pub epoch_unix_s: f64,
+    /// Start at the next whole second of the system clock and send that UTC, as a real
+    /// receiver does (epochs on the second's fifths), instead of `epoch_unix_s`.
+    pub utc_now: bool,
     /// Seed of the receiver noise.
     pub seed: u64,
     /// Plant steps per second.
@@ -138,6 +141,7 @@ impl EmulatorConfig {
                 cfg.gps.origin_alt_m,
             ],
             epoch_unix_s: cfg.sim.epoch_unix_s as f64,
+            utc_now: false,
             seed: cfg.sim.seed,
             step_hz: 100.0,
             wiring: OdriveConfig::new(cfg.robot.wheel_radius_m),
@@ -348,6 +352,17 @@ pub fn run(
     let keep_s = cfg.gps.latency_s + 2.0 / cfg.gps.rate_hz + 2.0 * dt;
     history.push_back((0.0, cfg.start));
     let mut text = String::with_capacity(512);
+    let epoch_unix_s = if cfg.utc_now {
+        // t = 0 on a whole UTC second: a receiver's epochs fall on fractions of the second.
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_err(|e| format!("the system clock is before 1970: {e}"))?;
+        let next = now.as_secs() + 1;
+        std::thread::sleep(Duration::from_secs(next) - now);
+        next as f64
+    } else {
+        cfg.epoch_unix_s
+    };
     let start = Instant::now();
     let mut k: u64 = 0;
     let mut resync = Duration::ZERO;
@@ -418,7 +433,7 @@ pub fn run(
                 let extra = (sigma * sigma - fix.sigma_m * fix.sigma_m).max(0.0).sqrt();
                 let (ne, nn) = (rng_mode.normal(), rng_mode.normal());
                 let epoch = Epoch {
-                    unix_s: cfg.epoch_unix_s + e,
+                    unix_s: epoch_unix_s + e,
                     east_m: fix.east + extra * ne,
                     north_m: fix.north + extra * nn,
                     sigma_m: sigma,

@@ -17,8 +17,14 @@ pub struct ControllerNode {
     dt: f64,
     /// Pose older than this (ns) at `now` makes the controller command a stop.
     pose_timeout_ns: u64,
+    /// Dead reckoning longer than this (s) makes the controller command a stop.
+    max_dead_reckoning_s: f64,
     /// Steps where the pose was stale and a stop was commanded.
     pub stale_poses: u64,
+    /// Steps where the pose had been dead-reckoned too long and a stop was commanded.
+    pub dead_reckoning_stops: u64,
+    /// The last step stopped for dead reckoning.
+    pub dead_reckoning: bool,
     /// Inputs rejected for non-finite fields (a stop is commanded instead).
     pub rejected: u64,
 }
@@ -32,13 +38,17 @@ impl ControllerNode {
             prev: Twist::default(),
             dt: cfg.sim.control_period_s,
             pose_timeout_ns: (pose_timeout_s.max(0.0) * 1e9) as u64,
+            max_dead_reckoning_s: cfg.runtime.max_dead_reckoning_s,
             stale_poses: 0,
+            dead_reckoning_stops: 0,
+            dead_reckoning: false,
             rejected: 0,
         })
     }
 
     /// One period: the command for `pose` against `reference`, published at `now_ns`.
-    /// A stale or non-finite input commands a stop (ramped by the acceleration limit).
+    /// A stale, dead-reckoned-too-long or non-finite input commands a stop (ramped by the
+    /// acceleration limit).
     pub fn step(
         &mut self,
         pose: &PoseMsg,
@@ -66,11 +76,16 @@ impl ControllerNode {
         let ct = cross_track(self.path.as_ref(), p.x, p.y, path_s);
         let finite = pose.is_finite() && reference.is_finite();
         let stale = now_ns.saturating_sub(pose.valid_ns) > self.pose_timeout_ns;
+        self.dead_reckoning = false;
         let requested = if !finite {
             self.rejected += 1;
             Twist::default()
         } else if stale {
             self.stale_poses += 1;
+            Twist::default()
+        } else if pose.fix_age_s > self.max_dead_reckoning_s {
+            self.dead_reckoning_stops += 1;
+            self.dead_reckoning = true;
             Twist::default()
         } else {
             let input = ControlInput {

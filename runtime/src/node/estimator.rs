@@ -1,7 +1,7 @@
 //! The estimator process's step: sensor messages in, one pose per control period out.
 
 use super::seconds;
-use crate::config::{Config, EstimatorKind};
+use crate::config::{Config, EstimatorKind, MinFixQuality};
 use crate::ekf::{Ekf, EkfParams};
 use crate::estimator::GpsOdometry;
 use crate::geometry::Pose2;
@@ -20,8 +20,13 @@ pub struct EstimatorNode {
     /// Encoder period assumed before the second reading.
     first_period: f64,
     last_wheels_ns: Option<u64>,
+    min_quality: MinFixQuality,
+    /// Epoch (s) of the last fix used; the start pose counts as a fix at t = 0.
+    last_fix_t: f64,
     /// Sensor messages rejected for non-finite fields.
     pub rejected: u64,
+    /// Fixes ignored for their quality (`estimator.min_fix_quality`, or no fix).
+    pub low_quality_fixes: u64,
 }
 
 impl EstimatorNode {
@@ -56,7 +61,10 @@ impl EstimatorNode {
                     .rate_hz
                     .unwrap_or(1.0 / cfg.sim.control_period_s),
             last_wheels_ns: None,
+            min_quality: cfg.estimator.min_fix_quality,
+            last_fix_t: 0.0,
             rejected: 0,
+            low_quality_fixes: 0,
         })
     }
 
@@ -81,25 +89,49 @@ impl EstimatorNode {
         }
     }
 
-    /// Corrects with a GPS fix (at its epoch).
+    /// Corrects with a GPS fix (at its epoch), weighted by its own σ (GST) or, without one, a
+    /// typical σ of its quality; fixes below `estimator.min_fix_quality` are ignored.
     pub fn on_gps(&mut self, g: &GpsFixMsg) {
         use crate::msg::Stamped;
         if !g.is_finite() {
             self.rejected += 1;
             return;
         }
-        let t = seconds(g.valid_ns, self.origin_ns);
-        match &mut self.filter {
-            Filter::Truth => {}
-            Filter::GpsOdometry(f) => f.correct(t, g.east, g.north),
-            Filter::Ekf(f) => {
-                let _ = f.update_gps(t, g.east, g.north, g.sigma_m.max(0.005));
+        let sigma = match crate::ekf::gps_sigma(g.quality, g.sigma_m, typical_sigma_m(g.quality)) {
+            Some(s) if self.min_quality.accepts(g.quality) => s,
+            _ => {
+                self.low_quality_fixes += 1;
+                return;
             }
+        };
+        let t = seconds(g.valid_ns, self.origin_ns);
+        let used = match &mut self.filter {
+            Filter::Truth => true,
+            Filter::GpsOdometry(f) => {
+                f.correct(t, g.east, g.north);
+                true
+            }
+            Filter::Ekf(f) => f
+                .update_gps(t, g.east, g.north, sigma.max(0.005))
+                .is_accepted(),
+        };
+        if used {
+            self.last_fix_t = self.last_fix_t.max(t);
+        }
+    }
+
+    /// Seconds of dead reckoning at `now_ns`: since the epoch of the last fix used (the start
+    /// pose counts as one at t = 0); 0 for the truth.
+    pub fn fix_age_s(&self, now_ns: u64) -> f64 {
+        match self.filter {
+            Filter::Truth => 0.0,
+            _ => (seconds(now_ns, self.origin_ns) - self.last_fix_t).max(0.0),
         }
     }
 
     /// Health flags ([`crate::msg::status_flags`]) at `now_ns`: the EKF's GPS-loss and
-    /// covariance alarms; always 0 for the other estimators.
+    /// covariance alarms; for GPS odometry, GPS loss after the EKF's default timeout without a
+    /// fix; always 0 for the truth.
     pub fn flags(&self, now_ns: u64) -> u32 {
         use crate::msg::status_flags::{COVARIANCE_GROWING, GPS_LOST};
         match &self.filter {
@@ -112,18 +144,41 @@ impl EstimatorNode {
                         0
                     })
             }
-            _ => 0,
+            Filter::GpsOdometry(_) => {
+                let timeout = EkfParams::with_track_width(1.0).gps_timeout_s;
+                if self.fix_age_s(now_ns) > timeout {
+                    GPS_LOST
+                } else {
+                    0
+                }
+            }
+            Filter::Truth => 0,
         }
     }
 
-    /// The pose for the period of `truth` (which the simulator publishes last in each period;
-    /// on a real robot there is no truth and `stamp` carries the period's time).
+    /// The pose for the period of `truth` (which the simulator publishes last in each period).
     pub fn pose(&self, truth: &PoseMsg) -> PoseMsg {
+        self.pose_at(truth.seq, truth.valid_ns, truth.publish_ns, Some(truth))
+    }
+
+    /// The pose for period `seq` starting at `valid_ns`, on real hardware (no truth; the
+    /// `truth` estimator is refused by the config there).
+    pub fn pose_for_tick(&self, tick: &crate::msg::TickMsg) -> PoseMsg {
+        self.pose_at(tick.seq, tick.valid_ns, tick.publish_ns, None)
+    }
+
+    fn pose_at(
+        &self,
+        seq: u64,
+        valid_ns: u64,
+        publish_ns: u64,
+        truth: Option<&PoseMsg>,
+    ) -> PoseMsg {
         let (p, v, w, source) = match &self.filter {
             Filter::Truth => {
                 return PoseMsg {
                     source: pose_source::TRUTH,
-                    ..*truth
+                    ..truth.copied().unwrap_or_default()
                 }
             }
             Filter::GpsOdometry(f) => {
@@ -143,9 +198,9 @@ impl EstimatorNode {
             _ => (0.0, 0.0, 0.0),
         };
         PoseMsg {
-            seq: truth.seq,
-            valid_ns: truth.valid_ns,
-            publish_ns: truth.publish_ns,
+            seq,
+            valid_ns,
+            publish_ns,
             x: p.x,
             y: p.y,
             theta: p.theta,
@@ -154,8 +209,21 @@ impl EstimatorNode {
             var_x,
             var_y,
             var_theta,
+            fix_age_s: self.fix_age_s(valid_ns),
             source,
         }
+    }
+}
+
+/// σ (m) of a fix without GST, by quality: RTK fixed 2 cm, float 25 cm, DGPS 0.5 m, GPS 2 m
+/// (typical receiver specifications; the sim's and emulator's fixes carry their own σ).
+fn typical_sigma_m(quality: u32) -> f64 {
+    use crate::msg::fix_quality as f;
+    match quality {
+        f::RTK_FIXED => 0.02,
+        f::RTK_FLOAT => 0.25,
+        f::DGPS => 0.5,
+        _ => 2.0,
     }
 }
 
