@@ -429,3 +429,52 @@ fn noise_in_the_nmea_stream_lets_valid_fixes_through() {
     let (p95, _) = run.truth_p95(d);
     assert!(p95 < 0.05, "tracking p95 {p95} m with a noisy receiver");
 }
+
+#[test]
+fn rtk_fixed_only_policy_stops_on_float_and_resumes_on_fixed() {
+    // The receiver drops from RTK fixed to float, then to no fix, then back to fixed; the
+    // estimator is told to use RTK fixed only.
+    let d = 18.0;
+    let run = serial_run(
+        "dev_fix_quality",
+        d,
+        &["--fix-at", "10=float", "--fix-at", "11.4=none", "--fix-at", "12=fixed"],
+        &["controller.kind=smc", "estimator.min_fix_quality=rtk_fixed"],
+    );
+    // /gps carries every fix with its quality (GpsFixMsg 2 valid_ns, 12 quality); epochs
+    // without a fix are not published, only counted.
+    let q: Vec<(f64, u64)> = run
+        .messages("/gps")
+        .iter()
+        .map(|m| (run.t(u(m, 2)), u(m, 12)))
+        .collect();
+    let float: Vec<f64> = q.iter().filter(|x| x.1 == 5).map(|x| x.0).collect();
+    assert!(
+        (6..=8).contains(&float.len()),
+        "1.4 s of float at 5 Hz: {q:?}"
+    );
+    let (f0, f1) = (float[0], *float.last().unwrap());
+    let back = q.iter().find(|x| x.0 > f1 && x.1 == 4).expect("fixed again").0;
+    assert!((0.7..1.0).contains(&(back - f1)), "no fix from {f1} to {back}");
+    let dv = run.devices();
+    assert!(u(&dv, 13) >= 2, "epochs without a fix counted");
+    // Float is not used: dead reckoning from the last fixed epoch (PoseMsg 12 fix_age_s)
+    // passes 1 s and the controller stops the wheels (flag 16), then drives on once fixed.
+    let poses: Vec<(f64, f64)> = run
+        .messages("/pose")
+        .iter()
+        .map(|m| (run.t(u(m, 2)), f(m, 12)))
+        .collect();
+    let age_at = |t: f64| poses.iter().find(|p| p.0 >= t).unwrap().1;
+    assert!(age_at(f0 + 1.2) > 1.2, "age {} at {}", age_at(f0 + 1.2), f0 + 1.2);
+    let c = run.status_flags(3);
+    assert!(c.iter().any(|&(t, fl)| fl & 16 != 0 && t > f0 && t < back + 0.5), "{c:?}");
+    let applied = run.applied();
+    let stopped = applied
+        .iter()
+        .find(|a| a.0 > f0 && a.1.abs() < 1e-9)
+        .expect("stopped while only float");
+    assert!(stopped.0 < back, "stopped at {} after fixed returned at {back}", stopped.0);
+    let v_end = applied.iter().find(|a| a.0 >= back + 1.5).unwrap().1;
+    assert!(v_end > 0.8, "resumed: {v_end}");
+}

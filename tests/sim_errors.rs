@@ -99,3 +99,51 @@ fn bad_configs_are_reported_with_file_field_and_fix() {
         "a rejected config must not create a log"
     );
 }
+
+#[test]
+fn bad_hardware_sections_name_the_field_and_the_fix() {
+    let dir = fresh_dir("bad_hw");
+    let o = dir.join("out");
+    let o = o.to_str().unwrap();
+    let field = "configs/field-circle-7m.toml";
+    let serial = |extra: &[&str], expected: &[&str]| {
+        let mut args = vec!["run", field, "--out", o, "--set", "hw.kind=serial"];
+        for e in extra {
+            args.extend(["--set", e]);
+        }
+        fails_with(&args, expected);
+    };
+    serial(
+        &["hw.gps.tcp=10.0.0.2:2101"],
+        &[field, "hw.gps: set exactly one of port", "got 2"],
+    );
+    serial(&["hw.gps.baud=12345"], &["hw.gps.baud must be one of", "got 12345"]);
+    serial(
+        &["hw.motor.port="],
+        &["hw.motor.port", "serial device is needed"],
+    );
+    serial(
+        &["hw.motor.left_axis=1"],
+        &["left_axis and right_axis must be 0 and 1", "got 1 and 1"],
+    );
+    serial(
+        &["hw.motor.reply_timeout_ms=9"],
+        &["reply_timeout_ms must be in (0, 4.00]", "got 9"],
+    );
+    serial(
+        &["estimator.kind=truth"],
+        &["estimator.kind = \"truth\" needs the simulated hardware"],
+    );
+    serial(
+        &["estimator.min_fix_quality=rtk"],
+        &["unknown variant `rtk`", "rtk_fixed"],
+    );
+    // Real devices cannot wait for a simulated clock.
+    fails_with(
+        &[
+            "run", field, "--out", o, "--set", "hw.kind=serial", "--clock", "lockstep",
+        ],
+        &["use --clock realtime"],
+    );
+    assert!(!dir.join("out").join("run.mcap").exists(), "nothing written");
+}

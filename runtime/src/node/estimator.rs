@@ -269,4 +269,90 @@ mod tests {
             "lost at 1.5 s"
         );
     }
+
+    fn field(sets: &[&str]) -> Config {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../configs/field-circle-7m.toml"
+        ))
+        .unwrap();
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        crate::config::from_str(&text, "field", std::path::Path::new("."), &sets).unwrap()
+    }
+
+    fn fix(t_ns: u64, east: f64, quality: u32, sigma_m: f64) -> GpsFixMsg {
+        GpsFixMsg {
+            valid_ns: t_ns,
+            publish_ns: t_ns,
+            east,
+            north: 0.0,
+            sigma_m,
+            quality,
+            ..Default::default()
+        }
+    }
+
+    /// The start pose of field-circle-7m is (7.1, 0): a fix 1 m east of it, then the pose.
+    fn x_after_fix(sets: &[&str], quality: u32, sigma_m: f64) -> (f64, EstimatorNode) {
+        let mut est = EstimatorNode::new(&field(sets), 0).unwrap();
+        est.on_gps(&fix(0, 8.1, quality, sigma_m));
+        let tick = crate::msg::TickMsg::default();
+        (est.pose_for_tick(&tick).x, est)
+    }
+
+    #[test]
+    fn rtk_fixed_only_ignores_float_and_counts_it() {
+        use crate::msg::fix_quality::{RTK_FIXED, RTK_FLOAT};
+        // GPS odometry moves the position by position_gain = 0.5 of the innovation: 7.6.
+        let (x, est) = x_after_fix(&[], RTK_FLOAT, 0.25);
+        assert!((x - 7.6).abs() < 1e-12, "float accepted by default: {x}");
+        assert_eq!(est.low_quality_fixes, 0);
+        let only_fixed = ["estimator.min_fix_quality=rtk_fixed"];
+        let (x, est) = x_after_fix(&only_fixed, RTK_FLOAT, 0.25);
+        assert_eq!(x, 7.1, "float ignored");
+        assert_eq!(est.low_quality_fixes, 1);
+        let (x, _) = x_after_fix(&only_fixed, RTK_FIXED, 0.02);
+        assert!((x - 7.6).abs() < 1e-12, "fixed used: {x}");
+        // No fix (0) and codes that are not a position fix (6: dead reckoning) never are.
+        for q in [0, 6] {
+            let (x, est) = x_after_fix(&[], q, 0.02);
+            assert_eq!((x, est.low_quality_fixes), (7.1, 1), "quality {q}");
+        }
+    }
+
+    #[test]
+    fn ekf_weights_a_fix_by_its_own_sigma() {
+        use crate::msg::fix_quality::RTK_FLOAT;
+        // Scalar Kalman gain per axis: K = P / (P + σ²), with the EKF's initial position σ
+        // (EkfParams::initial_std_m) as √P. The fix 1 m east moves x by K.
+        let p0 = EkfParams::with_track_width(0.6).initial_std_m.powi(2);
+        for sigma in [0.02, 0.25, 1.0] {
+            let (x, _) = x_after_fix(&["estimator.kind=ekf"], RTK_FLOAT, sigma);
+            let k = p0 / (p0 + sigma * sigma);
+            assert!((x - 7.1 - k).abs() < 1e-9, "σ {sigma}: moved {} vs K {k}", x - 7.1);
+        }
+        // Without GST (σ 0), float gets the typical 0.25 m.
+        let (x0, _) = x_after_fix(&["estimator.kind=ekf"], RTK_FLOAT, 0.0);
+        let (x1, _) = x_after_fix(&["estimator.kind=ekf"], RTK_FLOAT, 0.25);
+        assert_eq!(x0, x1);
+    }
+
+    #[test]
+    fn fix_age_counts_dead_reckoning_from_the_last_fix_used() {
+        use crate::msg::fix_quality::{RTK_FIXED, RTK_FLOAT};
+        let mut est = EstimatorNode::new(&field(&["estimator.min_fix_quality=rtk_fixed"]), 0)
+            .unwrap();
+        let s = 1_000_000_000u64;
+        assert_eq!(est.fix_age_s(s / 2), 0.5, "the start pose counts as a fix at 0");
+        est.on_gps(&fix(s, 7.1, RTK_FIXED, 0.02));
+        est.on_gps(&fix(2 * s, 7.1, RTK_FLOAT, 0.25));
+        assert_eq!(est.fix_age_s(3 * s), 2.0, "the float fix at 2 s was not used");
+        let tick = crate::msg::TickMsg {
+            seq: 300,
+            valid_ns: 3 * s,
+            publish_ns: 3 * s,
+        };
+        assert_eq!(est.pose_for_tick(&tick).fix_age_s, 2.0);
+        assert_eq!(est.flags(3 * s) & GPS_LOST, GPS_LOST, "lost after 1 s");
+    }
 }
