@@ -438,7 +438,14 @@ fn rtk_fixed_only_policy_stops_on_float_and_resumes_on_fixed() {
     let run = serial_run(
         "dev_fix_quality",
         d,
-        &["--fix-at", "10=float", "--fix-at", "11.4=none", "--fix-at", "12=fixed"],
+        &[
+            "--fix-at",
+            "10=float",
+            "--fix-at",
+            "11.4=none",
+            "--fix-at",
+            "12=fixed",
+        ],
         &["controller.kind=smc", "estimator.min_fix_quality=rtk_fixed"],
     );
     // /gps carries every fix with its quality (GpsFixMsg 2 valid_ns, 12 quality); epochs
@@ -454,8 +461,15 @@ fn rtk_fixed_only_policy_stops_on_float_and_resumes_on_fixed() {
         "1.4 s of float at 5 Hz: {q:?}"
     );
     let (f0, f1) = (float[0], *float.last().unwrap());
-    let back = q.iter().find(|x| x.0 > f1 && x.1 == 4).expect("fixed again").0;
-    assert!((0.7..1.0).contains(&(back - f1)), "no fix from {f1} to {back}");
+    let back = q
+        .iter()
+        .find(|x| x.0 > f1 && x.1 == 4)
+        .expect("fixed again")
+        .0;
+    assert!(
+        (0.7..1.0).contains(&(back - f1)),
+        "no fix from {f1} to {back}"
+    );
     let dv = run.devices();
     assert!(u(&dv, 13) >= 2, "epochs without a fix counted");
     // Float is not used: dead reckoning from the last fixed epoch (PoseMsg 12 fix_age_s)
@@ -466,15 +480,28 @@ fn rtk_fixed_only_policy_stops_on_float_and_resumes_on_fixed() {
         .map(|m| (run.t(u(m, 2)), f(m, 12)))
         .collect();
     let age_at = |t: f64| poses.iter().find(|p| p.0 >= t).unwrap().1;
-    assert!(age_at(f0 + 1.2) > 1.2, "age {} at {}", age_at(f0 + 1.2), f0 + 1.2);
+    assert!(
+        age_at(f0 + 1.2) > 1.2,
+        "age {} at {}",
+        age_at(f0 + 1.2),
+        f0 + 1.2
+    );
     let c = run.status_flags(3);
-    assert!(c.iter().any(|&(t, fl)| fl & 16 != 0 && t > f0 && t < back + 0.5), "{c:?}");
+    assert!(
+        c.iter()
+            .any(|&(t, fl)| fl & 16 != 0 && t > f0 && t < back + 0.5),
+        "{c:?}"
+    );
     let applied = run.applied();
     let stopped = applied
         .iter()
         .find(|a| a.0 > f0 && a.1.abs() < 1e-9)
         .expect("stopped while only float");
-    assert!(stopped.0 < back, "stopped at {} after fixed returned at {back}", stopped.0);
+    assert!(
+        stopped.0 < back,
+        "stopped at {} after fixed returned at {back}",
+        stopped.0
+    );
     let v_end = applied.iter().find(|a| a.0 >= back + 1.5).unwrap().1;
     assert!(v_end > 0.8, "resumed: {v_end}");
 }

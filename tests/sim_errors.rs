@@ -117,7 +117,10 @@ fn bad_hardware_sections_name_the_field_and_the_fix() {
         &["hw.gps.tcp=10.0.0.2:2101"],
         &[field, "hw.gps: set exactly one of port", "got 2"],
     );
-    serial(&["hw.gps.baud=12345"], &["hw.gps.baud must be one of", "got 12345"]);
+    serial(
+        &["hw.gps.baud=12345"],
+        &["hw.gps.baud must be one of", "got 12345"],
+    );
     serial(
         &["hw.motor.port="],
         &["hw.motor.port", "serial device is needed"],
@@ -141,9 +144,19 @@ fn bad_hardware_sections_name_the_field_and_the_fix() {
     // Real devices cannot wait for a simulated clock.
     fails_with(
         &[
-            "run", field, "--out", o, "--set", "hw.kind=serial", "--clock", "lockstep",
+            "run",
+            field,
+            "--out",
+            o,
+            "--set",
+            "hw.kind=serial",
+            "--clock",
+            "lockstep",
         ],
         &["use --clock realtime"],
     );
-    assert!(!dir.join("out").join("run.mcap").exists(), "nothing written");
+    assert!(
+        !dir.join("out").join("run.mcap").exists(),
+        "nothing written"
+    );
 }

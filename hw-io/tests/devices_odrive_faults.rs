@@ -18,37 +18,43 @@ fn reply(text: &str) -> Vec<u8> {
     format!("{text}*{}\r\n", checksum(text.as_bytes())).into_bytes()
 }
 
-/// What the device does with the n-th `f` request (0-based).
+/// What the device does with the n-th `f` request (0-based). `read_feedback` sends both
+/// axes' requests in one write (2c left, 2c + 1 right for call c) and reads the replies in order.
 fn script(n: usize, port: &mut TTYPort) {
     let w = |p: &mut TTYPort, b: &[u8]| {
         p.write_all(b).unwrap();
         p.flush().unwrap();
     };
     match n {
-        // Call 1: a garbage line, then nothing: the driver times out.
+        // Call 1: a garbage line for the left axis, then nothing: the driver times out.
         0 => w(port, b"\xff\xfe\x01garbage\r\n"),
-        // Call 2: a reply with a wrong checksum.
-        1 => w(port, b"1.000000 2.000000*99\r\n"),
+        1 => {}
+        // Call 2: the left reply has a wrong checksum; the right one, good, is left unread
+        // and discarded as stale before the next request.
+        2 => w(port, b"1.000000 2.000000*99\r\n"),
+        3 => w(port, &reply("7.000000 7.000000")),
         // Call 3: the device does not understand.
-        2 => w(port, b"unknown command\r\n"),
+        4 => w(port, b"unknown command\r\n"),
+        5 => {}
         // Call 4: left reply split in two writes; right reply after an over-long junk line.
-        3 => {
+        6 => {
             let r = reply("0.500000 1.500000");
             w(port, &r[..7]);
             std::thread::sleep(Duration::from_millis(20));
             w(port, &r[7..]);
         }
-        4 => {
+        7 => {
             w(port, &[b'x'; 300]);
             w(port, b"\r\n");
             w(port, &reply("-0.250000 -0.750000"));
         }
-        // Call 5: the reply comes 250 ms late (timeout 150 ms).
-        5 => {
+        // Call 5: both replies come 250 ms late (timeout 150 ms).
+        8 => {
             std::thread::sleep(Duration::from_millis(250));
             w(port, &reply("9.000000 9.000000"));
         }
-        // Call 6: good replies; the late one must have been discarded, not taken for these.
+        9 => w(port, &reply("9.000000 9.000000")),
+        // Call 6: good replies; the late ones must have been discarded, not taken for these.
         _ => w(port, &reply("1.000000 1.000000")),
     }
 }
@@ -134,13 +140,14 @@ fn misbehaving_device_is_survived_and_counted() {
     assert_eq!(c.reply_timeouts, 2);
     assert_eq!(c.bad_replies, 1);
     assert_eq!(c.device_errors, 1);
-    assert_eq!(c.stale_lines, 1);
+    // The right reply of call 2 and both late replies of call 5.
+    assert_eq!(c.stale_lines, 3);
     assert_eq!(c.feedback_ok, 2);
     assert_eq!(lines.garbage, 1);
     assert_eq!(lines.too_long, 1);
     drop(m);
     done.store(true, Ordering::Relaxed);
     let requests = device.join().unwrap();
-    // 6 calls: four failed at the left axis, two read both axes.
-    assert_eq!(requests.len(), 8);
+    // 6 calls, each asking for both axes at once.
+    assert_eq!(requests.len(), 12);
 }

@@ -329,7 +329,11 @@ mod tests {
         for sigma in [0.02, 0.25, 1.0] {
             let (x, _) = x_after_fix(&["estimator.kind=ekf"], RTK_FLOAT, sigma);
             let k = p0 / (p0 + sigma * sigma);
-            assert!((x - 7.1 - k).abs() < 1e-9, "σ {sigma}: moved {} vs K {k}", x - 7.1);
+            assert!(
+                (x - 7.1 - k).abs() < 1e-9,
+                "σ {sigma}: moved {} vs K {k}",
+                x - 7.1
+            );
         }
         // Without GST (σ 0), float gets the typical 0.25 m.
         let (x0, _) = x_after_fix(&["estimator.kind=ekf"], RTK_FLOAT, 0.0);
@@ -340,13 +344,21 @@ mod tests {
     #[test]
     fn fix_age_counts_dead_reckoning_from_the_last_fix_used() {
         use crate::msg::fix_quality::{RTK_FIXED, RTK_FLOAT};
-        let mut est = EstimatorNode::new(&field(&["estimator.min_fix_quality=rtk_fixed"]), 0)
-            .unwrap();
+        let mut est =
+            EstimatorNode::new(&field(&["estimator.min_fix_quality=rtk_fixed"]), 0).unwrap();
         let s = 1_000_000_000u64;
-        assert_eq!(est.fix_age_s(s / 2), 0.5, "the start pose counts as a fix at 0");
+        assert_eq!(
+            est.fix_age_s(s / 2),
+            0.5,
+            "the start pose counts as a fix at 0"
+        );
         est.on_gps(&fix(s, 7.1, RTK_FIXED, 0.02));
         est.on_gps(&fix(2 * s, 7.1, RTK_FLOAT, 0.25));
-        assert_eq!(est.fix_age_s(3 * s), 2.0, "the float fix at 2 s was not used");
+        assert_eq!(
+            est.fix_age_s(3 * s),
+            2.0,
+            "the float fix at 2 s was not used"
+        );
         let tick = crate::msg::TickMsg {
             seq: 300,
             valid_ns: 3 * s,

@@ -176,18 +176,20 @@ impl<C: Connector> OdriveDriver<C> {
         self.send(&[req])?;
         match self.link.read_line(self.cfg.reply_timeout) {
             Some(l) => Ok(l),
-            None => {
-                self.counters.reply_timeouts += 1;
-                let st = self.link.link_status();
-                Err(MotorError::Timeout(format!(
-                    "ODrive: no reply to {req:?} within {} ms{}; check the baud rate, that the \
-                     device is an ODrive (firmware 0.5+) and that its ASCII protocol is enabled \
-                     on this interface",
-                    self.cfg.reply_timeout.as_millis(),
-                    st.last_error.map(|e| format!(" ({e})")).unwrap_or_default()
-                )))
-            }
+            None => Err(self.timeout(req)),
         }
+    }
+
+    /// Counts a reply timeout; the error says what to check.
+    fn timeout(&mut self, req: Request) -> MotorError {
+        self.counters.reply_timeouts += 1;
+        let st = self.link.link_status();
+        MotorError::Timeout(format!(
+            "ODrive: no reply to {req:?} within {} ms{}; check the baud rate, that the device is \
+             an ODrive (firmware 0.5+) and that its ASCII protocol is enabled on this interface",
+            self.cfg.reply_timeout.as_millis(),
+            st.last_error.map(|e| format!(" ({e})")).unwrap_or_default()
+        ))
     }
 
     fn protocol_error(&mut self, req: &str, line: &str, e: ProtocolError) -> MotorError {
@@ -213,11 +215,29 @@ impl<C: Connector> OdriveDriver<C> {
         self.send(&[Request::Write(p, value)])
     }
 
-    fn feedback(&mut self, side: usize) -> Result<protocol::Feedback, MotorError> {
-        let axis = self.cfg.axis(side);
-        let line = self.ask(Request::Feedback { axis })?;
-        parse_feedback(line.as_str(), self.cfg.checksums)
-            .map_err(|e| self.protocol_error(&format!("f {axis}"), line.as_str(), e))
+    /// Both wheels' feedback in one round trip: the two requests go in one write and the
+    /// ODrive answers them in order (half the latency of two `ask`s on a USB or pty link).
+    fn feedback_both(&mut self) -> Result<[protocol::Feedback; 2], MotorError> {
+        self.counters.stale_lines += self.link.discard_input() as u64;
+        let reqs = [0, 1].map(|side| Request::Feedback {
+            axis: self.cfg.axis(side),
+        });
+        self.send(&reqs)?;
+        let deadline = std::time::Instant::now() + self.cfg.reply_timeout;
+        let mut out = [protocol::Feedback {
+            pos_turns: 0.0,
+            vel_turns_per_s: 0.0,
+        }; 2];
+        for (side, req) in reqs.into_iter().enumerate() {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            let Some(line) = self.link.read_line(left) else {
+                return Err(self.timeout(req));
+            };
+            let axis = self.cfg.axis(side);
+            out[side] = parse_feedback(line.as_str(), self.cfg.checksums)
+                .map_err(|e| self.protocol_error(&format!("f {axis}"), line.as_str(), e))?;
+        }
+        Ok(out)
     }
 }
 
@@ -281,8 +301,7 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
     }
 
     fn read_feedback(&mut self) -> Result<WheelFeedback, MotorError> {
-        let l = self.feedback(0)?;
-        let r = self.feedback(1)?;
+        let [l, r] = self.feedback_both()?;
         self.counters.feedback_ok += 1;
         Ok(WheelFeedback {
             left_angle_rad: self.cfg.wheel_rad(0, l.pos_turns),
