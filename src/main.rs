@@ -12,6 +12,12 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Every process's loop allocates and frees the same small blocks each period (iceoryx2's
+/// per-sample state): recycled per thread, they never reach the system heap.
+#[global_allocator]
+static ALLOC: furrow_runtime::recycling_alloc::Recycling =
+    furrow_runtime::recycling_alloc::Recycling;
+
 #[derive(Parser)]
 #[command(
     name = "furrow",

@@ -19,6 +19,7 @@ pub mod ipc;
 pub mod kinematics;
 pub mod msg;
 pub mod node;
+pub mod recycling_alloc;
 pub mod reference;
 pub mod rng;
 pub mod watchdog;

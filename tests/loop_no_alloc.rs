@@ -1,29 +1,33 @@
-//! Heap allocations of one iteration of the estimator, reference and controller process loops —
-//! receive over iceoryx2, step the node, send over iceoryx2 — after start-up (10 000
-//! iterations, counting global allocator, this thread only). The nodes and our channel wrapper
-//! allocate nothing; iceoryx2 0.10's `Notifier::notify` (the event that wakes a receiver)
-//! allocates once per call — measured by skipping the notify, which left no allocation — so an
-//! iteration with 6 sends makes exactly 6. The test pins that figure: a change in either
-//! direction (our code allocating, or iceoryx2 no longer allocating) fails it. The hw-io side's
-//! plant and sensors are covered by hw-io/tests/no_alloc.rs.
+//! Heap allocations of one iteration of the hw-io, estimator, reference and controller process
+//! loops — sense, receive over iceoryx2, step the node, send over iceoryx2, apply the command
+//! through the watchdog — after start-up (10 000 iterations, this thread only), with the allocator the `furrow` binary uses
+//! ([`Recycling`]). The nodes and our channel wrapper allocate nothing; iceoryx2 0.10's
+//! `Publisher::loan_uninit` allocates one small `Rc` per sample (found with a backtrace at the
+//! allocation; `receive`, `notify` and the listener allocate nothing), freed on `send`: the
+//! recycling allocator serves it from the thread's free list, so not one of them reaches the
+//! system heap. The test pins both figures: 6 sends, 6 recycled blocks per iteration, 0 system
+//! allocations. The hw-io side's plant and sensors are covered by hw-io/tests/no_alloc.rs.
 
 use std::time::Duration;
 
+use furrow_hw_io::sim_hardware::SimHardware;
 use furrow_runtime::config::from_str;
+use furrow_runtime::geometry::Twist;
 use furrow_runtime::ipc::Bus;
-use furrow_runtime::msg::{topic, CommandMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg};
+use furrow_runtime::msg::{
+    topic, CommandMsg, GpsFixMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg,
+};
 use furrow_runtime::node::{ControllerNode, EstimatorNode, ReferenceNode};
+use furrow_runtime::watchdog::CommandWatchdog;
 
-#[path = "../../tests/support/counting_alloc.rs"]
-mod counting_alloc;
-use counting_alloc::{count_allocations, Counting};
+use furrow_runtime::recycling_alloc::{count, Recycling};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: Recycling = Recycling;
 
 #[test]
-fn process_loop_allocates_only_in_iceoryx2_notify() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+fn process_loop_never_reaches_the_system_heap() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
     let text = std::fs::read_to_string(dir.join("field-circle-7m.toml")).unwrap();
     let cfg = from_str(
         &text,
@@ -47,6 +51,8 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     let truth_rx = bus.receiver::<PoseMsg>(topic::POSE_TRUTH).unwrap();
     let wheels_tx = bus.sender::<WheelsMsg>(topic::WHEELS).unwrap();
     let wheels_rx = bus.receiver::<WheelsMsg>(topic::WHEELS).unwrap();
+    let gps_tx = bus.sender::<GpsFixMsg>(topic::GPS).unwrap();
+    let gps_rx = bus.receiver::<GpsFixMsg>(topic::GPS).unwrap();
     let pose_tx = bus.sender::<PoseMsg>(topic::POSE).unwrap();
     let pose_rx = bus.receiver::<PoseMsg>(topic::POSE).unwrap();
     let ref_tx = bus.sender::<ReferenceMsg>(topic::REFERENCE).unwrap();
@@ -60,6 +66,7 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
         s.update_connections().unwrap();
     }
     wheels_tx.update_connections().unwrap();
+    gps_tx.update_connections().unwrap();
     ref_tx.update_connections().unwrap();
     err_tx.update_connections().unwrap();
     cmd_tx.update_connections().unwrap();
@@ -67,30 +74,31 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
     let mut est = EstimatorNode::new(&cfg, origin).unwrap();
     let mut refn = ReferenceNode::new(&cfg, origin).unwrap();
     let mut ctl = ControllerNode::new(&cfg, f64::INFINITY).unwrap();
+    let mut hw = SimHardware::new(&cfg, origin).unwrap();
+    let mut watchdog = CommandWatchdog::new(
+        cfg.runtime.command_timeout_s,
+        cfg.robot.track_width_m,
+        cfg.robot.max_wheel_accel_mps2,
+    );
+    let dt = cfg.sim.control_period_s;
     let mut iteration = |k: u64| {
-        let ns = k * 10_000_000;
-        let truth = PoseMsg {
-            seq: k,
-            valid_ns: ns,
-            publish_ns: ns,
-            x: 7.0,
-            theta: 1.6,
-            ..Default::default()
-        };
-        let w = WheelsMsg {
-            seq: k,
-            valid_ns: ns,
-            publish_ns: ns,
-            left_mps: 1.0,
-            right_mps: 1.05,
-            ..Default::default()
-        };
-        wheels_tx.send(&w).unwrap();
-        truth_tx.send(&truth).unwrap();
+        // hw-io senses (5 Hz GPS, encoders every period) and publishes
+        let ns = hw.now_ns();
+        let s = hw.sense();
+        if let Some(w) = &s.wheels {
+            wheels_tx.send(w).unwrap();
+        }
+        if let Some(g) = &s.gps {
+            gps_tx.send(g).unwrap();
+        }
+        truth_tx.send(&s.truth).unwrap();
         // estimator
         let t = truth_rx.wait(Duration::from_millis(100)).unwrap().unwrap();
         while let Some(w) = wheels_rx.try_recv().unwrap() {
             est.on_wheels(&w);
+        }
+        while let Some(g) = gps_rx.try_recv().unwrap() {
+            est.on_gps(&g);
         }
         pose_tx.send(&est.pose(&t)).unwrap();
         // reference
@@ -101,33 +109,37 @@ fn process_loop_allocates_only_in_iceoryx2_notify() {
         let (e, c) = ctl.step(&p, &r, ns);
         err_tx.send(&e).unwrap();
         cmd_tx.send(&c).unwrap();
-        // hw-io takes the command
-        assert_eq!(
-            cmd_rx
-                .wait(Duration::from_millis(100))
-                .unwrap()
-                .unwrap()
-                .seq,
-            k
-        );
+        // hw-io takes the command and applies it
+        let c = cmd_rx.wait(Duration::from_millis(100)).unwrap().unwrap();
+        assert_eq!(c.seq, k);
+        watchdog.on_command(&c, ns);
+        let (tw, _) = watchdog.output(ns, dt);
+        hw.actuate(Twist {
+            v: tw.v,
+            omega: tw.omega,
+        });
     };
     // Start-up: the first iterations may set up lazily.
     for k in 0..10 {
         iteration(k);
     }
-    let n = count_allocations(|| {
+    let n = count(|| {
         for k in 10..10_010 {
             iteration(k);
         }
     });
     drop(iteration);
-    let sends_per_iteration = 6;
+    // wheels, truth, pose, reference, error, command every period; a fix every 20th.
+    let sends = 6 * 10_000 + 10_000 / 20;
     assert_eq!(
-        n,
-        sends_per_iteration * 10_000,
-        "{n} heap allocations in 10 000 loop iterations"
+        (n.calls, n.system),
+        (sends, 0),
+        "allocations in 10 000 loop iterations (asked for, from the system)"
     );
-    // Guard: the counter counts.
-    assert!(count_allocations(|| drop(std::hint::black_box(vec![0u8; 8]))) >= 1);
+    // Guard: the counter counts what reaches the system.
+    assert_eq!(
+        count(|| drop(std::hint::black_box(vec![0u8; 4096]))).system,
+        1
+    );
     drop(bus);
 }
