@@ -222,19 +222,29 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
         Ok(s.map(|s| *s))
     }
 
-    /// The next message, blocking on the event service up to `timeout`.
+    /// The next message, blocking on the event service up to `timeout`. `None` only when the
+    /// timeout passed (or a signal arrived: the caller checks for a stop).
     pub fn wait(&self, timeout: Duration) -> Result<Option<T>, IpcError> {
-        if let Some(m) = self.try_recv()? {
-            return Ok(Some(m));
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            if let Some(m) = self.try_recv()? {
+                return Ok(Some(m));
+            }
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            // Drains every pending notification: one wake-up may stand for several sends, and
+            // a message taken by `try_recv` leaves its notification behind, which wakes this
+            // wait at once with nothing new — then it waits again for what is left.
+            match self.listener.timed_wait(|_| {}, left) {
+                Ok(_) => {}
+                Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {
+                    return Ok(None)
+                }
+                Err(e) => return Err(IpcError(format!("cannot wait on {}: {e:?}", self.name))),
+            }
         }
-        // Drain every pending notification: one wake-up may stand for several sends.
-        match self.listener.timed_wait(|_| {}, timeout) {
-            Ok(_) => {}
-            // A signal (SIGTERM from the launcher) ends the wait; the caller checks for a stop.
-            Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => return Ok(None),
-            Err(e) => return Err(IpcError(format!("cannot wait on {}: {e:?}", self.name))),
-        }
-        self.try_recv()
     }
 }
 
@@ -383,5 +393,30 @@ mod tests {
                 (1000 + i as u64, 2000 + i as u64, 1.0)
             );
         }
+    }
+
+    #[test]
+    fn wait_returns_nothing_only_after_its_timeout() {
+        // A message taken at once leaves its notification pending; the next wait must not
+        // take that stale wake-up for a timeout (it did: back after 2 µs instead of 30 ms,
+        // and the controller took it for a lost pose).
+        let prefix = format!("furrow_ipcwait_{}_", std::process::id());
+        let bus = Bus::new("wait", "t", Some(&prefix)).unwrap();
+        let tx = bus.sender::<PoseMsg>("/pose").unwrap();
+        let rx = bus.receiver::<PoseMsg>("/pose").unwrap();
+        tx.update_connections().unwrap();
+        for _ in 0..3 {
+            tx.send(&PoseMsg::default()).unwrap();
+            assert!(rx.wait(Duration::from_millis(30)).unwrap().is_some());
+            let t = std::time::Instant::now();
+            assert!(rx.wait(Duration::from_millis(30)).unwrap().is_none());
+            assert!(
+                t.elapsed() >= Duration::from_millis(30),
+                "{:?}",
+                t.elapsed()
+            );
+        }
+        drop((rx, tx, bus));
+        cleanup(&prefix);
     }
 }
