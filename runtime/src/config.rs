@@ -95,6 +95,10 @@ pub struct RuntimeConfig {
     /// accepted) for longer than this (s): odometry alone drifts on a wet field.
     #[serde(default = "default_max_dead_reckoning")]
     pub max_dead_reckoning_s: f64,
+    /// Real-time clock: each process polls for its input from this long (µs) before it is
+    /// due until this long after, and blocks otherwise (0: block only).
+    #[serde(default)]
+    pub spin_us: f64,
     /// Real-time clock: SCHED_FIFO priority (1..=99) of the control processes; absent = normal.
     pub sched_fifo_priority: Option<i32>,
     /// Real-time clock: lock the processes' memory (mlockall).
@@ -170,6 +174,7 @@ impl Default for RuntimeConfig {
             command_timeout_s: default_command_timeout(),
             pose_timeout_s: default_pose_timeout(),
             max_dead_reckoning_s: default_max_dead_reckoning(),
+            spin_us: 0.0,
             sched_fifo_priority: None,
             mlockall: false,
             restart: RestartConfig::default(),
@@ -858,6 +863,12 @@ impl Config {
             "runtime.max_dead_reckoning_s",
             "> 0 (inf: never stop for lack of GPS)",
             rt.max_dead_reckoning_s,
+        )?;
+        check(
+            rt.spin_us >= 0.0 && rt.spin_us * 4e-6 <= self.sim.control_period_s,
+            "runtime.spin_us",
+            "in [0, control period / 4] (0: block only)",
+            rt.spin_us,
         )?;
         self.hw.validate(self.sim.control_period_s)?;
         if self.hw.kind == HwKind::Serial && e.kind == EstimatorKind::Truth {

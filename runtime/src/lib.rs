@@ -22,4 +22,5 @@ pub mod node;
 pub mod recycling_alloc;
 pub mod reference;
 pub mod rng;
+pub mod wakeup;
 pub mod watchdog;

@@ -41,6 +41,8 @@ pub struct Node {
     last_status_mono: u64,
     /// Flags of the last published status: a change is published at once.
     published_flags: u32,
+    /// How this process waits for its periodic input.
+    pub wake: furrow_runtime::wakeup::PeriodicWait,
     fault: Option<Fault>,
     started_mono: u64,
 }
@@ -71,6 +73,7 @@ impl Node {
             .origin_ns
             .unwrap_or(cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000));
         let status_tx = bus.sender::<StatusMsg>(topic::STATUS)?;
+        let (cfg_period, cfg_spin_us) = (cfg.sim.control_period_s, cfg.runtime.spin_us);
         let status = StatusMsg {
             process: proc_id,
             state: state::STARTING,
@@ -105,6 +108,14 @@ impl Node {
             status,
             last_status_mono: 0,
             published_flags: 0,
+            wake: furrow_runtime::wakeup::PeriodicWait::new(
+                Duration::from_secs_f64(cfg_period),
+                match args.clock {
+                    // Lockstep has no period in wall time to predict from.
+                    ClockMode::Lockstep => Duration::ZERO,
+                    ClockMode::Realtime => Duration::from_secs_f64(cfg_spin_us * 1e-6),
+                },
+            ),
             fault,
             started_mono: monotonic_ns(),
         };
@@ -217,7 +228,7 @@ pub fn next<T: Copy + std::fmt::Debug + furrow_runtime::ipc::ZeroCopySend>(
     rx: &Receiver<T>,
 ) -> Result<Option<T>> {
     loop {
-        if let Some(m) = rx.wait(Duration::from_millis(100))? {
+        if let Some(m) = node.wake.wait(rx, Duration::from_millis(100))? {
             return Ok(Some(m));
         }
         if node.bus.stop_requested() {

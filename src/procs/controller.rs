@@ -42,7 +42,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
             return Ok(());
         }
         // The reference of a period follows its pose, so the pose is already queued.
-        match ref_rx.wait(Duration::from_millis(20))? {
+        match node.wake.wait(&ref_rx, Duration::from_millis(20))? {
             Some(r) => {
                 let Some(p) = take_seq(&pose_rx, &mut pending, r.seq, &mut skipped)? else {
                     continue;

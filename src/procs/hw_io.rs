@@ -46,6 +46,7 @@ fn realtime_start(node: &Node) -> u64 {
 /// Real time: takes every command that arrives until just before `next_tick`; the one of
 /// period `k` (whose pose was valid at `valid_ns`) is measured.
 fn wait_command_realtime(
+    wake: &mut furrow_runtime::wakeup::PeriodicWait,
     cmd_rx: &Receiver<CommandMsg>,
     watchdog: &mut CommandWatchdog,
     k: u64,
@@ -67,7 +68,7 @@ fn wait_command_realtime(
         }
         // Short waits: the listener's timed wait can overshoot by milliseconds, a late tick
         // costs more than a few extra wake-ups.
-        if let Some(c) = cmd_rx.wait(Duration::from_nanos(left.min(500_000)))? {
+        if let Some(c) = wake.wait(cmd_rx, Duration::from_nanos(left.min(500_000)))? {
             let taken = realtime_ns();
             if watchdog.on_command(&c, taken) && c.seq == k {
                 lat.pose_to_command_ns = c.publish_ns as i64 - c.valid_ns as i64;
@@ -193,6 +194,7 @@ fn run_sim(mut node: Node) -> Result<()> {
             ClockMode::Realtime => {
                 let next_tick = start_mono + (k + 1) * dt_ns;
                 latency = Some(wait_command_realtime(
+                    &mut node.wake,
                     &cmd_rx,
                     &mut watchdog,
                     k,
@@ -280,7 +282,14 @@ fn run_serial(mut node: Node) -> Result<()> {
             publish_ns: realtime_ns(),
         })?;
         let next_tick = start_mono + (k + 1) * dt_ns;
-        let mut lat = wait_command_realtime(&cmd_rx, &mut watchdog, k, valid_ns, next_tick)?;
+        let mut lat = wait_command_realtime(
+            &mut node.wake,
+            &cmd_rx,
+            &mut watchdog,
+            k,
+            valid_ns,
+            next_tick,
+        )?;
         let (tw, wst) = watchdog.output(realtime_ns(), dt);
         hw.actuate(
             Twist {

@@ -190,11 +190,11 @@ pub fn run(args: LoggerArgs) -> Result<()> {
                 latency_records += 1;
                 rec.latency(&m)?;
             }
-            while let Some(s) = status_rx.try_recv()? {
+            // Woken by hw-io's final status (STOPPING), which follows its last record.
+            if let Some(s) = status_rx.wait(Duration::from_millis(20))? {
                 hw_done |= s.process == process::HW_IO && s.state == state::STOPPING;
                 rec.status(&s)?;
             }
-            std::thread::sleep(Duration::from_millis(5));
         }
         if let Some(rx) = &devices_rx {
             while let Some(m) = rx.try_recv()? {
