@@ -15,7 +15,7 @@
 
 use crate::motor::odrive::{OdriveConfig, OdriveDriver};
 use crate::motor::MotorDriver;
-use crate::nmea::fix::{FixAssembler, GnssFix};
+use crate::nmea::fix::{bearing_to_enu_rad, FixAssembler, GnssFix};
 use crate::nmea::UtcTime;
 use crate::serial::{Backoff, Connector, NmeaInput, SerialConnector, TcpConnector, UdpConnector};
 use furrow_runtime::config::{Config, OriginMode};
@@ -362,6 +362,10 @@ impl SerialHardware {
         });
         self.last_quality = f.quality.code() as u32;
         self.last_fix_ns = recv_ns;
+        let heading = f
+            .heading_deg
+            .filter(|h| h.is_finite())
+            .map(bearing_to_enu_rad);
         let m = GpsFixMsg {
             seq: 0, // set when published
             valid_ns,
@@ -372,9 +376,16 @@ impl SerialHardware {
             longitude_deg: lon,
             altitude_m: h,
             sigma_m: f.sigma_m().unwrap_or(2.0),
-            course_rad: f.heading_enu_rad(self.heading_min_speed_mps).unwrap_or(0.0),
+            course_rad: match (f.course_deg, f.speed_mps) {
+                (Some(c), Some(v)) if c.is_finite() && v >= self.heading_min_speed_mps => {
+                    bearing_to_enu_rad(c)
+                }
+                _ => 0.0,
+            },
             speed_mps: f.speed_mps.filter(|v| v.is_finite()).unwrap_or(0.0),
             quality: self.last_quality,
+            heading_rad: heading.unwrap_or(0.0),
+            has_heading: heading.is_some(),
         };
         Some(m)
     }

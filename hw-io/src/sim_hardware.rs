@@ -130,6 +130,9 @@ impl SimHardware {
                         0.0
                     },
                     quality: f.quality as u32,
+                    // A single-antenna receiver: no true heading.
+                    heading_rad: 0.0,
+                    has_heading: false,
                 };
                 self.seq_gps += 1;
                 m

@@ -516,6 +516,14 @@ pub struct EstimatorConfig {
     /// `"rtk_fixed"` (centimetre fixes only).
     #[serde(default)]
     pub min_fix_quality: MinFixQuality,
+    /// 1-σ of a dual-antenna receiver's true heading (rad) for the EKF: 0.01 rad ≈ 0.6°, a
+    /// 1 m baseline in RTK.
+    #[serde(default = "default_heading_sigma")]
+    pub heading_sigma_rad: f64,
+}
+
+fn default_heading_sigma() -> f64 {
+    0.01
 }
 
 /// The lowest GPS fix quality the estimator uses.
@@ -566,6 +574,7 @@ impl Default for EstimatorConfig {
             position_gain: default_pos_gain(),
             heading_gain: default_heading_gain(),
             min_fix_quality: MinFixQuality::Gps,
+            heading_sigma_rad: default_heading_sigma(),
         }
     }
 }
@@ -848,6 +857,12 @@ impl Config {
             "estimator.heading_gain",
             "in [0, 1]",
             e.heading_gain,
+        )?;
+        check(
+            e.heading_sigma_rad > 0.0 && e.heading_sigma_rad < 1.0,
+            "estimator.heading_sigma_rad",
+            "in (0, 1) rad",
+            e.heading_sigma_rad,
         )?;
         if e.kind != EstimatorKind::Truth && !gp.enabled {
             return Err(

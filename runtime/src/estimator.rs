@@ -113,6 +113,19 @@ impl GpsOdometry {
         best
     }
 
+    /// Corrects the heading toward a measured true heading (a dual-antenna receiver's HDT) at
+    /// time `t`, by `heading_gain` of the innovation, as [`GpsOdometry::correct`] does with
+    /// the course between fixes.
+    pub fn correct_heading(&mut self, t: f64, heading: f64) {
+        let then = self.pose_at(t);
+        let d = self.heading_gain * wrap(heading - then.theta);
+        self.pose.theta = wrap(self.pose.theta + d);
+        for i in 0..self.len {
+            let e = &mut self.history[i];
+            e.pose.theta = wrap(e.pose.theta + d);
+        }
+    }
+
     /// Corrects with a fix `(east, north)` measured at time `t_fix`.
     pub fn correct(&mut self, t_fix: f64, east: f64, north: f64) {
         let then = self.pose_at(t_fix);

@@ -231,7 +231,9 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
                 return Ok(Some(m));
             }
             let left = deadline.saturating_duration_since(std::time::Instant::now());
-            if left.is_zero() {
+            // iceoryx2 0.10 turns a timeout below 1 µs into a socket timeout of {0, 0}, which
+            // means "block forever": below 1 µs the wait is over.
+            if left < Duration::from_micros(1) {
                 return Ok(None);
             }
             // Drains every pending notification: one wake-up may stand for several sends, and

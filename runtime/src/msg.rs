@@ -185,6 +185,10 @@ pub struct GpsFixMsg {
     pub speed_mps: f64,
     /// One of [`fix_quality`].
     pub quality: u32,
+    /// True heading (rad, counter-clockwise from east) of a dual-antenna receiver (NMEA HDT),
+    /// valid when `has_heading`.
+    pub heading_rad: f64,
+    pub has_heading: bool,
 }
 stamped!(
     GpsFixMsg,
@@ -196,7 +200,8 @@ stamped!(
         altitude_m,
         sigma_m,
         course_rad,
-        speed_mps
+        speed_mps,
+        heading_rad
     ]
 );
 

@@ -21,6 +21,7 @@ pub struct EstimatorNode {
     first_period: f64,
     last_wheels_ns: Option<u64>,
     min_quality: MinFixQuality,
+    heading_sigma_rad: f64,
     /// Epoch (s) of the last fix used; the start pose counts as a fix at t = 0.
     last_fix_t: f64,
     /// Sensor messages rejected for non-finite fields.
@@ -62,6 +63,7 @@ impl EstimatorNode {
                     .unwrap_or(1.0 / cfg.sim.control_period_s),
             last_wheels_ns: None,
             min_quality: cfg.estimator.min_fix_quality,
+            heading_sigma_rad: cfg.estimator.heading_sigma_rad,
             last_fix_t: 0.0,
             rejected: 0,
             low_quality_fixes: 0,
@@ -105,15 +107,23 @@ impl EstimatorNode {
             }
         };
         let t = seconds(g.valid_ns, self.origin_ns);
+        let heading = (g.has_heading && g.heading_rad.is_finite()).then_some(g.heading_rad);
         let used = match &mut self.filter {
             Filter::Truth => true,
             Filter::GpsOdometry(f) => {
                 f.correct(t, g.east, g.north);
+                if let Some(h) = heading {
+                    f.correct_heading(t, h);
+                }
                 true
             }
-            Filter::Ekf(f) => f
-                .update_gps(t, g.east, g.north, sigma.max(0.005))
-                .is_accepted(),
+            Filter::Ekf(f) => {
+                if let Some(h) = heading {
+                    let _ = f.update_heading(t, h, self.heading_sigma_rad);
+                }
+                f.update_gps(t, g.east, g.north, sigma.max(0.005))
+                    .is_accepted()
+            }
         };
         if used {
             self.last_fix_t = self.last_fix_t.max(t);
@@ -366,5 +376,45 @@ mod tests {
         };
         assert_eq!(est.pose_for_tick(&tick).fix_age_s, 2.0);
         assert_eq!(est.flags(3 * s) & GPS_LOST, GPS_LOST, "lost after 1 s");
+    }
+
+    #[test]
+    fn a_dual_antenna_heading_corrects_the_heading() {
+        use crate::msg::fix_quality::RTK_FIXED;
+        // field-circle-7m starts at 95°; the receiver says 100° (HDT), at the start pose's
+        // position so that only the heading is innovated.
+        let start = 95f64.to_radians();
+        let measured = 100f64.to_radians();
+        let g = GpsFixMsg {
+            heading_rad: measured,
+            has_heading: true,
+            ..fix(0, 7.1, RTK_FIXED, 0.02)
+        };
+        let tick = crate::msg::TickMsg::default();
+        // GPS odometry: heading_gain (0.2) of the innovation.
+        let mut est = EstimatorNode::new(&field(&[]), 0).unwrap();
+        est.on_gps(&g);
+        let th = est.pose_for_tick(&tick).theta;
+        assert!(
+            (th - (start + 0.2 * (measured - start))).abs() < 1e-12,
+            "{th}"
+        );
+        // EKF: the scalar Kalman gain P/(P + σ²) with its initial heading σ and the configured
+        // heading σ (0.01 rad).
+        let mut est = EstimatorNode::new(&field(&["estimator.kind=ekf"]), 0).unwrap();
+        est.on_gps(&g);
+        let th = est.pose_for_tick(&tick).theta;
+        let p0 = EkfParams::with_track_width(0.6)
+            .initial_heading_std_rad
+            .powi(2);
+        let k = p0 / (p0 + 0.01f64.powi(2));
+        assert!((th - (start + k * (measured - start))).abs() < 1e-9, "{th}");
+        // Without has_heading the same fix leaves the heading alone.
+        let mut est = EstimatorNode::new(&field(&["estimator.kind=ekf"]), 0).unwrap();
+        est.on_gps(&GpsFixMsg {
+            has_heading: false,
+            ..g
+        });
+        assert!((est.pose_for_tick(&tick).theta - start).abs() < 1e-12);
     }
 }
