@@ -1,5 +1,6 @@
 //! `furrow`: the command-line entry point of the Furrow control stack.
 
+mod bench;
 mod emulate_cmd;
 mod mcap_log;
 mod procs;
@@ -57,6 +58,9 @@ enum Command {
     Report(report_cmd::ReportArgs),
     /// Run the simulated robot behind pseudo-terminals that speak NMEA and the motor protocol.
     Emulate(emulate_cmd::EmulateArgs),
+    /// Benchmarks: IPC round trips against sockets, loop jitter, the stack end to end, sim and
+    /// report throughput; tables on stdout, DIR/<name>.json.
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -76,6 +80,7 @@ fn main() -> ExitCode {
         Command::Logger(a) => procs::logger::run(a),
         Command::Report(a) => report_cmd::run(a),
         Command::Emulate(a) => emulate_cmd::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
