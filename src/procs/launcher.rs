@@ -49,6 +49,43 @@ struct Proc {
     restarts: u32,
     last_status_mono: u64,
     exited: Option<ExitStatus>,
+    /// CPU time (s) of earlier instances (restarts) and of the current one, last read.
+    cpu_s: (f64, f64),
+}
+
+/// User + system CPU time (s) of a process, all threads, from /proc/<pid>/stat; readable until
+/// it is reaped, so reading it just before `try_wait` catches a child's final figure.
+fn cpu_seconds(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name (which may hold spaces), from field 3: utime is 14, stime 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split(' ').collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+    Some(ticks / hz)
+}
+
+/// Adds `cpu_s` (CPU seconds per process, and the launcher's) and `cpu_wall_s` (the launcher's
+/// run time) to a real-time run's summary.json.
+fn add_cpu(path: &std::path::Path, procs: &[Proc], wall_s: f64) -> Result<()> {
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path)?)?;
+    let mut cpu = serde_json::Map::new();
+    for p in procs {
+        cpu.insert(process::NAMES[p.id as usize].into(), (p.cpu_s.0 + p.cpu_s.1).into());
+    }
+    // SAFETY: getrusage fills the struct we own.
+    let me = unsafe {
+        let mut r: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut r);
+        let t = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        t(r.ru_utime) + t(r.ru_stime)
+    };
+    cpu.insert("launcher".into(), me.into());
+    v["cpu_s"] = cpu.into();
+    v["cpu_wall_s"] = wall_s.into();
+    std::fs::write(path, serde_json::to_string_pretty(&v)? + "\n")?;
+    Ok(())
 }
 
 fn describe(s: &ExitStatus) -> String {
@@ -67,6 +104,7 @@ fn signal(child: &Child, sig: i32) {
 
 pub fn run(args: RunArgs) -> Result<()> {
     let cfg = config::load(&args.config, &args.set)?;
+    let started_mono = monotonic_ns();
     let prefix = args
         .prefix
         .clone()
@@ -132,6 +170,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             restarts: 0,
             last_status_mono: monotonic_ns(),
             exited: None,
+            cpu_s: (0.0, 0.0),
         });
     }
     let policy = |id: u32| match id {
@@ -161,6 +200,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             let Some(child) = p.child.as_mut() else {
                 continue;
             };
+            p.cpu_s.1 = cpu_seconds(child.id()).unwrap_or(p.cpu_s.1);
             let status = child.try_wait()?;
             let hung = status.is_none()
                 && now.saturating_sub(p.last_status_mono) > 3_000_000_000
@@ -202,6 +242,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                 p.restarts += 1;
                 eprintln!("run: restarting {name} (restart {} of 3)", p.restarts);
                 p.child = Some(spawn(p.id)?);
+                p.cpu_s = (p.cpu_s.0 + p.cpu_s.1, 0.0);
                 p.last_status_mono = now;
                 p.exited = None;
             } else {
@@ -244,6 +285,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     for p in procs.iter_mut() {
         let Some(c) = p.child.as_mut() else { continue };
         loop {
+            p.cpu_s.1 = cpu_seconds(c.id()).unwrap_or(p.cpu_s.1);
             if let Some(st) = c.try_wait()? {
                 p.exited = Some(st);
                 break;
@@ -275,6 +317,12 @@ pub fn run(args: RunArgs) -> Result<()> {
         );
     }
     let summary_path = args.out.join("summary.json");
+    if args.clock == ClockMode::Realtime {
+        let wall_s = monotonic_ns().saturating_sub(started_mono) as f64 * 1e-9;
+        if let Err(e) = add_cpu(&summary_path, &procs, wall_s) {
+            eprintln!("run: no CPU times in {}: {e:#}", summary_path.display());
+        }
+    }
     if !args.quiet {
         let text = std::fs::read_to_string(&summary_path)
             .with_context(|| format!("the logger wrote no {}", summary_path.display()))?;
