@@ -53,7 +53,10 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     let mut got = vec![Vec::new(); logs.len()];
     for rep in 0..REPEATS {
         for (i, (steps, dir, ..)) in logs.iter().enumerate() {
-            eprint!("\ranalysis: repeat {}/{REPEATS}, furrow report on {steps} steps   ", rep + 1);
+            super::progress(&format!(
+                "analysis: repeat {}/{REPEATS}, furrow report on {steps} steps",
+                rep + 1
+            ));
             let mut c = Command::new(&exe);
             c.arg("report").arg(dir.join("run.mcap"));
             c.arg("--out").arg(dir.join("report")).arg("--quiet");
@@ -62,7 +65,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             got[i].push((t0.elapsed().as_secs_f64(), mib));
         }
     }
-    eprintln!();
+    super::progress_done();
     let mut table = Table::new(&[
         "furrow report",
         "messages",

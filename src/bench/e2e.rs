@@ -110,7 +110,10 @@ fn run_stack(cfg: &Path, out: &Path, hz: u64, duration_s: f64) -> Result<RunResu
         .arg("--out")
         .arg(&dir)
         .args(["--clock", "realtime", "--quiet", "--prefix", &prefix])
-        .args(["--set", &format!("sim.control_period_s={}", 1.0 / hz as f64)])
+        .args([
+            "--set",
+            &format!("sim.control_period_s={}", 1.0 / hz as f64),
+        ])
         .args(["--set", &format!("sim.duration_s={duration_s}")])
         // Only latency is used: the error statistics may start at once.
         .args(["--set", "metrics.settle_s=0.0"])
@@ -212,8 +215,14 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     for p in PROCESSES {
         let mut cells = vec![p.to_string()];
         for j in &json_runs {
-            cells.push(format!("{:.1}", j["cpu"][p]["percent_of_core"].as_f64().unwrap_or(f64::NAN)));
-            cells.push(format!("{:.1}", j["cpu"][p]["us_per_period"].as_f64().unwrap_or(f64::NAN)));
+            cells.push(format!(
+                "{:.1}",
+                j["cpu"][p]["percent_of_core"].as_f64().unwrap_or(f64::NAN)
+            ));
+            cells.push(format!(
+                "{:.1}",
+                j["cpu"][p]["us_per_period"].as_f64().unwrap_or(f64::NAN)
+            ));
         }
         cpu.row(cells);
     }

@@ -346,10 +346,7 @@ impl Drop for Peer {
 }
 
 /// Waits for a connection on a non-blocking listener while the peer lives.
-fn accept<S>(
-    peer: &mut Peer,
-    mut f: impl FnMut() -> std::io::Result<S>,
-) -> Result<S> {
+fn accept<S>(peer: &mut Peer, mut f: impl FnMut() -> std::io::Result<S>) -> Result<S> {
     let until = Instant::now() + Duration::from_secs(10);
     loop {
         match f() {
@@ -418,7 +415,10 @@ fn open(t: Transport, n: u64) -> Result<Session> {
                     seq: STOP - 1 - k,
                     ..Default::default()
                 };
-                if link.round_trip(&hello, Duration::from_millis(20))?.is_some() {
+                if link
+                    .round_trip(&hello, Duration::from_millis(20))?
+                    .is_some()
+                {
                     break;
                 }
                 if peer.exited() || Instant::now() > until {
@@ -451,8 +451,8 @@ fn open(t: Transport, n: u64) -> Result<Session> {
         Transport::UdsStream => {
             let path = sock_path(&tag);
             let _ = std::fs::remove_file(&path);
-            let l = UnixListener::bind(&path)
-                .with_context(|| format!("bind {}", path.display()))?;
+            let l =
+                UnixListener::bind(&path).with_context(|| format!("bind {}", path.display()))?;
             l.set_nonblocking(true)?;
             let mut peer = Peer::spawn(t, &path.to_string_lossy(), None)?;
             let (s, _) = accept(&mut peer, || l.accept())?;
@@ -466,17 +466,17 @@ fn open(t: Transport, n: u64) -> Result<Session> {
             })
         }
         Transport::UdsDgram => {
-            let (mine, theirs) = (sock_path(&format!("{tag}-a")), sock_path(&format!("{tag}-b")));
+            let (mine, theirs) = (
+                sock_path(&format!("{tag}-a")),
+                sock_path(&format!("{tag}-b")),
+            );
             let _ = std::fs::remove_file(&mine);
             let _ = std::fs::remove_file(&theirs);
-            let s = UnixDatagram::bind(&mine)
-                .with_context(|| format!("bind {}", mine.display()))?;
+            let s =
+                UnixDatagram::bind(&mine).with_context(|| format!("bind {}", mine.display()))?;
             s.set_nonblocking(true)?;
-            let mut peer = Peer::spawn(
-                t,
-                &mine.to_string_lossy(),
-                Some(&theirs.to_string_lossy()),
-            )?;
+            let mut peer =
+                Peer::spawn(t, &mine.to_string_lossy(), Some(&theirs.to_string_lossy()))?;
             let mut b = [0u8; WIRE];
             accept(&mut peer, || s.recv(&mut b))?;
             s.set_nonblocking(false)?;
@@ -557,7 +557,10 @@ fn session(t: Transport, id: u64, warmup: u64, n: u64, out: &mut Vec<u64>) -> Re
 pub fn run(samples: Option<u64>) -> Result<Report> {
     let total = samples.unwrap_or(DEFAULT_SAMPLES);
     let rounds = ROUNDS.min(total);
-    let mut data: Vec<Vec<u64>> = ALL.iter().map(|_| Vec::with_capacity(total as usize)).collect();
+    let mut data: Vec<Vec<u64>> = ALL
+        .iter()
+        .map(|_| Vec::with_capacity(total as usize))
+        .collect();
     let mut id = 0;
     for r in 0..rounds {
         // Round r's share; the remainder goes to the first rounds.
@@ -568,9 +571,9 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
             session(ALL[k], id, warmup, n, &mut data[k])?;
             id += 1;
         }
-        eprint!("\ripc: round {}/{rounds}", r + 1);
+        super::progress(&format!("ipc: round {}/{rounds}", r + 1));
     }
-    eprintln!();
+    super::progress_done();
     let stats: Vec<Stats> = data
         .iter_mut()
         .map(|d| Stats::of_ns(d).expect("every contender has samples"))
@@ -619,7 +622,10 @@ fn summarize(stats: &[Stats], total: u64, rounds: u64) -> Report {
         .map(|(_, s)| s)
         .collect();
     let uds_p50 = stats[2].p50_us.min(stats[3].p50_us);
-    let sock_p999 = sockets.iter().map(|s| s.p999_us).fold(f64::INFINITY, f64::min);
+    let sock_p999 = sockets
+        .iter()
+        .map(|s| s.p999_us)
+        .fold(f64::INFINITY, f64::min);
     let mut targets = Vec::new();
     for (name, s) in [("busy-poll", base), ("event wake-up", event)] {
         targets.push(Target::at_least(

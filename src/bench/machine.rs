@@ -104,10 +104,22 @@ impl Machine {
             self.cpu_model,
             self.logical_cpus,
             self.physical_cores,
-            if self.virtualized { ", virtualized" } else { "" },
+            if self.virtualized {
+                ", virtualized"
+            } else {
+                ""
+            },
             self.kernel,
-            if self.sched_fifo_granted { "granted" } else { "refused" },
-            if self.mlock_granted { "granted" } else { "refused" },
+            if self.sched_fifo_granted {
+                "granted"
+            } else {
+                "refused"
+            },
+            if self.mlock_granted {
+                "granted"
+            } else {
+                "refused"
+            },
         )
     }
 }

@@ -61,8 +61,8 @@ struct Opts {
     /// Output directory for the JSON results (created if missing).
     #[arg(long, default_value = "bench")]
     out: PathBuf,
-    /// Size of the benchmark (see each benchmark's N); at least 1.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    /// Size of the benchmark (see each benchmark's N), 1 to 10 million.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     samples: Option<u64>,
 }
 
@@ -102,14 +102,35 @@ pub struct Report {
     targets: Vec<Target>,
 }
 
+/// A progress line, redrawn in place on a terminal and left out of redirected output.
+fn progress(msg: &str) {
+    use std::io::IsTerminal;
+    if std::io::stderr().is_terminal() {
+        eprint!("\r\x1b[K{msg}");
+    }
+}
+
+/// Ends a series of [`progress`] lines.
+fn progress_done() {
+    progress("");
+}
+
 /// Creates `dir` and proves it writable before any benchmark runs (minutes may go by).
 fn prepare_out(dir: &Path) -> Result<()> {
     let hint = "choose a writable directory with --out DIR";
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create the output directory {}; {hint}", dir.display()))?;
+    std::fs::create_dir_all(dir).with_context(|| {
+        format!(
+            "cannot create the output directory {}; {hint}",
+            dir.display()
+        )
+    })?;
     let probe = dir.join(".furrow-bench-probe");
-    std::fs::write(&probe, b"")
-        .with_context(|| format!("cannot write into the output directory {}; {hint}", dir.display()))?;
+    std::fs::write(&probe, b"").with_context(|| {
+        format!(
+            "cannot write into the output directory {}; {hint}",
+            dir.display()
+        )
+    })?;
     let _ = std::fs::remove_file(probe);
     Ok(())
 }

@@ -162,7 +162,13 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
         ));
         table.row(cells);
     }
-    let mut hist = Table::new(&["lateness ≤ (µs)", "100 Hz", "100 Hz RT", "1 kHz", "1 kHz RT"]);
+    let mut hist = Table::new(&[
+        "lateness ≤ (µs)",
+        "100 Hz",
+        "100 Hz RT",
+        "1 kHz",
+        "1 kHz RT",
+    ]);
     for (i, b) in results[0].histogram.iter().enumerate() {
         let mut cells = vec![b.le_us.map_or("more".into(), |v| format!("{v}"))];
         cells.extend(results.iter().map(|r| r.histogram[i].count.to_string()));

@@ -93,7 +93,10 @@ pub fn run_measured(cmd: &mut Command, what: &str) -> Result<(String, f64)> {
         (pid, ru)
     };
     if pid < 0 {
-        bail!("cannot wait for {what}: {}", std::io::Error::last_os_error());
+        bail!(
+            "cannot wait for {what}: {}",
+            std::io::Error::last_os_error()
+        );
     }
     if !libc::WIFEXITED(status) || libc::WEXITSTATUS(status) != 0 {
         bail!("{what} failed (wait status {status})");
@@ -137,7 +140,10 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     for rep in 0..REPEATS {
         for (li, &steps) in lens.iter().enumerate() {
             for (vi, (name, log)) in variants.iter().enumerate() {
-                eprint!("\rsim: repeat {}/{REPEATS}, {name}, {steps} steps   ", rep + 1);
+                super::progress(&format!(
+                    "sim: repeat {}/{REPEATS}, {name}, {steps} steps",
+                    rep + 1
+                ));
                 let mut c = Command::new(&exe);
                 c.args(["bench", "sim-worker"]).arg(&cfg);
                 c.args(["--steps", &steps.to_string()]);
@@ -152,7 +158,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             }
         }
     }
-    eprintln!();
+    super::progress_done();
     let _ = std::fs::remove_dir_all(out.join("sim-log"));
     let mut table = Table::new(&[
         "furrow sim",
@@ -199,8 +205,18 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         }
     }
     let targets = vec![
-        Target::at_least("furrow sim without logging (steps/s)", 1e6, at_longest[0], "steps/s"),
-        Target::at_least("furrow sim with full logging (steps/s)", 1e5, at_longest[1], "steps/s"),
+        Target::at_least(
+            "furrow sim without logging (steps/s)",
+            1e6,
+            at_longest[0],
+            "steps/s",
+        ),
+        Target::at_least(
+            "furrow sim with full logging (steps/s)",
+            1e5,
+            at_longest[1],
+            "steps/s",
+        ),
     ];
     let text = format!(
         "configs/field-circle-7m.toml at 100 Hz (gps_odometry estimator, 5 Hz GPS), {REPEATS} \

@@ -46,7 +46,13 @@ impl Stats {
 
     /// The percentiles in table order: p50, p90, p99, p99.9, max.
     pub fn row(&self) -> [f64; 5] {
-        [self.p50_us, self.p90_us, self.p99_us, self.p999_us, self.max_us]
+        [
+            self.p50_us,
+            self.p90_us,
+            self.p99_us,
+            self.p999_us,
+            self.max_us,
+        ]
     }
 }
 

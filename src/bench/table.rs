@@ -41,7 +41,11 @@ impl Table {
             cells.join("  ").trim_end().to_string()
         };
         let mut out = line(&self.head) + "\n";
-        out += &w.iter().map(|&k| "-".repeat(k)).collect::<Vec<_>>().join("  ");
+        out += &w
+            .iter()
+            .map(|&k| "-".repeat(k))
+            .collect::<Vec<_>>()
+            .join("  ");
         out += "\n";
         for r in &self.rows {
             out += &(line(r) + "\n");

@@ -1,0 +1,224 @@
+//! `furrow bench`: every benchmark, in a tiny configuration, produces complete, well-formed
+//! results. Only the shape is checked (tests never assert on wall-clock time); the figures
+//! themselves are the README's, from a full `furrow bench all`.
+
+mod common;
+
+use common::{fresh_dir, furrow, shm_entries};
+use serde_json::Value;
+use std::path::Path;
+
+/// Runs `furrow bench NAME --samples N --out DIR` and returns DIR/NAME.json.
+fn bench(name: &str, samples: u64, out: &Path) -> Value {
+    let n = samples.to_string();
+    let o = furrow(&[
+        "bench",
+        name,
+        "--samples",
+        &n,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "furrow bench {name} failed:\n{}\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains(&format!("== {name} ==")),
+        "no table: {stdout}"
+    );
+    let text = std::fs::read_to_string(out.join(format!("{name}.json"))).unwrap();
+    let v: Value = serde_json::from_str(&text).unwrap();
+    check_common(name, &v);
+    v
+}
+
+fn check_common(name: &str, v: &Value) {
+    assert_eq!(v["bench"], name);
+    let m = &v["machine"];
+    for f in ["cpu_model", "kernel", "kernel_version"] {
+        assert!(
+            m[f].as_str().is_some_and(|s| !s.is_empty()),
+            "{name}: machine.{f}"
+        );
+    }
+    assert!(m["logical_cpus"].as_u64().unwrap() >= 1, "{name}: cores");
+    assert!(m["physical_cores"].as_u64().unwrap() >= 1, "{name}: cores");
+    for f in ["sched_fifo_granted", "mlock_granted", "virtualized"] {
+        assert!(m[f].is_boolean(), "{name}: machine.{f}");
+    }
+    let targets = v["targets"].as_array().unwrap();
+    assert!(!targets.is_empty(), "{name}: no targets");
+    for t in targets {
+        assert!(t["what"].is_string() && t["target"].is_string() && t["met"].is_boolean());
+        assert!(
+            t["measured"].as_f64().is_some_and(f64::is_finite),
+            "{name}: {t}"
+        );
+    }
+    let mut n = 0;
+    check_stats(name, &v["results"], &mut n);
+    if name != "sim" && name != "analysis" {
+        assert!(n > 0, "{name}: no percentiles");
+    }
+}
+
+/// Every percentile set anywhere in the results is finite, non-negative and ordered.
+fn check_stats(name: &str, v: &Value, n: &mut usize) {
+    match v {
+        Value::Object(o) => {
+            if o.contains_key("p50_us") {
+                let keys = ["min_us", "p50_us", "p90_us", "p99_us", "p999_us", "max_us"];
+                let xs: Vec<f64> = keys
+                    .iter()
+                    .map(|k| o[*k].as_f64().unwrap_or(f64::NAN))
+                    .collect();
+                assert!(xs.iter().all(|x| x.is_finite() && *x >= 0.0), "{name}: {v}");
+                assert!(xs.windows(2).all(|w| w[0] <= w[1]), "{name}: unordered {v}");
+                assert!(o["count"].as_u64().unwrap() > 0, "{name}: {v}");
+                *n += 1;
+            }
+            for x in o.values() {
+                check_stats(name, x, n);
+            }
+        }
+        Value::Array(a) => a.iter().for_each(|x| check_stats(name, x, n)),
+        _ => {}
+    }
+}
+
+fn positive(v: &Value, what: &str) {
+    assert!(
+        v.as_f64().is_some_and(|x| x.is_finite() && x > 0.0),
+        "{what}: {v}"
+    );
+}
+
+#[test]
+fn every_benchmark_runs_in_a_tiny_configuration() {
+    let out = fresh_dir("bench_cli");
+
+    let ipc = bench("ipc", 100, &out);
+    let keys: Vec<&str> = ipc["results"]["contenders"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["key"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            "iox2-poll",
+            "iox2-event",
+            "uds-stream",
+            "uds-dgram",
+            "udp",
+            "tcp"
+        ]
+    );
+    for c in ipc["results"]["contenders"].as_array().unwrap() {
+        assert_eq!(c["stats"]["count"], 100, "{c}");
+        positive(&c["ratio_to_iox2_poll"]["p50"], "ratio");
+        positive(&c["ratio_to_iox2_poll"]["p999"], "ratio");
+    }
+
+    let lp = bench("loop", 100, &out);
+    let variants = lp["results"]["variants"].as_array().unwrap();
+    let got: Vec<(u64, bool)> = variants
+        .iter()
+        .map(|v| {
+            (
+                v["hz"].as_u64().unwrap(),
+                v["rt_requested"].as_bool().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        got,
+        [(100, false), (100, true), (1000, false), (1000, true)]
+    );
+    for v in variants {
+        let counted: u64 = v["histogram"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["count"].as_u64().unwrap())
+            .sum();
+        assert_eq!(counted, v["periods"].as_u64().unwrap(), "histogram of {v}");
+        assert!(v["sched_fifo_granted"].is_boolean() && v["mlockall_granted"].is_boolean());
+    }
+
+    let e2e = bench("e2e", 200, &out);
+    let runs = e2e["results"]["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    for r in runs {
+        for s in ["pose_to_applied", "pose_to_command", "command_to_applied"] {
+            assert!(r[s]["count"].as_u64().unwrap() > 0, "{s} of {r}");
+        }
+        for p in [
+            "hw-io",
+            "estimator",
+            "reference",
+            "controller",
+            "logger",
+            "launcher",
+        ] {
+            let s = r["cpu"][p]["cpu_s"].as_f64().unwrap();
+            assert!(s.is_finite() && s >= 0.0, "cpu of {p}: {r}");
+        }
+    }
+
+    let sim = bench("sim", 600, &out);
+    let rows = sim["results"]["runs"].as_array().unwrap();
+    assert_eq!(rows.len(), 6, "2 variants × 3 lengths");
+    for r in rows {
+        positive(&r["steps_per_s_median"], "steps/s");
+        positive(&r["peak_rss_mib_median"], "peak RSS");
+    }
+
+    let an = bench("analysis", 600, &out);
+    let logs = an["results"]["logs"].as_array().unwrap();
+    assert_eq!(logs.len(), 3);
+    for l in logs {
+        positive(&l["messages_per_s_median"], "messages/s");
+        positive(&l["peak_rss_mib_median"], "peak RSS");
+        assert!(l["messages"].as_u64().unwrap() > 0);
+    }
+
+    let left = shm_entries("furrow-bench-");
+    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+}
+
+#[test]
+fn bad_arguments_are_refused_with_the_fix() {
+    let o = furrow(&["bench", "ipc", "--samples", "0"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--samples"));
+
+    let o = furrow(&["bench", "loop", "--samples", "many"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--samples"));
+
+    // An output path under a regular file can never be created.
+    let dir = fresh_dir("bench_cli_bad_out");
+    let file = dir.join("file");
+    std::fs::write(&file, b"").unwrap();
+    let bad = file.join("out");
+    let o = furrow(&[
+        "bench",
+        "sim",
+        "--samples",
+        "60",
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(bad.to_str().unwrap()) && err.contains("--out"),
+        "{err}"
+    );
+}
