@@ -20,6 +20,8 @@ pub struct Machine {
     pub sched_fifo_granted: bool,
     /// mlock of a probe page was granted (mlockall needs the same privilege).
     pub mlock_granted: bool,
+    /// 1-minute load average when the run started: other work on the machine skews figures.
+    pub load_avg_1m: f64,
     pub furrow_version: String,
 }
 
@@ -93,6 +95,10 @@ impl Machine {
             virtualized: cpuinfo.contains(" hypervisor"),
             sched_fifo_granted: probe_fifo(),
             mlock_granted: probe_mlock(),
+            load_avg_1m: std::fs::read_to_string("/proc/loadavg")
+                .ok()
+                .and_then(|s| s.split_whitespace().next()?.parse().ok())
+                .unwrap_or(f64::NAN),
             furrow_version: env!("CARGO_PKG_VERSION").into(),
         }
     }
@@ -100,7 +106,7 @@ impl Machine {
     /// One line for the head of every table.
     pub fn line(&self) -> String {
         format!(
-            "{}, {} logical CPUs ({} cores){}, Linux {}, SCHED_FIFO {}, mlock {}",
+            "{}, {} logical CPUs ({} cores){}, Linux {}, SCHED_FIFO {}, mlock {}, load {:.2}",
             self.cpu_model,
             self.logical_cpus,
             self.physical_cores,
@@ -120,6 +126,7 @@ impl Machine {
             } else {
                 "refused"
             },
+            self.load_avg_1m,
         )
     }
 }
