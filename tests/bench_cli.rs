@@ -127,19 +127,22 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
 
     let lp = bench("loop", 100, &out);
     let variants = lp["results"]["variants"].as_array().unwrap();
-    let got: Vec<(u64, bool)> = variants
+    let got: Vec<(u64, bool, bool)> = variants
         .iter()
         .map(|v| {
             (
                 v["hz"].as_u64().unwrap(),
+                v["timer_slack_ns"].is_u64(),
                 v["rt_requested"].as_bool().unwrap(),
             )
         })
         .collect();
-    assert_eq!(
-        got,
-        [(100, false), (100, true), (1000, false), (1000, true)]
-    );
+    // Per rate: normal, normal with a 1 ns timer slack, SCHED_FIFO + mlockall.
+    let want: Vec<(u64, bool, bool)> = [100, 1000]
+        .iter()
+        .flat_map(|&hz| [(hz, false, false), (hz, true, false), (hz, false, true)])
+        .collect();
+    assert_eq!(got, want);
     for v in variants {
         let counted: u64 = v["histogram"]
             .as_array()

@@ -1,5 +1,7 @@
 //! `furrow bench loop`: how late a periodic loop wakes up, at 100 Hz and 1 kHz, with and
-//! without SCHED_FIFO + mlockall.
+//! without SCHED_FIFO + mlockall, and with normal scheduling but a 1 ns timer slack (the
+//! kernel rounds a normal thread's sleeps up by its slack, 50 µs by default; real-time threads
+//! have none), to tell that part of the lateness from the rest.
 //!
 //! Each variant runs in its own child (`furrow bench loop-worker`), since SCHED_FIFO and
 //! mlockall stay with a process. The loop is hw-io's: `clock_nanosleep` to absolute
@@ -24,6 +26,13 @@ pub const DEFAULT_SAMPLES: u64 = 15_000;
 /// kernel's own real-time threads (50 for threaded interrupts).
 const FIFO_PRIORITY: i32 = 40;
 
+/// (SCHED_FIFO + mlockall, timer slack, name) of each variant, per rate.
+const VARIANTS: [(bool, Option<u64>, &str); 3] = [
+    (false, None, "normal scheduling"),
+    (false, Some(1), "normal scheduling, timer slack 1 ns"),
+    (true, None, "SCHED_FIFO + mlockall"),
+];
+
 /// Arguments of the hidden `furrow bench loop-worker`.
 #[derive(clap::Args, Debug)]
 pub struct WorkerArgs {
@@ -34,6 +43,9 @@ pub struct WorkerArgs {
     /// Ask for SCHED_FIFO and mlockall first.
     #[arg(long)]
     rt: bool,
+    /// Set the timer slack (prctl PR_SET_TIMERSLACK) to this many ns first.
+    #[arg(long)]
+    slack_ns: Option<u64>,
 }
 
 /// What one worker measured (its stdout, JSON).
@@ -42,6 +54,8 @@ pub struct LoopResult {
     pub hz: u64,
     pub periods: u64,
     pub rt_requested: bool,
+    /// The timer slack set, if any (ns).
+    pub timer_slack_ns: Option<u64>,
     pub sched_fifo_granted: bool,
     pub mlockall_granted: bool,
     pub lateness: Stats,
@@ -75,6 +89,15 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
     } else {
         false
     };
+    if let Some(ns) = a.slack_ns {
+        // SAFETY: prctl with an integer argument; affects this thread's timers only.
+        if unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, ns as libc::c_ulong) } != 0 {
+            bail!(
+                "loop-worker: PR_SET_TIMERSLACK refused: {}",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
     let period = 1_000_000_000 / a.hz;
     // Touched before the loop, so the loop itself never faults a page in.
     let mut late = vec![0u64; a.periods as usize];
@@ -93,6 +116,7 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
         hz: a.hz,
         periods: a.periods,
         rt_requested: a.rt,
+        timer_slack_ns: a.slack_ns,
         sched_fifo_granted: fifo,
         mlockall_granted: a.rt && locked_kb() > 0,
         histogram: histogram(&late),
@@ -103,13 +127,16 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_worker(hz: u64, periods: u64, rt: bool) -> Result<LoopResult> {
+fn run_worker(hz: u64, periods: u64, rt: bool, slack: Option<u64>) -> Result<LoopResult> {
     let exe = std::env::current_exe().context("cannot find the furrow executable")?;
     let mut c = Command::new(exe);
     c.args(["bench", "loop-worker", "--hz", &hz.to_string()]);
     c.args(["--periods", &periods.to_string()]);
     if rt {
         c.arg("--rt");
+    }
+    if let Some(ns) = slack {
+        c.args(["--slack-ns", &ns.to_string()]);
     }
     let o = c
         .stderr(Stdio::inherit())
@@ -126,12 +153,9 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
     let n = samples.unwrap_or(DEFAULT_SAMPLES);
     let mut results = Vec::new();
     for (hz, periods) in [(100, (n / 10).max(1)), (1000, n)] {
-        for rt in [false, true] {
-            eprintln!(
-                "loop: {hz} Hz, {periods} periods{}",
-                if rt { ", SCHED_FIFO + mlockall" } else { "" }
-            );
-            results.push(run_worker(hz, periods, rt)?);
+        for (rt, slack, what) in VARIANTS {
+            eprintln!("loop: {hz} Hz, {periods} periods, {what}");
+            results.push(run_worker(hz, periods, rt, slack)?);
         }
     }
     let mut table = Table::new(&[
@@ -146,6 +170,7 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
     ]);
     for r in &results {
         let sched = match (r.rt_requested, r.sched_fifo_granted, r.mlockall_granted) {
+            (false, _, _) if r.timer_slack_ns.is_some() => "normal, timer slack 1 ns".to_string(),
             (false, _, _) => "normal".to_string(),
             (true, f, m) => format!(
                 "SCHED_FIFO {} + mlockall {}",
@@ -165,16 +190,19 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
     let mut hist = Table::new(&[
         "lateness ≤ (µs)",
         "100 Hz",
-        "100 Hz RT",
+        "slack 1 ns",
+        "RT",
         "1 kHz",
-        "1 kHz RT",
+        "slack 1 ns",
+        "RT",
     ]);
     for (i, b) in results[0].histogram.iter().enumerate() {
         let mut cells = vec![b.le_us.map_or("more".into(), |v| format!("{v}"))];
         cells.extend(results.iter().map(|r| r.histogram[i].count.to_string()));
         hist.row(cells);
     }
-    let khz = &results[2];
+    // The 1 kHz loop as hw-io runs it by default: normal scheduling, default slack.
+    let khz = &results[VARIANTS.len()];
     let targets = vec![Target::at_most(
         "1 kHz loop deadline misses without SCHED_FIFO (%)",
         0.1,
