@@ -190,8 +190,8 @@ enum Link {
     /// The node and the bus (last fields) are held only to keep the ports alive.
     #[allow(dead_code)]
     Poll(RawPub, RawSub, Node<ipc::Service>),
-    #[allow(dead_code)]
-    Event(Sender<PoseMsg>, Receiver<PoseMsg>, Bus),
+    /// Boxed: the bus is 8 kB.
+    Event(Box<(Sender<PoseMsg>, Receiver<PoseMsg>, Bus)>),
     Stream(Box<dyn ReadWrite>),
     Dgram(Box<dyn Datagram>),
 }
@@ -241,12 +241,13 @@ impl Link {
                         continue;
                     }
                     spins = spins.wrapping_add(1);
-                    if spins % 1024 == 0 && t0.elapsed() > timeout {
+                    if spins.is_multiple_of(1024) && t0.elapsed() > timeout {
                         return Ok(None);
                     }
                 }
             }
-            Link::Event(tx, rx, _) => {
+            Link::Event(e) => {
+                let (tx, rx, _) = &**e;
                 tx.send(ping)?;
                 loop {
                     let left = timeout.saturating_sub(t0.elapsed());
@@ -290,8 +291,8 @@ impl Link {
             Link::Poll(tx, _, _) => {
                 let _ = tx.send_copy(stop);
             }
-            Link::Event(tx, _, _) => {
-                let _ = tx.send(&stop);
+            Link::Event(e) => {
+                let _ = e.0.send(&stop);
             }
             // Closing the stream (drop) is the peer's end of input.
             Link::Stream(_) => {}
@@ -397,7 +398,7 @@ fn open(t: Transport, n: u64) -> Result<Session> {
                 let bus = Bus::new("bench", "main", Some(&prefix))?;
                 let tx = bus.sender::<PoseMsg>("ping")?;
                 let rx = bus.receiver::<PoseMsg>("pong")?;
-                Link::Event(tx, rx, bus)
+                Link::Event(Box::new((tx, rx, bus)))
             };
             let mut peer = Peer::spawn(t, &prefix, None)?;
             // Messages sent before the peer's ports exist are lost: ping until one comes back.
@@ -408,8 +409,8 @@ fn open(t: Transport, n: u64) -> Result<Session> {
                     tx.update_connections()
                         .map_err(|e| anyhow::anyhow!("iceoryx2: {e:?}"))?;
                 }
-                if let Link::Event(tx, _, _) = &link {
-                    tx.update_connections()?;
+                if let Link::Event(e) = &link {
+                    e.0.update_connections()?;
                 }
                 let hello = PoseMsg {
                     seq: STOP - 1 - k,
@@ -684,7 +685,7 @@ pub fn peer(a: PeerArgs) -> Result<()> {
                     continue;
                 }
                 spins = spins.wrapping_add(1);
-                if spins % 4096 == 0 {
+                if spins.is_multiple_of(4096) {
                     tx.update_connections()
                         .map_err(|e| anyhow::anyhow!("iceoryx2: {e:?}"))?;
                     if last.elapsed() > PEER_IDLE {
