@@ -108,21 +108,22 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
         .iter()
         .map(|c| c["key"].as_str().unwrap())
         .collect();
-    assert_eq!(
-        keys,
-        [
-            "iox2-poll",
-            "iox2-event",
-            "uds-stream",
-            "uds-dgram",
-            "udp",
-            "tcp"
-        ]
-    );
+    let free = [
+        "iox2-poll",
+        "iox2-event",
+        "uds-stream",
+        "uds-dgram",
+        "udp",
+        "tcp",
+    ];
+    let pinned = free[1..].iter().map(|k| format!("{k}-1cpu"));
+    let want: Vec<String> = free.iter().map(|k| k.to_string()).chain(pinned).collect();
+    assert_eq!(keys, want);
     for c in ipc["results"]["contenders"].as_array().unwrap() {
         assert_eq!(c["stats"]["count"], 100, "{c}");
         positive(&c["ratio_to_iox2_poll"]["p50"], "ratio");
         positive(&c["ratio_to_iox2_poll"]["p999"], "ratio");
+        assert_eq!(c["session_p50_us"].as_array().unwrap().len(), 10, "{c}");
     }
 
     let lp = bench("loop", 100, &out);
@@ -156,7 +157,7 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
 
     let e2e = bench("e2e", 200, &out);
     let runs = e2e["results"]["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 2);
+    assert_eq!(runs.len(), 3, "1 kHz, 1 kHz on one CPU, 100 Hz");
     for r in runs {
         for s in ["pose_to_applied", "pose_to_command", "command_to_applied"] {
             assert!(r[s]["count"].as_u64().unwrap() > 0, "{s} of {r}");

@@ -90,6 +90,8 @@ fn latencies(log: &Path) -> Result<(Vec<u64>, Vec<u64>, u64)> {
 
 struct RunResult {
     hz: u64,
+    /// All five processes pinned to one CPU (`[runtime.rt.<process>] cpu`).
+    one_cpu: bool,
     periods: u64,
     wall_s: f64,
     pose_to_applied: Stats,
@@ -99,14 +101,23 @@ struct RunResult {
     summary: Value,
 }
 
-fn run_stack(cfg: &Path, out: &Path, hz: u64, duration_s: f64) -> Result<RunResult> {
-    let dir = out.join(format!("e2e-{hz}hz"));
+fn run_stack(cfg: &Path, out: &Path, hz: u64, one_cpu: bool, duration_s: f64) -> Result<RunResult> {
+    let tag = format!("{hz}hz{}", if one_cpu { "-1cpu" } else { "" });
+    let dir = out.join(format!("e2e-{tag}"));
     let exe = std::env::current_exe().context("cannot find the furrow executable")?;
-    let prefix = format!("furrow-bench-{}-e2e{hz}-", std::process::id());
+    let prefix = format!("furrow-bench-{}-e2e{tag}-", std::process::id());
+    let mut cmd = Command::new(exe);
+    cmd.arg("run").arg(cfg);
+    if one_cpu {
+        // The last CPU: the first takes most device interrupts.
+        // SAFETY: sysconf has no preconditions.
+        let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1);
+        for p in ["hw_io", "estimator", "reference", "controller", "logger"] {
+            cmd.args(["--set", &format!("runtime.rt.{p}.cpu={}", cpus - 1)]);
+        }
+    }
     let t0 = Instant::now();
-    let st = Command::new(exe)
-        .arg("run")
-        .arg(cfg)
+    let st = cmd
         .arg("--out")
         .arg(&dir)
         .args(["--clock", "realtime", "--quiet", "--prefix", &prefix])
@@ -132,6 +143,7 @@ fn run_stack(cfg: &Path, out: &Path, hz: u64, duration_s: f64) -> Result<RunResu
     let none = || anyhow::anyhow!("no period of the {hz} Hz run got its command in time");
     Ok(RunResult {
         hz,
+        one_cpu,
         periods: p2a.len() as u64 + misses,
         wall_s,
         pose_to_applied: Stats::of_ns(&mut p2a).ok_or_else(none)?,
@@ -142,6 +154,16 @@ fn run_stack(cfg: &Path, out: &Path, hz: u64, duration_s: f64) -> Result<RunResu
     })
 }
 
+impl RunResult {
+    fn name(&self) -> String {
+        format!(
+            "{} Hz{} ",
+            self.hz,
+            if self.one_cpu { ", 1 CPU" } else { "" }
+        )
+    }
+}
+
 /// `furrow bench e2e`.
 pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     let n = samples.unwrap_or(DEFAULT_SAMPLES);
@@ -149,9 +171,16 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     let cfg = out.join("field-circle-7m.toml");
     std::fs::write(&cfg, CONFIG).with_context(|| format!("cannot write {}", cfg.display()))?;
     let mut runs = Vec::new();
-    for hz in [1000, 100] {
-        eprintln!("e2e: furrow run at {hz} Hz for {duration_s} s (real-time clock)");
-        runs.push(run_stack(&cfg, out, hz, duration_s)?);
+    for (hz, one_cpu) in [(1000, false), (1000, true), (100, false)] {
+        eprintln!(
+            "e2e: furrow run at {hz} Hz for {duration_s} s (real-time clock){}",
+            if one_cpu {
+                ", every process on one CPU"
+            } else {
+                ""
+            }
+        );
+        runs.push(run_stack(&cfg, out, hz, one_cpu, duration_s)?);
     }
     let mut lat = Table::new(&[
         "latency (µs)",
@@ -166,9 +195,11 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     let mut cpu = Table::new(&[
         "CPU",
         "1 kHz % of a core",
-        "1 kHz µs/period",
-        "100 Hz % of a core",
-        "100 Hz µs/period",
+        "µs/period",
+        "1 kHz, 1 CPU %",
+        "µs/period",
+        "100 Hz %",
+        "µs/period",
     ]);
     let mut json_runs = Vec::new();
     for r in &runs {
@@ -177,7 +208,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             ("  pose valid → command published", &r.pose_to_command),
             ("  command published → applied", &r.command_to_applied),
         ] {
-            let mut cells = vec![format!("{} Hz {what}", r.hz), s.count.to_string()];
+            let mut cells = vec![format!("{}{what}", r.name()), s.count.to_string()];
             cells.extend(s.row().iter().map(|&v| us(v)));
             cells.push(if what.starts_with(' ') {
                 String::new()
@@ -200,6 +231,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             .collect();
         json_runs.push(json!({
             "hz": r.hz,
+            "one_cpu": r.one_cpu,
             "periods": r.periods,
             "wall_s": r.wall_s,
             "pose_to_applied": r.pose_to_applied,
@@ -235,9 +267,9 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     )];
     let text = format!(
         "furrow run configs/field-circle-7m.toml --clock realtime (normal scheduling), {duration_s} s \
-         per rate; CPU over the launcher's wall time ({:.1} s / {:.1} s, 3 s of it start-up)\n{}\n{}",
+         per run; \"1 CPU\": all five processes pinned to one CPU; CPU % over the launcher's wall \
+         time ({:.1} s, 3 s of it start-up)\n{}\n{}",
         json_runs[0]["cpu_wall_s"].as_f64().unwrap_or(f64::NAN),
-        json_runs[1]["cpu_wall_s"].as_f64().unwrap_or(f64::NAN),
         lat.render(),
         cpu.render()
     );

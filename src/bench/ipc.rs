@@ -51,14 +51,85 @@ pub enum Transport {
     Tcp,
 }
 
-const ALL: [Transport; 6] = [
-    Transport::Iox2Poll,
-    Transport::Iox2Event,
-    Transport::UdsStream,
-    Transport::UdsDgram,
-    Transport::Udp,
-    Transport::Tcp,
+/// One contender: a transport, its ends free to run on any CPU or both pinned to one.
+///
+/// On a VM a blocking receive is fast when the sender wakes it on the sender's own CPU and
+/// ~60 µs slower when the other vCPU has to be woken from halt (an IPI through the
+/// hypervisor); the scheduler picks one or the other per connection. Pinning both ends to
+/// one CPU shows the fast case on purpose; busy-polling needs two CPUs, so it is never pinned.
+#[derive(Debug, Clone, Copy)]
+struct Contender {
+    t: Transport,
+    pinned: bool,
+}
+
+const fn c(t: Transport, pinned: bool) -> Contender {
+    Contender { t, pinned }
+}
+
+const ALL: [Contender; 11] = [
+    c(Transport::Iox2Poll, false),
+    c(Transport::Iox2Event, false),
+    c(Transport::UdsStream, false),
+    c(Transport::UdsDgram, false),
+    c(Transport::Udp, false),
+    c(Transport::Tcp, false),
+    c(Transport::Iox2Event, true),
+    c(Transport::UdsStream, true),
+    c(Transport::UdsDgram, true),
+    c(Transport::Udp, true),
+    c(Transport::Tcp, true),
 ];
+
+impl Contender {
+    fn key(self) -> String {
+        format!("{}{}", self.t.key(), if self.pinned { "-1cpu" } else { "" })
+    }
+    fn label(self) -> String {
+        format!(
+            "{}{}",
+            self.t.label(),
+            if self.pinned { ", both on one CPU" } else { "" }
+        )
+    }
+}
+
+/// Pins this process (and the peers it starts, which inherit the mask) to its last CPU;
+/// restores the CPU mask it had when dropped.
+struct Pin(Option<libc::cpu_set_t>);
+
+impl Pin {
+    fn new(on: bool) -> Pin {
+        if !on {
+            return Pin(None);
+        }
+        // SAFETY: sched_{get,set}affinity on this process with cpu_set_t values we own.
+        unsafe {
+            let mut old: libc::cpu_set_t = std::mem::zeroed();
+            let size = std::mem::size_of::<libc::cpu_set_t>();
+            if libc::sched_getaffinity(0, size, &mut old) != 0 {
+                return Pin(None);
+            }
+            let last = (0..libc::CPU_SETSIZE as usize)
+                .rev()
+                .find(|&i| libc::CPU_ISSET(i, &old))
+                .unwrap_or(0);
+            let mut one: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(last, &mut one);
+            libc::sched_setaffinity(0, size, &one);
+            Pin(Some(old))
+        }
+    }
+}
+
+impl Drop for Pin {
+    fn drop(&mut self) {
+        if let Some(old) = &self.0 {
+            // SAFETY: restores the mask read in `new`.
+            unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), old) };
+        }
+    }
+}
 
 impl Transport {
     fn key(self) -> &'static str {
@@ -513,9 +584,11 @@ fn open(t: Transport, n: u64) -> Result<Session> {
 
 /// One round of one contender: a fresh peer, `warmup` unrecorded round trips, then `n`
 /// recorded into `out` (ns).
-fn session(t: Transport, id: u64, warmup: u64, n: u64, out: &mut Vec<u64>) -> Result<()> {
+fn session(c: Contender, id: u64, warmup: u64, n: u64, out: &mut Vec<u64>) -> Result<()> {
+    let t = c.t;
     let prefix;
     {
+        let _pin = Pin::new(c.pinned);
         let mut s = open(t, id).with_context(|| format!("{}: cannot connect", t.label()))?;
         prefix = s.prefix.clone();
         let mut ping = PoseMsg {
@@ -562,6 +635,8 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
         .iter()
         .map(|_| Vec::with_capacity(total as usize))
         .collect();
+    // Median of each session (round) per contender: shows when rounds fall in two modes.
+    let mut medians: Vec<Vec<f64>> = vec![Vec::new(); ALL.len()];
     let mut id = 0;
     for r in 0..rounds {
         // Round r's share; the remainder goes to the first rounds.
@@ -569,7 +644,12 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
         let warmup = n.clamp(10, 1000);
         for j in 0..ALL.len() {
             let k = (r as usize + j) % ALL.len();
+            let start = data[k].len();
             session(ALL[k], id, warmup, n, &mut data[k])?;
+            let mut this = data[k][start..].to_vec();
+            if let Some(st) = Stats::of_ns(&mut this) {
+                medians[k].push(st.p50_us);
+            }
             id += 1;
         }
         super::progress(&format!("ipc: round {}/{rounds}", r + 1));
@@ -579,10 +659,10 @@ pub fn run(samples: Option<u64>) -> Result<Report> {
         .iter_mut()
         .map(|d| Stats::of_ns(d).expect("every contender has samples"))
         .collect();
-    Ok(summarize(&stats, total, rounds))
+    Ok(summarize(&stats, &medians, total, rounds))
 }
 
-fn summarize(stats: &[Stats], total: u64, rounds: u64) -> Report {
+fn summarize(stats: &[Stats], medians: &[Vec<f64>], total: u64, rounds: u64) -> Report {
     let base = stats[0];
     let event = stats[1];
     let ratio = |s: &Stats, b: &Stats| -> Vec<f64> {
@@ -597,19 +677,25 @@ fn summarize(stats: &[Stats], total: u64, rounds: u64) -> Report {
         "max",
         "p50 ×",
         "p99.9 ×",
+        "round p50s",
     ]);
     let mut contenders = Vec::new();
-    for (t, s) in ALL.iter().zip(stats) {
+    for ((t, s), m) in ALL.iter().zip(stats).zip(medians) {
         let r = ratio(s, &base);
-        let mut cells = vec![t.label().to_string()];
+        let mut cells = vec![t.label()];
         cells.extend(s.row().iter().map(|&v| us(v)));
         cells.push(format!("{:.1}", r[0]));
         cells.push(format!("{:.1}", r[3]));
+        let lo = m.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = m.iter().copied().fold(0.0, f64::max);
+        cells.push(format!("{}–{}", us(lo), us(hi)));
         table.row(cells);
         contenders.push(json!({
             "key": t.key(),
             "label": t.label(),
+            "pinned_to_one_cpu": t.pinned,
             "stats": s,
+            "session_p50_us": m,
             "ratio_to_iox2_poll": {"p50": r[0], "p90": r[1], "p99": r[2], "p999": r[3], "max": r[4]},
             "ratio_to_iox2_event": {
                 "p50": s.p50_us / event.p50_us, "p999": s.p999_us / event.p999_us
@@ -619,10 +705,15 @@ fn summarize(stats: &[Stats], total: u64, rounds: u64) -> Report {
     let sockets: Vec<&Stats> = ALL
         .iter()
         .zip(stats)
-        .filter(|(t, _)| t.is_socket())
+        .filter(|(c, _)| c.t.is_socket())
         .map(|(_, s)| s)
         .collect();
-    let uds_p50 = stats[2].p50_us.min(stats[3].p50_us);
+    let uds_p50 = ALL
+        .iter()
+        .zip(stats)
+        .filter(|(c, _)| matches!(c.t, Transport::UdsStream | Transport::UdsDgram))
+        .map(|(_, s)| s.p50_us)
+        .fold(f64::INFINITY, f64::min);
     let sock_p999 = sockets
         .iter()
         .map(|s| s.p999_us)
@@ -645,7 +736,8 @@ fn summarize(stats: &[Stats], total: u64, rounds: u64) -> Report {
     }
     let text = format!(
         "{total} round trips per contender in {rounds} alternating rounds, PoseMsg (96 bytes in \
-         shared memory, 92 on a socket); × = ratio to iceoryx2 busy-poll\n{}",
+         shared memory, 92 on a socket); × = ratio to iceoryx2 busy-poll; round p50s = lowest and \
+         highest median of one round (a fresh connection)\n{}",
         table.render()
     );
     Report {
