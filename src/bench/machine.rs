@@ -130,3 +130,66 @@ impl Machine {
         )
     }
 }
+
+/// CPU time, to tell what else ran on the machine during a benchmark.
+pub struct CpuMark {
+    busy_s: f64,
+    steal_s: f64,
+    own_s: f64,
+    at: std::time::Instant,
+}
+
+/// What ran beside a benchmark: CPU seconds of other processes, and time the hypervisor gave
+/// this VM's CPUs to others (steal).
+#[derive(Debug, Clone, Serialize)]
+pub struct OtherLoad {
+    pub wall_s: f64,
+    pub other_processes_cpu_s: f64,
+    pub steal_s: f64,
+}
+
+impl CpuMark {
+    pub fn now() -> CpuMark {
+        // The first line of /proc/stat: user nice system idle iowait irq softirq steal ...
+        let stat = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+        let f: Vec<f64> = stat
+            .lines()
+            .next()
+            .unwrap_or("")
+            .split_whitespace()
+            .skip(1)
+            .map(|x| x.parse().unwrap_or(0.0))
+            .collect();
+        let at = |i: usize| f.get(i).copied().unwrap_or(0.0);
+        // SAFETY: sysconf has no preconditions.
+        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+        let rusage = |who| {
+            // SAFETY: getrusage fills the struct we own.
+            let r = unsafe {
+                let mut r: libc::rusage = std::mem::zeroed();
+                libc::getrusage(who, &mut r);
+                r
+            };
+            let t = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            t(r.ru_utime) + t(r.ru_stime)
+        };
+        CpuMark {
+            busy_s: (at(0) + at(1) + at(2) + at(5) + at(6)) / hz,
+            steal_s: at(7) / hz,
+            // Children count once reaped, and every benchmark reaps its own.
+            own_s: rusage(libc::RUSAGE_SELF) + rusage(libc::RUSAGE_CHILDREN),
+            at: std::time::Instant::now(),
+        }
+    }
+
+    /// Since `self`.
+    pub fn other_load(&self) -> OtherLoad {
+        let now = CpuMark::now();
+        OtherLoad {
+            wall_s: now.at.duration_since(self.at).as_secs_f64(),
+            // Tick-granular (10 ms per CPU): small negatives are rounding.
+            other_processes_cpu_s: ((now.busy_s - self.busy_s) - (now.own_s - self.own_s)).max(0.0),
+            steal_s: now.steal_s - self.steal_s,
+        }
+    }
+}

@@ -135,7 +135,7 @@ fn prepare_out(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-fn write(dir: &Path, machine: &Machine, r: &Report) -> Result<()> {
+fn write(dir: &Path, machine: &Machine, other: &machine::OtherLoad, r: &Report) -> Result<()> {
     let json = serde_json::json!({
         "bench": r.name,
         "command": std::env::args().collect::<Vec<_>>().join(" "),
@@ -144,6 +144,7 @@ fn write(dir: &Path, machine: &Machine, r: &Report) -> Result<()> {
             .map(|d| d.as_secs())
             .unwrap_or(0),
         "machine": machine,
+        "other_load": other,
         "results": r.results,
         "targets": r.targets,
     });
@@ -184,10 +185,14 @@ fn run_benches(names: &[&str], o: &Opts) -> Result<()> {
         let Some((_, f)) = BENCHES.iter().find(|(n, _)| n == name) else {
             bail!("unknown benchmark {name}");
         };
-        let t0 = std::time::Instant::now();
+        let mark = machine::CpuMark::now();
         let r = f(o.samples, &o.out).with_context(|| format!("bench {name}"))?;
-        write(&o.out, &machine, &r)?;
-        eprintln!("{name}: {:.1} s", t0.elapsed().as_secs_f64());
+        let other = mark.other_load();
+        write(&o.out, &machine, &other, &r)?;
+        eprintln!(
+            "{name}: {:.1} s; other processes used {:.1} CPU-s meanwhile, steal {:.1} s",
+            other.wall_s, other.other_processes_cpu_s, other.steal_s
+        );
     }
     Ok(())
 }
