@@ -72,7 +72,10 @@ fn add_cpu(path: &std::path::Path, procs: &[Proc], wall_s: f64) -> Result<()> {
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path)?)?;
     let mut cpu = serde_json::Map::new();
     for p in procs {
-        cpu.insert(process::NAMES[p.id as usize].into(), (p.cpu_s.0 + p.cpu_s.1).into());
+        cpu.insert(
+            process::NAMES[p.id as usize].into(),
+            (p.cpu_s.0 + p.cpu_s.1).into(),
+        );
     }
     // SAFETY: getrusage fills the struct we own.
     let me = unsafe {
