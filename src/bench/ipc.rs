@@ -737,9 +737,10 @@ fn summarize(stats: &[Stats], medians: &[Vec<f64>], total: u64, rounds: u64) -> 
         ));
     }
     let text = format!(
-        "{total} round trips per contender in {rounds} alternating rounds, PoseMsg (96 bytes in \
-         shared memory, 100 on a socket); × = ratio to iceoryx2 busy-poll; round p50s = lowest and \
-         highest median of one round (a fresh connection)\n{}",
+        "{total} round trips per contender in {rounds} alternating rounds, PoseMsg ({} bytes in \
+         shared memory, {WIRE} on a socket); × = ratio to iceoryx2 busy-poll; round p50s = lowest \
+         and highest median of one round (a fresh connection)\n{}",
+        std::mem::size_of::<PoseMsg>(),
         table.render()
     );
     Report {
