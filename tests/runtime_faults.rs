@@ -353,6 +353,15 @@ fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
         (p_rt - p_ls).abs() <= 0.2 * p_ls,
         "realtime p95 {p_rt} vs lockstep {p_ls}"
     );
+    // Without a missed deadline every command was computed from the messages of lockstep, only
+    // later: the trajectory, and so every statistic of it, is lockstep's to the bit. (A miss
+    // holds the previous command for a period, a different but legitimate trajectory.)
+    if rt["deadline_misses"] == 0 {
+        assert_eq!(
+            rt["cross_track_error_m"], ls["cross_track_error_m"],
+            "no deadline missed, yet the trajectory differs from lockstep"
+        );
+    }
     assert_eq!(rt["steps"], 3000, "every period recorded");
     assert_eq!(
         rt["messages_lost"], 0,
