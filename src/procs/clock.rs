@@ -62,9 +62,16 @@ pub fn sleep_until(deadline_ns: u64) {
     }
 }
 
-/// Applies a process's real-time settings: CPU pinning, SCHED_FIFO, mlockall. Each refusal gives
-/// one warning and the process goes on without it. Returns whether SCHED_FIFO was granted.
+/// Applies a process's real-time settings: 1 ns timer slack, CPU pinning, SCHED_FIFO, mlockall.
+/// Each refusal gives one warning and the process goes on without it. Returns whether
+/// SCHED_FIFO was granted.
 pub fn apply_realtime(process: &str, rt: &furrow_runtime::config::RtSettings) -> bool {
+    // The kernel may defer a normal thread's timed wake-up by its timer slack (50 µs by
+    // default) to batch timers; a control loop wants its deadline (`furrow bench loop`: 1 kHz
+    // lateness p50 88 → 40 µs). SCHED_FIFO threads have no slack anyway. Threads started later
+    // inherit it.
+    // SAFETY: prctl(PR_SET_TIMERSLACK) on this thread; plain integer arguments.
+    unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
     if let Some(cpu) = rt.cpu {
         // SAFETY: CPU_SET on a zeroed local set, then sched_setaffinity for this process.
         let ok = unsafe {
