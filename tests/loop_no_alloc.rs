@@ -128,7 +128,6 @@ fn process_loop_never_reaches_the_system_heap() {
             iteration(k);
         }
     });
-    drop(iteration);
     // wheels, truth, pose, reference, error, command every period; a fix every 20th.
     let sends = 6 * 10_000 + 10_000 / 20;
     assert_eq!(

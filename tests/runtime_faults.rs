@@ -325,14 +325,22 @@ fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
     // smc: the saturated, chattering xue2018 of this config amplifies any timing difference
     // (its lockstep p95 itself moves by 20 % between 30 s and 100 s runs).
     let sets = ["--set", "sim.duration_s=30", "--set", "controller.kind=smc"];
-    let o = run_cmd(
+    let child = run_cmd(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
         &[&["--clock", "realtime"][..], &sets].concat(),
     )
-    .output()
+    .spawn()
     .unwrap();
+    // Normal scheduling: every process runs with a 1 ns timer slack (proc(5), default 50 000).
+    std::thread::sleep(Duration::from_secs(5));
+    for p in ["hw-io", "estimator", "controller"] {
+        let pid = pid_of(p, &prefix).unwrap_or_else(|| panic!("{p} running"));
+        let slack = std::fs::read_to_string(format!("/proc/{pid}/timerslack_ns")).unwrap();
+        assert_eq!(slack.trim(), "1", "timer slack of {p}");
+    }
+    let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rt: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -399,6 +407,8 @@ fn realtime_settings_are_applied_or_warned_about() {
     let pid = pid_of("hw-io", &prefix).expect("hw-io running");
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    // proc(5): the main thread's timer slack in ns (the default is 50 000).
+    let slack = std::fs::read_to_string(format!("/proc/{pid}/timerslack_ns")).unwrap();
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
@@ -421,6 +431,12 @@ fn realtime_settings_are_applied_or_warned_about() {
     assert!(
         policy == 1 || err.contains("SCHED_FIFO priority 10 refused"),
         "policy {policy}, no warning: {err}"
+    );
+    // 1 ns as set; a SCHED_FIFO thread's slack reads 0 (real-time threads have none).
+    let slack = slack.trim();
+    assert!(
+        slack == "1" || (policy == 1 && slack == "0"),
+        "timer slack of hw-io {slack} ns (policy {policy})"
     );
     assert_no_shm(&prefix);
 }

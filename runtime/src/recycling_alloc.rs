@@ -34,10 +34,12 @@ struct FreeList {
 }
 
 impl FreeList {
-    const EMPTY: FreeList = FreeList {
-        head: Cell::new(std::ptr::null_mut()),
-        len: Cell::new(0),
-    };
+    const fn empty() -> FreeList {
+        FreeList {
+            head: Cell::new(std::ptr::null_mut()),
+            len: Cell::new(0),
+        }
+    }
 
     fn pop(&self) -> Option<*mut u8> {
         let p = self.head.get();
@@ -74,7 +76,9 @@ pub struct Counts {
 
 thread_local! {
     // Const-initialised and without destructors: usable from inside the allocator.
-    static FREE: [FreeList; 4] = const { [FreeList::EMPTY, FreeList::EMPTY, FreeList::EMPTY, FreeList::EMPTY] };
+    static FREE: [FreeList; 4] = const {
+        [FreeList::empty(), FreeList::empty(), FreeList::empty(), FreeList::empty()]
+    };
     static COUNTS: Cell<Option<Counts>> = const { Cell::new(None) };
 }
 

@@ -35,7 +35,10 @@ fn large_or_overaligned_blocks_always_reach_the_system() {
     assert_eq!((n.calls, n.system), (10, 10));
     #[repr(align(32))]
     struct A32([u8; 32]);
-    let n = count(|| drop(black_box(Box::new(A32([0; 32])))));
+    let n = count(|| {
+        let b = black_box(Box::new(A32([0; 32])));
+        black_box(b.0[0]);
+    });
     assert_eq!(n.system, 1);
 }
 
