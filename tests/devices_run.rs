@@ -81,7 +81,6 @@ impl Emulator {
 
 /// A serial run of `duration_s` against a fresh emulator with `emu_args`.
 struct SerialRun {
-    out: PathBuf,
     log: BTreeMap<String, Vec<(u64, u64, Vec<u8>)>>,
     summary: serde_json::Value,
     stderr: String,
@@ -129,7 +128,6 @@ fn serial_run(name: &str, duration_s: f64, emu_args: &[&str], sets: &[&str]) -> 
     let c0 = decode_flat(&log["/command"][0].2);
     let origin_ns = u(&c0, 2) - u(&c0, 1) * DT_NS;
     SerialRun {
-        out,
         log,
         summary,
         stderr,
@@ -268,7 +266,6 @@ fn serial_run_tracks_within_20_percent_of_the_simulated_hw_io() {
     );
     assert!(u(&dv, dev::MOTOR_FEEDBACK_OK) >= 2970);
     assert_eq!(u(&dv, dev::MOTOR_ENABLES), 1);
-    let _ = run.out;
 }
 
 #[test]

@@ -3,7 +3,7 @@
 //! bad arguments with a clear message.
 
 mod common;
-use common::{fresh_dir, furrow, root};
+use common::{fresh_dir, root};
 use furrow_hw_io::motor::odrive::{OdriveConfig, OdriveDriver};
 use furrow_hw_io::motor::MotorDriver;
 use furrow_hw_io::nmea::Sentence;
@@ -180,13 +180,7 @@ fn sigterm_stops_the_emulator() {
 fn fails_with(args: &[&str], expected: &[&str]) {
     let mut a = vec!["emulate"];
     a.extend_from_slice(args);
-    let o = furrow(&a);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "{args:?} should fail");
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    for e in expected {
-        assert!(err.contains(e), "{args:?}: stderr lacks {e:?}: {err}");
-    }
+    common::fails_with(&a, expected);
 }
 
 #[test]

@@ -2,17 +2,7 @@
 //! writes nothing.
 
 mod common;
-use common::{fresh_dir, furrow};
-
-fn fails_with(args: &[&str], expected: &[&str]) {
-    let o = furrow(args);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "{args:?} should fail");
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    for e in expected {
-        assert!(err.contains(e), "{args:?}: stderr lacks {e:?}: {err}");
-    }
-}
+use common::{fails_with, fresh_dir};
 
 #[test]
 fn bad_configs_are_reported_with_file_field_and_fix() {

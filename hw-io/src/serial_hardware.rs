@@ -103,13 +103,13 @@ fn reader_loop<C: Connector>(
                 }
             });
         });
-        let st = input.link_status();
+        let (up, link) = input.link_state();
         let n = input.nmea_counters();
         if let Ok(mut c) = counters.lock() {
             *c = GpsCounters {
-                up: st.up,
-                reopens: st.counters.reopens,
-                open_failures: st.counters.open_failures,
+                up,
+                reopens: link.reopens,
+                open_failures: link.open_failures,
                 sentences: n.accepted + n.unknown,
                 bad_checksum: n.bad_checksum + n.no_checksum,
                 too_long: n.too_long,
@@ -269,7 +269,7 @@ impl SerialHardware {
     /// Arms the axes if they are not (start, after a stop, after a reopen); at most every
     /// 0.5 s while the device refuses.
     fn arm(&mut self, now_ns: u64) {
-        let opens = self.motor.link_status().counters.opens;
+        let opens = self.motor.link_state().1.opens;
         if opens != self.last_opens {
             // A new connection: the device may have been power-cycled with the cable.
             self.armed = false;
@@ -282,7 +282,7 @@ impl SerialHardware {
                 self.armed = true;
                 self.stop_sent = false;
                 self.enables += 1;
-                self.last_opens = self.motor.link_status().counters.opens;
+                self.last_opens = self.motor.link_state().1.opens;
             }
             Err(e) => {
                 self.next_arm_ns = now_ns + 500_000_000;
@@ -316,7 +316,7 @@ impl SerialHardware {
                 Some(m)
             }
             Err(e) => {
-                self.armed &= self.motor.link_status().up;
+                self.armed &= self.motor.link_state().0;
                 self.last_error = Some(e.to_string());
                 None
             }
@@ -411,7 +411,7 @@ impl SerialHardware {
         }
         let (l, r) = wheel_speeds(tw, self.track_width_m);
         if let Err(e) = self.motor.set_wheel_speeds_mps(l, r) {
-            self.armed &= self.motor.link_status().up;
+            self.armed &= self.motor.link_state().0;
             self.last_error = Some(e.to_string());
         }
     }
@@ -426,7 +426,7 @@ impl SerialHardware {
         } else if now_ns.saturating_sub(self.last_fix_ns) > GPS_SILENT_NS {
             f |= GPS_SILENT;
         }
-        if !self.motor.link_status().up || !self.armed && !self.stop_sent {
+        if !self.motor.link_state().0 || !self.armed && !self.stop_sent {
             f |= MOTOR_PORT_DOWN;
         }
         f
@@ -435,7 +435,7 @@ impl SerialHardware {
     /// Counters of both devices, stamped `now_ns`.
     pub fn status(&mut self, now_ns: u64) -> DeviceStatusMsg {
         let g = self.gps_counters.lock().map(|c| *c).unwrap_or_default();
-        let m = self.motor.link_status();
+        let (motor_up, m) = self.motor.link_state();
         let mc = self.motor.counters();
         let s = DeviceStatusMsg {
             seq: self.seq_status,
@@ -454,9 +454,9 @@ impl SerialHardware {
             fixes_overflow: g.overflow + self.superseded,
             fix_time_mismatch: self.fix_time_mismatch,
             last_quality: self.last_quality,
-            motor_up: m.up,
-            motor_reopens: m.counters.reopens,
-            motor_open_failures: m.counters.open_failures,
+            motor_up,
+            motor_reopens: m.reopens,
+            motor_open_failures: m.open_failures,
             motor_commands: mc.commands,
             motor_feedback_ok: mc.feedback_ok,
             motor_timeouts: mc.reply_timeouts,

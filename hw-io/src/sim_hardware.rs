@@ -12,7 +12,7 @@ use crate::sensors::encoder::Encoders;
 use crate::sensors::gps::GpsSensor;
 use furrow_runtime::config::Config;
 use furrow_runtime::geodesy::enu_to_lat_lon;
-use furrow_runtime::geometry::{Pose2, Twist};
+use furrow_runtime::geometry::Twist;
 use furrow_runtime::msg::{pose_source, GpsFixMsg, PoseMsg, WheelsMsg};
 use furrow_runtime::node::seconds;
 use furrow_runtime::rng::Rng;
@@ -45,11 +45,7 @@ pub struct SimHardware {
 impl SimHardware {
     /// The configured robot at its start pose, at period 0 = `origin_ns`.
     pub fn new(cfg: &Config, origin_ns: u64) -> Result<Self, String> {
-        let start = Pose2 {
-            x: cfg.start.x_m,
-            y: cfg.start.y_m,
-            theta: cfg.start.theta_deg.to_radians(),
-        };
+        let start = cfg.start.pose();
         let dt = cfg.sim.control_period_s;
         Ok(SimHardware {
             plant: DiffDrivePlant::new(plant_params(cfg), start)?,

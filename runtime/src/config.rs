@@ -350,6 +350,17 @@ pub struct StartConfig {
     pub theta_deg: f64,
 }
 
+impl StartConfig {
+    /// The start pose (heading in radians).
+    pub fn pose(&self) -> crate::geometry::Pose2 {
+        crate::geometry::Pose2 {
+            x: self.x_m,
+            y: self.y_m,
+            theta: self.theta_deg.to_radians(),
+        }
+    }
+}
+
 /// Ground condition preset of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

@@ -422,6 +422,18 @@ pub fn gps_sigma(quality: u32, gst_sigma_m: f64, configured_sigma_m: f64) -> Opt
     }
 }
 
+/// σ (m) per axis of a fix without GST, by NMEA GGA quality: RTK fixed 2 cm, float 25 cm,
+/// DGPS 0.5 m, others 2 m (typical receiver specifications).
+pub fn typical_gps_sigma_m(quality: u32) -> f64 {
+    use crate::msg::fix_quality as f;
+    match quality {
+        f::RTK_FIXED => 0.02,
+        f::RTK_FLOAT => 0.25,
+        f::DGPS => 0.5,
+        _ => 2.0,
+    }
+}
+
 /// The pose EKF (see the module documentation for the equations).
 #[derive(Debug, Clone)]
 pub struct Ekf {

@@ -26,6 +26,18 @@ pub fn furrow(args: &[&str]) -> Output {
         .expect("run furrow")
 }
 
+/// Runs `furrow ARGS`, asserts that it fails with an error naming each of `expected` and
+/// never panics.
+pub fn fails_with(args: &[&str], expected: &[&str]) {
+    let o = furrow(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{args:?} should fail");
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    for e in expected {
+        assert!(err.contains(e), "{args:?}: stderr lacks {e:?}: {err}");
+    }
+}
+
 /// Runs `furrow sim CONFIG --out DIR --quiet [--set ...]`, asserts success and returns the
 /// parsed summary.
 pub fn sim(config: &str, out: &Path, sets: &[&str]) -> serde_json::Value {

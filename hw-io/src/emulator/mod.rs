@@ -128,11 +128,7 @@ impl EmulatorConfig {
     pub fn from_config(cfg: &Config) -> Self {
         EmulatorConfig {
             plant: crate::from_config::plant_params(cfg),
-            start: Pose2 {
-                x: cfg.start.x_m,
-                y: cfg.start.y_m,
-                theta: cfg.start.theta_deg.to_radians(),
-            },
+            start: cfg.start.pose(),
             gps: crate::from_config::gps_params(cfg),
             gps_enabled: cfg.gps.enabled,
             origin: [

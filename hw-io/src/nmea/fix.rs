@@ -66,12 +66,9 @@ impl GnssFix {
                 return Some(a.max(b));
             }
         }
-        Some(match self.quality {
-            FixQuality::RtkFixed => 0.02,
-            FixQuality::RtkFloat => 0.25,
-            FixQuality::Dgps => 0.5,
-            _ => 2.0,
-        })
+        Some(furrow_runtime::ekf::typical_gps_sigma_m(
+            self.quality.code() as u32,
+        ))
     }
 
     /// Heading in the ENU convention (rad): HDT if sent, else the course over ground when the

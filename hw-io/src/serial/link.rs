@@ -244,6 +244,11 @@ impl<C: Connector> Link<C> {
         self.conn.is_some()
     }
 
+    /// The counters alone (no copy of the last error: cheap enough for every period).
+    pub fn counters(&self) -> LinkCounters {
+        self.counters
+    }
+
     /// State and counters.
     pub fn status(&self) -> LinkStatus {
         LinkStatus {

@@ -127,6 +127,11 @@ impl<C: Connector> LineLink<C> {
         self.link.status()
     }
 
+    /// Whether the device is open, and the link's counters, without copying the last error.
+    pub fn link_state(&self) -> (bool, LinkCounters) {
+        (self.link.is_up(), self.link.counters())
+    }
+
     /// Line counters.
     pub fn line_counters(&self) -> LineCounters {
         *self.splitter.counters()
@@ -193,5 +198,10 @@ impl<C: Connector> NmeaInput<C> {
     /// The link's state and counters.
     pub fn link_status(&self) -> LinkStatus {
         self.link.status()
+    }
+
+    /// Whether the device is open, and the link's counters, without copying the last error.
+    pub fn link_state(&self) -> (bool, LinkCounters) {
+        (self.link.is_up(), self.link.counters())
     }
 }

@@ -4,7 +4,6 @@ use super::seconds;
 use crate::config::{Config, EstimatorKind, MinFixQuality};
 use crate::ekf::{Ekf, EkfParams};
 use crate::estimator::GpsOdometry;
-use crate::geometry::Pose2;
 use crate::msg::{pose_source, GpsFixMsg, PoseMsg, WheelsMsg};
 
 enum Filter {
@@ -28,16 +27,14 @@ pub struct EstimatorNode {
     pub rejected: u64,
     /// Fixes ignored for their quality (`estimator.min_fix_quality`, or no fix).
     pub low_quality_fixes: u64,
+    /// GPS odometry: no fix for this long (s) is GPS loss, as the EKF's default.
+    gps_timeout_s: f64,
 }
 
 impl EstimatorNode {
     /// The configured estimator, starting at the configured start pose.
     pub fn new(cfg: &Config, origin_ns: u64) -> Result<Self, String> {
-        let start = Pose2 {
-            x: cfg.start.x_m,
-            y: cfg.start.y_m,
-            theta: cfg.start.theta_deg.to_radians(),
-        };
+        let start = cfg.start.pose();
         let b = cfg.robot.track_width_m;
         let filter = match cfg.estimator.kind {
             EstimatorKind::Truth => Filter::Truth,
@@ -67,6 +64,7 @@ impl EstimatorNode {
             last_fix_t: 0.0,
             rejected: 0,
             low_quality_fixes: 0,
+            gps_timeout_s: EkfParams::with_track_width(b).gps_timeout_s,
         })
     }
 
@@ -99,7 +97,8 @@ impl EstimatorNode {
             self.rejected += 1;
             return;
         }
-        let sigma = match crate::ekf::gps_sigma(g.quality, g.sigma_m, typical_sigma_m(g.quality)) {
+        let typical = crate::ekf::typical_gps_sigma_m(g.quality);
+        let sigma = match crate::ekf::gps_sigma(g.quality, g.sigma_m, typical) {
             Some(s) if self.min_quality.accepts(g.quality) => s,
             _ => {
                 self.low_quality_fixes += 1;
@@ -155,8 +154,7 @@ impl EstimatorNode {
                     })
             }
             Filter::GpsOdometry(_) => {
-                let timeout = EkfParams::with_track_width(1.0).gps_timeout_s;
-                if self.fix_age_s(now_ns) > timeout {
+                if self.fix_age_s(now_ns) > self.gps_timeout_s {
                     GPS_LOST
                 } else {
                     0
@@ -222,18 +220,6 @@ impl EstimatorNode {
             fix_age_s: self.fix_age_s(valid_ns),
             source,
         }
-    }
-}
-
-/// σ (m) of a fix without GST, by quality: RTK fixed 2 cm, float 25 cm, DGPS 0.5 m, GPS 2 m
-/// (typical receiver specifications; the sim's and emulator's fixes carry their own σ).
-fn typical_sigma_m(quality: u32) -> f64 {
-    use crate::msg::fix_quality as f;
-    match quality {
-        f::RTK_FIXED => 0.02,
-        f::RTK_FLOAT => 0.25,
-        f::DGPS => 0.5,
-        _ => 2.0,
     }
 }
 

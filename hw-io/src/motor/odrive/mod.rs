@@ -155,6 +155,12 @@ impl<C: Connector> OdriveDriver<C> {
         &self.cfg
     }
 
+    /// Whether the port is open, and its counters, without copying the last error (for a
+    /// check every control period).
+    pub fn link_state(&self) -> (bool, crate::serial::LinkCounters) {
+        self.link.link_state()
+    }
+
     /// Line-level counters of the replies (garbage, over-long).
     pub fn line_counters(&self) -> LineCounters {
         self.link.line_counters()
