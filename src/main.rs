@@ -1,16 +1,9 @@
-//! `furrow`: the command-line entry point of the Furrow control stack.
+//! `furrow`: the command line of the Furrow control stack. Argument definitions and dispatch
+//! only; everything a command does lives in the crates (see `src/cli/`).
 
-mod bench;
-mod emulate_cmd;
-mod mcap_log;
-mod procs;
-mod record;
-mod report_cmd;
-mod sim;
-mod views;
+mod cli;
 
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Every process's loop allocates and frees the same small blocks each period (iceoryx2's
@@ -34,59 +27,42 @@ struct Cli {
 enum Command {
     /// Run a scenario in one process on the built-in simulator (lockstep, full speed) and write
     /// DIR/run.mcap and DIR/summary.json.
-    Sim {
-        /// The scenario (TOML), e.g. configs/paper-circle.toml.
-        config: PathBuf,
-        /// Output directory (created if missing).
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-        /// Override a config field, e.g. --set controller.k1=20 (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Do not print the human summary.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Sim(cli::sim::SimArgs),
     /// Run the whole stack as separate processes over iceoryx2 (the launcher).
-    Run(procs::launcher::RunArgs),
+    Run(cli::run::RunArgs),
     /// The hardware process: plant/devices, watchdog (started by `furrow run`).
     #[command(name = "hw-io")]
-    HwIo(procs::common::NodeArgs),
+    HwIo(cli::process::NodeArgs),
     /// The estimator process.
-    Estimator(procs::common::NodeArgs),
+    Estimator(cli::process::NodeArgs),
     /// The reference process.
-    Reference(procs::common::NodeArgs),
+    Reference(cli::process::NodeArgs),
     /// The controller process.
-    Controller(procs::common::NodeArgs),
+    Controller(cli::process::NodeArgs),
     /// The logger process.
-    Logger(procs::logger::LoggerArgs),
+    Logger(cli::process::LoggerArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
-    Report(report_cmd::ReportArgs),
+    Report(cli::report::ReportArgs),
     /// Run the simulated robot behind pseudo-terminals that speak NMEA and the motor protocol.
-    Emulate(emulate_cmd::EmulateArgs),
+    Emulate(cli::emulate::EmulateArgs),
     /// Benchmarks: IPC round trips against sockets, loop jitter, the stack end to end, sim and
-    /// report throughput; tables on stdout, DIR/<name>.json.
-    Bench(bench::BenchArgs),
+    /// report throughput; tables on stdout, `DIR/<name>.json`.
+    Bench(cli::bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Sim {
-            config,
-            out,
-            set,
-            quiet,
-        } => sim::run_command(&config, &out, &set, quiet),
-        Command::Run(a) => procs::launcher::run(a),
-        Command::HwIo(a) => procs::hw_io::run(a),
-        Command::Estimator(a) => procs::estimator::run(a),
-        Command::Reference(a) => procs::reference::run(a),
-        Command::Controller(a) => procs::controller::run(a),
-        Command::Logger(a) => procs::logger::run(a),
-        Command::Report(a) => report_cmd::run(a),
-        Command::Emulate(a) => emulate_cmd::run(a),
-        Command::Bench(a) => bench::run(a),
+    use furrow_control::msg::Process;
+    let result = match Cli::parse().command {
+        Command::Sim(a) => cli::sim::run(a),
+        Command::Run(a) => cli::run::run(a),
+        Command::HwIo(a) => cli::process::run(Process::HwIo, a),
+        Command::Estimator(a) => cli::process::run(Process::Estimator, a),
+        Command::Reference(a) => cli::process::run(Process::Reference, a),
+        Command::Controller(a) => cli::process::run(Process::Controller, a),
+        Command::Logger(a) => cli::process::logger(a),
+        Command::Report(a) => cli::report::run(a),
+        Command::Emulate(a) => cli::emulate::run(a),
+        Command::Bench(a) => cli::bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,11 +4,11 @@
 
 mod common;
 use common::{fresh_dir, root};
+use furrow_control::geodesy::LocalFrame;
 use furrow_hw_io::motor::odrive::{OdriveConfig, OdriveDriver};
 use furrow_hw_io::motor::MotorDriver;
 use furrow_hw_io::nmea::Sentence;
 use furrow_hw_io::serial::{Backoff, NmeaInput, SerialConnector};
-use furrow_runtime::geodesy::LocalFrame;
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -124,7 +124,7 @@ fn emulated_field_robot_streams_its_true_position() {
     // 4 s at 5 Hz with 50 ms latency: epochs 0.2 … 3.8 s delivered (4.0 s is due at 4.05 s).
     assert_eq!(rows.len(), 19);
     let cfg =
-        furrow_runtime::config::load(&root().join("configs/field-circle-7m.toml"), &[]).unwrap();
+        furrow_control::config::load(&root().join("configs/field-circle-7m.toml"), &[]).unwrap();
     let g0 = &cfg.gps;
     let frame = LocalFrame::new(g0.origin_lat_deg, g0.origin_lon_deg, g0.origin_alt_m);
     let mut matched = 0;

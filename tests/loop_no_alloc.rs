@@ -10,15 +10,16 @@
 
 use std::time::Duration;
 
-use furrow_hw_io::sim_hardware::SimHardware;
-use furrow_runtime::config::from_str;
-use furrow_runtime::geometry::Twist;
-use furrow_runtime::ipc::Bus;
-use furrow_runtime::msg::{
+use furrow_control::geometry::Twist;
+use furrow_control::msg::{
     topic, CommandMsg, GpsFixMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg,
 };
-use furrow_runtime::node::{ControllerNode, EstimatorNode, ReferenceNode};
-use furrow_runtime::watchdog::CommandWatchdog;
+use furrow_control::node::{ControllerNode, EstimatorNode, ReferenceNode};
+use furrow_control::watchdog::CommandWatchdog;
+use furrow_control::Scenario;
+use furrow_hw_io::sim_hardware::SimHardware;
+use furrow_hw_io::Hardware;
+use furrow_runtime::ipc::Bus;
 
 use furrow_runtime::recycling_alloc::{count, Recycling};
 
@@ -29,13 +30,14 @@ static GLOBAL: Recycling = Recycling;
 fn process_loop_never_reaches_the_system_heap() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
     let text = std::fs::read_to_string(dir.join("field-circle-7m.toml")).unwrap();
-    let cfg = from_str(
+    let scenario = Scenario::from_str(
         &text,
         "field-circle-7m.toml",
         &dir,
         &["estimator.kind=ekf".to_string()],
     )
     .unwrap();
+    let cfg = &scenario.config;
     let prefix = format!("furrow_test_loopalloc_{}_", std::process::id());
     // Removes what this test's iceoryx2 node left in /dev/shm, also when an assertion fails.
     struct Cleanup(String);
@@ -71,10 +73,10 @@ fn process_loop_never_reaches_the_system_heap() {
     err_tx.update_connections().unwrap();
     cmd_tx.update_connections().unwrap();
     let origin = 0;
-    let mut est = EstimatorNode::new(&cfg, origin).unwrap();
-    let mut refn = ReferenceNode::new(&cfg, origin).unwrap();
-    let mut ctl = ControllerNode::new(&cfg, f64::INFINITY).unwrap();
-    let mut hw = SimHardware::new(&cfg, origin).unwrap();
+    let mut est = EstimatorNode::new(cfg, origin).unwrap();
+    let mut refn = ReferenceNode::new(&scenario, origin).unwrap();
+    let mut ctl = ControllerNode::new(&scenario, f64::INFINITY);
+    let mut hw = SimHardware::new(cfg, origin).unwrap();
     let mut watchdog = CommandWatchdog::new(
         cfg.runtime.command_timeout_s,
         cfg.robot.track_width_m,
@@ -84,14 +86,14 @@ fn process_loop_never_reaches_the_system_heap() {
     let mut iteration = |k: u64| {
         // hw-io senses (5 Hz GPS, encoders every period) and publishes
         let ns = hw.now_ns();
-        let s = hw.sense();
+        let s = hw.sense(ns);
         if let Some(w) = &s.wheels {
             wheels_tx.send(w).unwrap();
         }
         if let Some(g) = &s.gps {
             gps_tx.send(g).unwrap();
         }
-        truth_tx.send(&s.truth).unwrap();
+        truth_tx.send(s.truth.as_ref().unwrap()).unwrap();
         // estimator
         let t = truth_rx.wait(Duration::from_millis(100)).unwrap().unwrap();
         while let Some(w) = wheels_rx.try_recv().unwrap() {
@@ -114,10 +116,13 @@ fn process_loop_never_reaches_the_system_heap() {
         assert_eq!(c.seq, k);
         watchdog.on_command(&c, ns);
         let (tw, _) = watchdog.output(ns, dt);
-        hw.actuate(Twist {
-            v: tw.v,
-            omega: tw.omega,
-        });
+        hw.actuate(
+            Twist {
+                v: tw.v,
+                omega: tw.omega,
+            },
+            false,
+        );
     };
     // Start-up: the first iterations may set up lazily.
     for k in 0..10 {

@@ -109,7 +109,7 @@ fn log_cut_mid_chunk_is_read_to_its_last_complete_chunk() {
         .err()
         .unwrap();
     assert!(
-        e.contains("cut.mcap") && e.contains("not one complete chunk"),
+        e.to_string().contains("cut.mcap") && e.to_string().contains("not one complete chunk"),
         "{e}"
     );
 }
@@ -123,14 +123,17 @@ fn foreign_and_empty_files_are_clear_errors() {
         .err()
         .unwrap();
     assert!(
-        e.contains("notes.mcap") && e.contains("not an MCAP file"),
+        e.to_string().contains("notes.mcap") && e.to_string().contains("not an MCAP file"),
         "{e}"
     );
     std::fs::write(&p, b"").unwrap();
     let e = analyze(&p, &AnalysisOptions::default(), None)
         .err()
         .unwrap();
-    assert!(e.contains("notes.mcap") && e.contains("empty"), "{e}");
+    assert!(
+        e.to_string().contains("notes.mcap") && e.to_string().contains("empty"),
+        "{e}"
+    );
 }
 
 /// A small uncompressed and a small compressed log, made once.
@@ -186,7 +189,7 @@ proptest! {
         let p = damaged_path(which);
         std::fs::write(&p, &b).unwrap();
         match analyze(&p, &AnalysisOptions::default(), None) {
-            Err(e) => prop_assert!(e.contains(&format!("flipped{which}.mcap")), "{e}"),
+            Err(e) => prop_assert!(e.to_string().contains(&format!("flipped{which}.mcap")), "{e}"),
             Ok(r) => {
                 if r.log.truncation.is_none() {
                     prop_assert_eq!(&format!("{:?}", r.summary), clean);
@@ -211,7 +214,8 @@ fn a_changed_byte_inside_a_chunk_is_reported_as_corruption() {
             .err()
             .expect("corruption detected");
         assert!(
-            e.contains(&format!("flipped{}.mcap", 10 + i)) && e.contains("corrupt"),
+            e.to_string().contains(&format!("flipped{}.mcap", 10 + i))
+                && e.to_string().contains("corrupt"),
             "{e}"
         );
     }

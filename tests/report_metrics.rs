@@ -1,10 +1,10 @@
 //! Tracking metrics of `furrow report` against closed-form answers, on synthetic logs written
-//! in this test through the same message types (`furrow_runtime::msg`, protobuf via
+//! in this test through the same message types (`furrow_control::msg`, protobuf via
 //! `foxglove::Encode`) by the `mcap` crate directly — with the derive's own schema names, not
 //! `furrow sim`'s writer, so these are also logs "from another writer with the same schemas".
 
 use furrow_analysis::report::analyze::{analyze, AnalysisOptions, RunReport};
-use furrow_runtime::msg::{CommandMsg, PoseMsg, ReferenceMsg};
+use furrow_control::msg::{CommandMsg, PoseMsg, ReferenceMsg};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::io::BufWriter;
@@ -308,9 +308,10 @@ fn log_without_config_is_a_clear_error() {
     w.finish().unwrap();
     let e = analyze(&p, &AnalysisOptions::default(), None)
         .err()
-        .unwrap();
+        .unwrap()
+        .to_string();
     assert!(
-        e.contains("noconfig.mcap") && e.contains("furrow.config"),
+        e.to_string().contains("noconfig.mcap") && e.to_string().contains("furrow.config"),
         "{e}"
     );
 }
@@ -321,7 +322,7 @@ fn log_without_config_is_a_clear_error() {
 /// counts are those before and after the middle waypoint's arc length.
 #[test]
 fn per_segment_statistics_of_a_polyline() {
-    use furrow_runtime::reference::{polyline, Path as _};
+    use furrow_control::reference::{polyline, Path as _};
     let pts = [(0.0, 0.0), (10.0, 0.0), (20.0, 10.0)];
     let path = polyline(&pts, false).unwrap();
     let s1 = path.project(10.0, 0.0, None);

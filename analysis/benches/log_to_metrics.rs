@@ -11,7 +11,7 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use furrow_analysis::read::{read_log, ReadOptions};
 use furrow_analysis::report::analyze::{analyze, AnalysisOptions};
-use furrow_runtime::msg::{
+use furrow_control::msg::{
     CommandMsg, GpsFixMsg, PoseMsg, ReferenceMsg, TrackingErrorMsg, WheelsMsg,
 };
 use std::collections::BTreeMap;

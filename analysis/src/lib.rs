@@ -5,20 +5,22 @@
 //! - [`run`]: the config stored in the log, the path rebuilt from it, the clock;
 //! - [`metrics`]: pose against path: cross-track, along-track, heading, position error;
 //! - [`fits`]: slip, kinematic calibration, error distribution (faer least squares);
-//! - [`stats`], [`summary`]: statistics and the run summary `furrow sim` also writes: the same
-//!   code computes the summary of the simulation and of its log, so the two agree to rounding.
+//! - [`report`]: one log analysed ([`report::analyze`]) and the report files; the run summary
+//!   is recomputed from the log by `furrow_log::summary`, the code `furrow sim` uses, so the two
+//!   agree to rounding.
+//!
+//! What it may not depend on: iceoryx2 or anything on the robot's side but the messages, the
+//! scenario (`furrow-control`) and the log contract (`furrow-log`).
 
 // `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod error;
 pub mod fits;
 pub mod frame;
 pub mod metrics;
 pub mod read;
 pub mod report;
 pub mod run;
-pub mod stats;
-pub mod summary;
 
-/// Re-exported for the `furrow report` progress bar, so the binary needs no direct dependency.
-pub use indicatif;
+pub use error::Error;

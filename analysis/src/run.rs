@@ -1,22 +1,23 @@
 //! What a log says about its run: the resolved config stored in the `furrow.config` metadata
 //! record, the path rebuilt from it, and the clock (epoch and control period).
 
+use std::sync::Arc;
+
+use crate::error::Error;
 use crate::frame::u64s;
 use crate::read::columns::LOG_TIME;
 use crate::read::Log;
-use furrow_runtime::config::{self, Config};
-use furrow_runtime::msg::topic;
-use furrow_runtime::reference::{build_path, Path as RefPath};
-
-/// Name of the metadata record holding the config, and its key.
-pub const CONFIG_RECORD: &str = "furrow.config";
-pub const CONFIG_KEY: &str = "config.toml";
+use furrow_control::config::Config;
+use furrow_control::msg::topic;
+use furrow_control::reference::Path as RefPath;
+use furrow_control::Scenario;
+use furrow_log::records::{CONFIG as CONFIG_RECORD, CONFIG_KEY};
 
 /// The run a log records.
 pub struct Run {
     pub config: Config,
     /// The reference path, exactly as the run built it.
-    pub path: Box<dyn RefPath>,
+    pub path: Arc<dyn RefPath>,
     /// `sim.epoch_unix_s` of the config (ns).
     pub epoch_ns: u64,
     /// Time of t = 0 (ns): the config's epoch when the first pose sample is stamped there
@@ -30,30 +31,33 @@ pub struct Run {
 impl Run {
     /// Reads the config from `log` and rebuilds the path. Errors name the file and say what
     /// is missing.
-    pub fn from_log(log: &Log) -> Result<Run, String> {
+    pub fn from_log(log: &Log) -> Result<Run, Error> {
         let name = log.path.display().to_string();
         let text = log
             .metadata
             .get(CONFIG_RECORD)
             .and_then(|m| m.get(CONFIG_KEY))
             .ok_or_else(|| {
-                format!(
+                Error::Log(format!(
                     "{name}: no `{CONFIG_RECORD}` metadata record with key `{CONFIG_KEY}`: the log \
                      does not say which path was followed (logs of `furrow sim` and the logger \
                      have it; for another writer add the resolved config as that record)"
-                )
+                ))
             })?;
         let base = log
             .path
             .parent()
             .map(|p| p.to_path_buf())
             .unwrap_or_default();
-        let cfg = config::from_str(text, &format!("log:{name}"), &base, &[])
-            .map_err(|e| format!("{name}: the config stored in the log is invalid: {e}"))?;
-        let path = build_path(&cfg.reference)
-            .map_err(|e| format!("{name}: cannot rebuild the reference path: {e}"))?;
-        let epoch_ns = cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000);
-        let dt_ns = ((cfg.sim.control_period_s * 1e9).round() as u64).max(1);
+        let scenario =
+            Scenario::from_str(text, &format!("log:{name}"), &base, &[]).map_err(|e| {
+                Error::Log(format!(
+                    "{name}: the config stored in the log is invalid: {e}"
+                ))
+            })?;
+        let (cfg, path) = (scenario.config, scenario.path);
+        let epoch_ns = cfg.sim.origin_ns();
+        let dt_ns = cfg.sim.period_ns().max(1);
         let first = [topic::POSE_TRUTH, topic::POSE]
             .iter()
             .find_map(|t| log.channel(t).map(|df| (*t, df)))

@@ -5,7 +5,7 @@
 use furrow_analysis::read::columns::{Table, Values};
 use furrow_analysis::read::schema::layout;
 use furrow_analysis::read::wire::{decode_row, Lookup};
-use furrow_runtime::msg::{CommandMsg, GpsFixMsg, PoseMsg, WheelsMsg};
+use furrow_control::msg::{CommandMsg, GpsFixMsg, PoseMsg, WheelsMsg};
 use proptest::prelude::*;
 
 fn schema<T: foxglove::Encode>() -> furrow_analysis::read::schema::Layout {

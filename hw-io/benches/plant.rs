@@ -3,9 +3,9 @@
 //! the ideal plant of the paper (eq. 2, one exact step). `cargo bench -p furrow-hw-io --bench plant`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use furrow_control::geometry::{Pose2, Twist};
 use furrow_hw_io::from_config::plant_params;
 use furrow_hw_io::plant::{DiffDrivePlant, PlantParams};
-use furrow_runtime::geometry::{Pose2, Twist};
 use std::hint::black_box;
 
 fn plant(c: &mut Criterion) {
@@ -13,7 +13,7 @@ fn plant(c: &mut Criterion) {
         env!("CARGO_MANIFEST_DIR"),
         "/../configs/field-circle-7m.toml"
     );
-    let cfg = furrow_runtime::config::load(std::path::Path::new(cfg_path), &[]).unwrap();
+    let cfg = furrow_control::config::load(std::path::Path::new(cfg_path), &[]).unwrap();
     let start = Pose2 {
         x: 7.1,
         y: 0.0,

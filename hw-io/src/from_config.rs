@@ -3,7 +3,7 @@
 use crate::plant::PlantParams;
 use crate::sensors::encoder::EncoderParams;
 use crate::sensors::gps::GpsParams;
-use furrow_runtime::config::Config;
+use furrow_control::config::Config;
 
 /// Plant parameters: the robot's geometry and limits, the plant section and its ground preset.
 pub fn plant_params(cfg: &Config) -> PlantParams {
@@ -37,10 +37,7 @@ pub fn gps_params(cfg: &Config) -> GpsParams {
 /// Encoder parameters: `[encoders]`, sampling at the control rate unless set.
 pub fn encoder_params(cfg: &Config) -> EncoderParams {
     EncoderParams {
-        rate_hz: cfg
-            .encoders
-            .rate_hz
-            .unwrap_or(1.0 / cfg.sim.control_period_s),
-        ticks_per_rev: cfg.encoders.ticks_per_rev.unwrap_or(4096),
+        rate_hz: cfg.encoders.rate_hz(cfg.sim.control_period_s),
+        ticks_per_rev: cfg.encoders.ticks_per_rev(),
     }
 }

@@ -13,16 +13,18 @@
 //! A port that fails is closed and reopened with backoff; every event is counted in
 //! [`DeviceStatusMsg`]. Nothing a device sends can make this panic.
 
+use crate::error::Error;
+use crate::hardware::{Hardware, Sensed};
 use crate::motor::odrive::{OdriveConfig, OdriveDriver};
 use crate::motor::MotorDriver;
 use crate::nmea::fix::{bearing_to_enu_rad, FixAssembler, GnssFix};
 use crate::nmea::UtcTime;
 use crate::serial::{Backoff, Connector, NmeaInput, SerialConnector, TcpConnector, UdpConnector};
-use furrow_runtime::config::{Config, OriginMode};
-use furrow_runtime::geodesy::LocalFrame;
-use furrow_runtime::geometry::Twist;
-use furrow_runtime::kinematics::wheel_speeds;
-use furrow_runtime::msg::{fix_quality, DeviceStatusMsg, GpsFixMsg, WheelsMsg};
+use furrow_control::config::{Config, OriginMode};
+use furrow_control::geodesy::LocalFrame;
+use furrow_control::geometry::Twist;
+use furrow_control::kinematics::wheel_speeds;
+use furrow_control::msg::{fix_quality, DeviceStatusMsg, GpsFixMsg, WheelsMsg};
 use std::f64::consts::TAU;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
@@ -121,15 +123,6 @@ fn reader_loop<C: Connector>(
     }
 }
 
-/// What the serial devices produced in one period.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SerialSensed {
-    /// Wheel feedback read at the start of the period; `None` if the motor did not answer.
-    pub wheels: Option<WheelsMsg>,
-    /// The newest fix that arrived since the last period.
-    pub gps: Option<GpsFixMsg>,
-}
-
 /// Receiver and motor controller of one robot.
 pub struct SerialHardware {
     fixes: Receiver<(GnssFix, u64)>,
@@ -165,7 +158,7 @@ pub struct SerialHardware {
 impl SerialHardware {
     /// Opens nothing yet: the GPS reader thread starts and opens its port, the motor port is
     /// opened on first use. `clock` gives the run's time (ns since the Unix epoch).
-    pub fn new(cfg: &Config, clock: fn() -> u64) -> Result<Self, String> {
+    pub fn new(cfg: &Config, clock: fn() -> u64) -> Result<Self, Error> {
         cfg.hw.validate(cfg.sim.control_period_s)?;
         let g = &cfg.hw.gps;
         let backoff = Backoff::default();
@@ -205,7 +198,7 @@ impl SerialHardware {
                     GpsInput::Tcp(i) => reader_loop(i, tx, &c, &s, clock),
                     GpsInput::Udp(i) => reader_loop(i, tx, &c, &s, clock),
                 })
-                .map_err(|e| format!("cannot start the GPS reader thread: {e}"))?
+                .map_err(Error::os("cannot start the GPS reader thread"))?
         };
         let m = &cfg.hw.motor;
         let wiring = OdriveConfig {
@@ -227,7 +220,7 @@ impl SerialHardware {
             backoff,
             wiring,
         )
-        .map_err(|e| format!("hw.motor: {e}"))?;
+        .map_err(|e| e.within("hw.motor"))?;
         let frame = (g.origin == OriginMode::Config).then(|| {
             LocalFrame::new(
                 cfg.gps.origin_lat_deg,
@@ -246,7 +239,7 @@ impl SerialHardware {
             heading_min_speed_mps: g.heading_min_speed_mps,
             wheel_radius_m: cfg.robot.wheel_radius_m,
             track_width_m: cfg.robot.track_width_m,
-            ticks_per_rev: cfg.encoders.ticks_per_rev.unwrap_or(4096) as f64,
+            ticks_per_rev: cfg.encoders.ticks_per_rev() as f64,
             clock,
             armed: false,
             stop_sent: false,
@@ -298,7 +291,7 @@ impl SerialHardware {
     }
 
     /// The period's wheel feedback and the newest fix, at `now_ns`.
-    pub fn sense(&mut self, now_ns: u64) -> SerialSensed {
+    pub fn sense(&mut self, now_ns: u64) -> Sensed {
         let wheels = match self.motor.read_feedback() {
             Ok(f) => {
                 let (l, r) = f.surface_speeds_mps(self.wheel_radius_m);
@@ -335,7 +328,11 @@ impl SerialHardware {
             self.seq_gps += 1;
             self.fixes_sent += 1;
         }
-        SerialSensed { wheels, gps }
+        Sensed {
+            wheels,
+            gps,
+            truth: None,
+        }
     }
 
     /// One fix as a message, or `None` without a position.
@@ -416,9 +413,9 @@ impl SerialHardware {
         }
     }
 
-    /// Flags of [`furrow_runtime::msg::status_flags`] for the devices now.
+    /// Flags of [`furrow_control::msg::status_flags`] for the devices now.
     pub fn flags(&self, now_ns: u64) -> u32 {
-        use furrow_runtime::msg::status_flags::{GPS_PORT_DOWN, GPS_SILENT, MOTOR_PORT_DOWN};
+        use furrow_control::msg::status_flags::{GPS_PORT_DOWN, GPS_SILENT, MOTOR_PORT_DOWN};
         let g = self.gps_counters.lock().map(|c| *c).unwrap_or_default();
         let mut f = 0;
         if !g.up {
@@ -480,6 +477,41 @@ impl SerialHardware {
         if let Some(h) = self.reader.take() {
             let _ = h.join();
         }
+    }
+}
+
+impl Hardware for SerialHardware {
+    fn simulated(&self) -> bool {
+        false
+    }
+
+    fn sense(&mut self, now_ns: u64) -> Sensed {
+        SerialHardware::sense(self, now_ns)
+    }
+
+    fn actuate(&mut self, cmd: Twist, stopped: bool) {
+        SerialHardware::actuate(self, cmd, stopped)
+    }
+
+    fn flags(&self, now_ns: u64) -> u32 {
+        SerialHardware::flags(self, now_ns)
+    }
+
+    fn device_status(&mut self, now_ns: u64) -> Option<DeviceStatusMsg> {
+        Some(self.status(now_ns))
+    }
+
+    fn take_error(&mut self) -> Option<String> {
+        self.last_error.take()
+    }
+
+    /// Connecting takes seconds: the fixes received meanwhile are history.
+    fn start(&mut self) {
+        self.discard_fixes();
+    }
+
+    fn shutdown(&mut self) {
+        SerialHardware::shutdown(self)
     }
 }
 

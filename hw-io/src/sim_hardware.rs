@@ -1,30 +1,23 @@
 //! The simulated hardware of the hw-io process: plant and sensors behind the same messages a
 //! real robot's drivers produce, on the simulated clock.
 //!
-//! Each control period `k` at `origin + k·dt`: [`SimHardware::sense`] samples the encoders and
-//! the GPS and reports the true pose; [`SimHardware::actuate`] applies the period's command and
+//! Each control period `k` at `origin + k·dt`: [`SimHardware::sample`] samples the encoders and
+//! the GPS and reports the true pose; [`SimHardware::step`] applies the period's command and
 //! advances the plant by `dt`. `furrow sim` and `furrow hw-io` both drive it, so their messages
 //! are identical.
 
+use crate::error::Error;
 use crate::from_config::{encoder_params, gps_params, plant_params};
+use crate::hardware::{Hardware, Sensed};
 use crate::plant::DiffDrivePlant;
 use crate::sensors::encoder::Encoders;
 use crate::sensors::gps::GpsSensor;
-use furrow_runtime::config::Config;
-use furrow_runtime::geodesy::enu_to_lat_lon;
-use furrow_runtime::geometry::Twist;
-use furrow_runtime::msg::{pose_source, GpsFixMsg, PoseMsg, WheelsMsg};
-use furrow_runtime::node::seconds;
-use furrow_runtime::rng::Rng;
-
-/// What the sensors produced in one period.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sensed {
-    /// The true pose at the period's start (published last: it closes the period).
-    pub truth: PoseMsg,
-    pub wheels: Option<WheelsMsg>,
-    pub gps: Option<GpsFixMsg>,
-}
+use furrow_control::config::Config;
+use furrow_control::geodesy::enu_to_lat_lon;
+use furrow_control::geometry::Twist;
+use furrow_control::msg::{pose_source, GpsFixMsg, PoseMsg, WheelsMsg};
+use furrow_control::node::seconds;
+use furrow_control::rng::Rng;
 
 /// Plant, encoders and GPS of one simulated robot.
 pub struct SimHardware {
@@ -44,7 +37,7 @@ pub struct SimHardware {
 
 impl SimHardware {
     /// The configured robot at its start pose, at period 0 = `origin_ns`.
-    pub fn new(cfg: &Config, origin_ns: u64) -> Result<Self, String> {
+    pub fn new(cfg: &Config, origin_ns: u64) -> Result<Self, Error> {
         let start = cfg.start.pose();
         let dt = cfg.sim.control_period_s;
         Ok(SimHardware {
@@ -60,7 +53,7 @@ impl SimHardware {
             ),
             origin_ns,
             dt,
-            dt_ns: (dt * 1e9).round() as u64,
+            dt_ns: cfg.sim.period_ns(),
             k: 0,
             seq_wheels: 0,
             seq_gps: 0,
@@ -82,8 +75,9 @@ impl SimHardware {
         &self.plant
     }
 
-    /// Samples the sensors at the start of the current period.
-    pub fn sense(&mut self) -> Sensed {
+    /// Samples the sensors at the start of the current period, stamped on the simulated
+    /// clock.
+    pub fn sample(&mut self) -> Sensed {
         let ns = self.now_ns();
         let t = seconds(ns, self.origin_ns);
         let truth_pose = self.plant.pose();
@@ -148,12 +142,32 @@ impl SimHardware {
             source: pose_source::TRUTH,
             ..Default::default()
         };
-        Sensed { truth, wheels, gps }
+        Sensed {
+            truth: Some(truth),
+            wheels,
+            gps,
+        }
     }
 
     /// Applies the period's command and advances to the next period.
-    pub fn actuate(&mut self, cmd: Twist) {
+    pub fn step(&mut self, cmd: Twist) {
         self.plant.step(cmd, self.dt);
         self.k += 1;
+    }
+}
+
+impl Hardware for SimHardware {
+    fn simulated(&self) -> bool {
+        true
+    }
+
+    /// The sensors on the simulated clock; a real-time caller restamps `publish_ns`.
+    fn sense(&mut self, _now_ns: u64) -> Sensed {
+        self.sample()
+    }
+
+    /// The plant takes the watchdog's output as it is: the ramp is the stop.
+    fn actuate(&mut self, cmd: Twist, _stopped: bool) {
+        self.step(cmd)
     }
 }

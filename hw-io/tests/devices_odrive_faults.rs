@@ -5,8 +5,9 @@
 
 use furrow_hw_io::motor::odrive::protocol::{checksum, Request};
 use furrow_hw_io::motor::odrive::{OdriveConfig, OdriveDriver};
-use furrow_hw_io::motor::{MotorDriver, MotorError};
+use furrow_hw_io::motor::MotorDriver;
 use furrow_hw_io::serial::{Backoff, LineSplitter, SerialConnector};
+use furrow_hw_io::Error;
 use serialport::{SerialPort, TTYPort};
 use std::f64::consts::TAU;
 use std::io::{Read, Write};
@@ -108,10 +109,10 @@ fn misbehaving_device_is_survived_and_counted() {
     .unwrap();
 
     let e1 = m.read_feedback().unwrap_err();
-    assert!(matches!(e1, MotorError::Timeout(_)), "{e1}");
+    assert!(matches!(e1, Error::Timeout(_)), "{e1}");
     let e2 = m.read_feedback().unwrap_err();
     assert!(
-        matches!(e2, MotorError::Protocol(_)) && e2.to_string().contains("checksum"),
+        matches!(e2, Error::Protocol(_)) && e2.to_string().contains("checksum"),
         "{e2}"
     );
     let e3 = m.read_feedback().unwrap_err();
@@ -125,7 +126,7 @@ fn misbehaving_device_is_survived_and_counted() {
     assert!((f.right_angle_rad - 0.25 * TAU).abs() < 1e-12);
     assert!((f.right_speed_radps - 0.75 * TAU).abs() < 1e-12);
     let e5 = m.read_feedback().unwrap_err();
-    assert!(matches!(e5, MotorError::Timeout(_)), "{e5}");
+    assert!(matches!(e5, Error::Timeout(_)), "{e5}");
     // Let the late reply arrive before the next request: it is discarded as stale.
     std::thread::sleep(Duration::from_millis(300));
     let f = m.read_feedback().unwrap();

@@ -6,6 +6,8 @@
 //! through generous timeouts (to avoid hangs) and through the emulator's fault schedule, which
 //! is in simulated time; assertions are on counts and positions, not on durations.
 
+use furrow_control::geodesy::LocalFrame;
+use furrow_control::geometry::Pose2;
 use furrow_hw_io::emulator::{self, EmulatorConfig, Faults, Paths, Summary};
 use furrow_hw_io::motor::odrive::{OdriveConfig, OdriveDriver};
 use furrow_hw_io::motor::MotorDriver;
@@ -14,8 +16,6 @@ use furrow_hw_io::nmea::{FixQuality, Gga, RmcStatus, Sentence};
 use furrow_hw_io::plant::PlantParams;
 use furrow_hw_io::sensors::gps::GpsParams;
 use furrow_hw_io::serial::{Backoff, NmeaInput, SerialConnector};
-use furrow_runtime::geodesy::LocalFrame;
-use furrow_runtime::geometry::Pose2;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
@@ -59,7 +59,7 @@ fn temp_dir(name: &str) -> PathBuf {
 struct Running {
     paths: Paths,
     gps: Option<NmeaInput<SerialConnector>>,
-    handle: JoinHandle<Result<Summary, String>>,
+    handle: JoinHandle<Result<Summary, furrow_hw_io::Error>>,
     _stop: Arc<AtomicBool>,
 }
 
@@ -102,7 +102,7 @@ fn start(cfg: EmulatorConfig, name: &str, open_gps: bool) -> Running {
 /// Reads sentences until the emulator has finished and 0.5 s passed without data.
 fn collect(
     gps: &mut NmeaInput<SerialConnector>,
-    handle: &JoinHandle<Result<Summary, String>>,
+    handle: &JoinHandle<Result<Summary, furrow_hw_io::Error>>,
 ) -> Vec<Sentence> {
     let mut out = Vec::new();
     let mut quiet_since = Instant::now();
@@ -276,7 +276,7 @@ fn motor_round_trip_moves_the_plant_and_feedback_agrees() {
     // speeds (an arc), chord length = 2·R·sin(Δθ/2) with R = b/2·(φr+φl)/(φr−φl).
     let dtheta = WHEEL_R * (f.right_angle_rad - f.left_angle_rad) / TRACK;
     let p = summary.final_pose;
-    let turned = furrow_runtime::angle::wrap(p.theta - start_pose.theta);
+    let turned = furrow_control::angle::wrap(p.theta - start_pose.theta);
     // Encoder quantisation: 1/4096 turn per wheel → 2π/4096·r/b·2 ≈ 1e-3 rad at most.
     assert!(
         (turned - dtheta).abs() < 1.2e-3,

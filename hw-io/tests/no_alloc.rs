@@ -3,17 +3,18 @@
 //! predict/correct, plant step and sensor ticks, over 10 000 iterations. A counting global
 //! allocator counts allocations made on this test's thread only.
 
+use furrow_control::config::ControllerKind;
+use furrow_control::controller::{ControlInput, Controller};
+use furrow_control::estimator::GpsOdometry;
+use furrow_control::geometry::{Pose2, Twist};
+use furrow_control::kinematics::tracking_error;
+use furrow_control::reference::{build_generator, cross_track};
+use furrow_control::rng::Rng;
+use furrow_control::Scenario;
 use furrow_hw_io::from_config::plant_params;
 use furrow_hw_io::plant::DiffDrivePlant;
 use furrow_hw_io::sensors::encoder::{EncoderParams, Encoders};
 use furrow_hw_io::sensors::gps::{GpsParams, GpsSensor};
-use furrow_runtime::config::{from_str, ControllerKind};
-use furrow_runtime::controller::{ControlInput, Controller};
-use furrow_runtime::estimator::GpsOdometry;
-use furrow_runtime::geometry::{Pose2, Twist};
-use furrow_runtime::kinematics::tracking_error;
-use furrow_runtime::reference::{build_generator, cross_track};
-use furrow_runtime::rng::Rng;
 
 #[path = "../../tests/support/counting_alloc.rs"]
 mod counting_alloc;
@@ -50,14 +51,15 @@ fn control_loop_iterations_do_not_allocate() {
             ControllerKind::Stanley,
         ] {
             let set = vec![format!("controller.kind={}", kind.name())];
-            let cfg = from_str(&text, file, &dir, &set).unwrap();
+            let scenario = Scenario::from_str(&text, file, &dir, &set).unwrap();
+            let cfg = &scenario.config;
             let dt = cfg.sim.control_period_s;
             let start = Pose2 {
                 x: cfg.start.x_m,
                 y: cfg.start.y_m,
                 theta: cfg.start.theta_deg.to_radians(),
             };
-            let mut plant = DiffDrivePlant::new(plant_params(&cfg), start).unwrap();
+            let mut plant = DiffDrivePlant::new(plant_params(cfg), start).unwrap();
             let mut gps = GpsSensor::new(GpsParams {
                 rate_hz: 5.0,
                 noise_sigma_m: 0.01,
@@ -76,9 +78,9 @@ fn control_loop_iterations_do_not_allocate() {
             .unwrap();
             let mut est = GpsOdometry::new(start, cfg.robot.track_width_m, 0.5, 0.2);
             let mut rng = Rng::new(1);
-            let mut gen = build_generator(&cfg.reference).unwrap();
-            let mut ctl = cfg.build_controller().unwrap();
-            let limits = cfg.limits();
+            let mut gen = build_generator(&cfg.reference, scenario.path.clone()).unwrap();
+            let mut ctl = scenario.law.clone();
+            let limits = scenario.limits;
             let mut prev = Twist::default();
             let n = count_allocations(|| {
                 for k in 0..10_000u64 {

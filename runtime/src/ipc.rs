@@ -22,13 +22,16 @@ use iceoryx2::prelude::*;
 /// covers a logger that stalls for a chunk compression or a page fault without loss.
 pub const BUFFER: usize = 1024;
 
-/// An IPC failure, with what was being done.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct IpcError(pub String);
+use crate::error::Error;
 
-fn ctx<E: Debug>(what: String) -> impl FnOnce(E) -> IpcError {
-    move |e| IpcError(format!("{what}: {e:?}"))
+/// The publish-subscribe service of a channel.
+type PubSub<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+/// The event service of a channel.
+type Events = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+fn ctx<E: Debug>(what: String) -> impl FnOnce(E) -> Error {
+    move |e| Error::Ipc(format!("{what}: {e:?}"))
 }
 
 /// One iceoryx2 node of one robot.
@@ -41,7 +44,7 @@ pub struct Bus {
 impl Bus {
     /// A node named `<robot>-<role>`; `prefix` sets iceoryx2's `global.prefix` (tests give each
     /// run its own, so parallel runs never share services); `None` keeps the default.
-    pub fn new(robot: &str, role: &str, prefix: Option<&str>) -> Result<Self, IpcError> {
+    pub fn new(robot: &str, role: &str, prefix: Option<&str>) -> Result<Self, Error> {
         let mut config = Config::default();
         if let Some(p) = prefix {
             config.global.prefix = FileName::new(p.as_bytes()).map_err(ctx(format!(
@@ -83,13 +86,7 @@ impl Bus {
     fn services<T: ZeroCopySend + Debug + Copy + 'static>(
         &self,
         topic: &str,
-    ) -> Result<
-        (
-            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
-            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
-        ),
-        IpcError,
-    > {
+    ) -> Result<(PubSub<T>, Events), Error> {
         let name = self.service_name(topic);
         let sname: ServiceName = name
             .as_str()
@@ -123,7 +120,7 @@ impl Bus {
     pub fn sender<T: ZeroCopySend + Debug + Copy + 'static>(
         &self,
         topic: &str,
-    ) -> Result<Sender<T>, IpcError> {
+    ) -> Result<Sender<T>, Error> {
         let (ps, ev) = self.services::<T>(topic)?;
         let name = self.service_name(topic);
         let publisher = ps
@@ -146,7 +143,7 @@ impl Bus {
     pub fn receiver<T: ZeroCopySend + Debug + Copy + 'static>(
         &self,
         topic: &str,
-    ) -> Result<Receiver<T>, IpcError> {
+    ) -> Result<Receiver<T>, Error> {
         let (ps, ev) = self.services::<T>(topic)?;
         let name = self.service_name(topic);
         let subscriber = ps
@@ -171,23 +168,23 @@ pub struct Sender<T: ZeroCopySend + Debug + Copy + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
     name: String,
-    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    factory: PubSub<T>,
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
     /// Copies `msg` into a loaned shared-memory sample, sends it and wakes the receivers.
-    pub fn send(&self, msg: &T) -> Result<(), IpcError> {
+    pub fn send(&self, msg: &T) -> Result<(), Error> {
         let sample = self
             .publisher
             .loan_uninit()
-            .map_err(|e| IpcError(format!("cannot loan a sample on {}: {e:?}", self.name)))?;
+            .map_err(|e| Error::Ipc(format!("cannot loan a sample on {}: {e:?}", self.name)))?;
         sample
             .write_payload(*msg)
             .send()
-            .map_err(|e| IpcError(format!("cannot send on {}: {e:?}", self.name)))?;
+            .map_err(|e| Error::Ipc(format!("cannot send on {}: {e:?}", self.name)))?;
         self.notifier
             .notify()
-            .map_err(|e| IpcError(format!("cannot notify {}: {e:?}", self.name)))?;
+            .map_err(|e| Error::Ipc(format!("cannot notify {}: {e:?}", self.name)))?;
         Ok(())
     }
 
@@ -198,10 +195,10 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
     }
 
     /// Connects to receivers that appeared since the last call.
-    pub fn update_connections(&self) -> Result<(), IpcError> {
+    pub fn update_connections(&self) -> Result<(), Error> {
         self.publisher
             .update_connections()
-            .map_err(|e| IpcError(format!("cannot update connections of {}: {e:?}", self.name)))
+            .map_err(|e| Error::Ipc(format!("cannot update connections of {}: {e:?}", self.name)))
     }
 }
 
@@ -214,17 +211,17 @@ pub struct Receiver<T: ZeroCopySend + Debug + Copy + 'static> {
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
     /// The next message if one is waiting.
-    pub fn try_recv(&self) -> Result<Option<T>, IpcError> {
+    pub fn try_recv(&self) -> Result<Option<T>, Error> {
         let s = self
             .subscriber
             .receive()
-            .map_err(|e| IpcError(format!("cannot receive on {}: {e:?}", self.name)))?;
+            .map_err(|e| Error::Ipc(format!("cannot receive on {}: {e:?}", self.name)))?;
         Ok(s.map(|s| *s))
     }
 
     /// The next message, blocking on the event service up to `timeout`. `None` only when the
     /// timeout passed (or a signal arrived: the caller checks for a stop).
-    pub fn wait(&self, timeout: Duration) -> Result<Option<T>, IpcError> {
+    pub fn wait(&self, timeout: Duration) -> Result<Option<T>, Error> {
         let deadline = std::time::Instant::now() + timeout;
         loop {
             if let Some(m) = self.try_recv()? {
@@ -244,7 +241,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
                 Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {
                     return Ok(None)
                 }
-                Err(e) => return Err(IpcError(format!("cannot wait on {}: {e:?}", self.name))),
+                Err(e) => return Err(Error::Ipc(format!("cannot wait on {}: {e:?}", self.name))),
             }
         }
     }
@@ -279,7 +276,7 @@ pub fn remove_prefix_files(prefix: &str) -> usize {
 }
 
 /// Removes what dead nodes (crashed processes) left under `prefix`; returns how many.
-pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<usize, IpcError> {
+pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<usize, Error> {
     let mut config = Config::default();
     if let Some(p) = prefix {
         config.global.prefix =
@@ -301,7 +298,7 @@ pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<usize, IpcError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::msg::{PoseMsg, Stamped};
+    use furrow_control::msg::{PoseMsg, Stamped};
     use std::process::Command;
 
     const CHILD_ENV: &str = "FURROW_IPC_TEST_PREFIX";

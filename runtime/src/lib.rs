@@ -1,26 +1,29 @@
-//! Furrow runtime: the pieces every Furrow process links.
+//! Furrow's on-robot stack: the processes that run a robot and how they talk.
 //!
-//! - [`msg`]: the fixed-size `#[repr(C)]` messages exchanged over iceoryx2 and logged to MCAP;
-//! - [`angle`], [`geometry`], [`kinematics`]: eq. (2) and (5) of Xue, Dong & Yan (2018), the
-//!   differential-drive wheel mapping and actuator limits;
-//! - [`reference`]: paths and reference generators consistent with eq. (3);
-//! - [`controller`]: the paper's law and better ones behind one interface;
-//! - [`config`]: the TOML scenario, validated with errors that name file, field and fix.
+//! - [`ipc`]: typed iceoryx2 channels (`#[repr(C)]` messages in shared memory, an event
+//!   service to wake the receiver); [`wakeup`]: block, or block then spin, for a periodic
+//!   input;
+//! - [`clock`]: the run's clocks (simulated in lockstep, CLOCK_MONOTONIC deadlines in real
+//!   time); [`realtime`]: timer slack, CPU pinning, SCHED_FIFO and mlockall, each degrading with
+//!   a warning where refused;
+//! - [`recycling_alloc`]: the global allocator that keeps the loops off the system heap;
+//! - [`process`]: one module per process loop (hw-io, estimator, reference, controller,
+//!   logger), each wrapping a node of `furrow_control::node` (or the hardware) in receive →
+//!   step → send;
+//! - [`launcher`]: `furrow run`: spawn, supervise, restart, shut down;
+//! - [`sim`]: `furrow sim`: the same nodes chained in one thread, lockstep, at full speed.
+//!
+//! What it may not depend on: tables or analysis (no polars); it links `furrow-control` (with
+//! the messages' iceoryx2 derive), `furrow-log` and `furrow-hw-io`.
 
-pub mod angle;
-pub mod config;
-pub mod controller;
-pub mod ekf;
-pub mod estimator;
-pub mod geodesy;
-pub mod geometry;
-pub mod hw_config;
+pub mod clock;
+pub mod error;
 pub mod ipc;
-pub mod kinematics;
-pub mod msg;
-pub mod node;
+pub mod launcher;
+pub mod process;
+pub mod realtime;
 pub mod recycling_alloc;
-pub mod reference;
-pub mod rng;
+pub mod sim;
 pub mod wakeup;
-pub mod watchdog;
+
+pub use error::Error;

@@ -12,7 +12,7 @@
 //! thread's list is leaked when the thread ends, at most 240 kB).
 //!
 //! [`count`] measures, on the calling thread, the allocations asked for and those that reached
-//! the system allocator: the loop tests assert the second is 0 (`runtime/tests/loop_no_alloc.rs`;
+//! the system allocator: the loop tests assert the second is 0 (`tests/loop_no_alloc.rs`;
 //! the allocator itself is tested in `runtime/tests/recycling_alloc.rs`).
 
 use std::alloc::{GlobalAlloc, Layout, System};

@@ -7,7 +7,8 @@
 //! without sleeping until it arrives or `spin` after it was due, then blocks again. A message
 //! that comes early still wakes the blocking part at once. `spin = 0` only blocks.
 
-use crate::ipc::{IpcError, Receiver, ZeroCopySend};
+use crate::error::Error;
+use crate::ipc::{Receiver, ZeroCopySend};
 use core::fmt::Debug;
 use std::time::{Duration, Instant};
 
@@ -40,7 +41,7 @@ impl PeriodicWait {
         &mut self,
         rx: &Receiver<T>,
         timeout: Duration,
-    ) -> Result<Option<T>, IpcError> {
+    ) -> Result<Option<T>, Error> {
         let start = Instant::now();
         let deadline = start + timeout;
         if let (Some(last), false) = (self.last, self.spin.is_zero()) {
@@ -78,7 +79,7 @@ impl PeriodicWait {
 mod tests {
     use super::*;
     use crate::ipc::Bus;
-    use crate::msg::PoseMsg;
+    use furrow_control::msg::PoseMsg;
 
     #[test]
     fn a_message_due_is_taken_by_polling_and_an_early_one_by_blocking() {

@@ -73,7 +73,7 @@ pub fn autocorrelation(e: &[f64], dt: f64) -> Option<Autocorrelation> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use furrow_runtime::rng::Rng;
+    use furrow_control::rng::Rng;
 
     #[test]
     fn ar1_time_constant_is_recovered() {

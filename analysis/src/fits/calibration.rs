@@ -13,6 +13,7 @@
 
 use super::gps_intervals::Interval;
 use super::lsq::{fit, LinearFit};
+use crate::error::Error;
 use serde::Serialize;
 
 /// `fits.kinematic_calibration` in `summary.json`.
@@ -31,7 +32,7 @@ pub fn calibration(
     iv: &[Interval],
     track_width: f64,
     min_speed: f64,
-) -> Result<Calibration, String> {
+) -> Result<Calibration, Error> {
     let use_: Vec<&Interval> = iv.iter().filter(|i| i.speed >= min_speed).collect();
     let v_odo: Vec<f64> = use_.iter().map(|i| 0.5 * (i.v_left + i.v_right)).collect();
     let w_odo: Vec<f64> = use_
@@ -43,9 +44,9 @@ pub fn calibration(
         .map(|i| i.arc_speed * (i.course - i.theta_mid).cos())
         .collect();
     let w: Vec<f64> = use_.iter().map(|i| i.omega).collect();
-    let sf = fit(&["v_odometry"], &[v_odo], &u).map_err(|e| format!("calibration (speed): {e}"))?;
+    let sf = fit(&["v_odometry"], &[v_odo], &u).map_err(|e| e.within("calibration (speed)"))?;
     let wf = fit(&["omega_odometry"], &[w_odo], &w)
-        .map_err(|e| format!("calibration (yaw rate): {e} (the run must turn)"))?;
+        .map_err(|e| Error::Fit(format!("calibration (yaw rate): {e} (the run must turn)")))?;
     let (cv, sv) = (sf.coefficients[0], sf.std_errors[0]);
     let (cw, sw) = (wf.coefficients[0], wf.std_errors[0]);
     let mb = cv / cw;

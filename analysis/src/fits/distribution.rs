@@ -200,7 +200,7 @@ pub fn distribution(x: &[f64]) -> Option<Distribution> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use furrow_runtime::rng::Rng;
+    use furrow_control::rng::Rng;
 
     #[test]
     fn ln_gamma_matches_factorials() {

@@ -12,10 +12,11 @@
 //! - the wheel surface speeds `v_l, v_r` are the means of the encoder speeds logged in
 //!   `(t₀, t₁]`.
 
+use crate::error::Error;
 use crate::frame::{f64s, u64s};
 use crate::read::Log;
-use furrow_runtime::angle::wrap;
-use furrow_runtime::msg::topic;
+use furrow_control::angle::wrap;
+use furrow_control::msg::topic;
 
 /// One interval between two fixes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,9 +84,9 @@ fn unwrap(theta: &[f64]) -> Vec<f64> {
 /// The intervals of `log`: fixes from `/gps`, heading from `/pose/truth` (else `/pose`), wheels
 /// from `/wheels`. Empty when a channel is missing. Times are relative to the first fix to keep
 /// the interpolation in f64 precision.
-pub fn intervals(log: &Log) -> Result<Vec<Interval>, String> {
+pub fn intervals(log: &Log) -> Result<Vec<Interval>, Error> {
     let name = log.path.display();
-    let ctx = |e: String| format!("{name}: {e}");
+    let ctx = |e: Error| e.within(name.to_string());
     let (Some(gps), Some(wheels)) = (log.channel(topic::GPS), log.channel(topic::WHEELS)) else {
         return Ok(Vec::new());
     };

@@ -9,7 +9,8 @@
 
 use super::gps_intervals::Interval;
 use super::lsq::{fit, LinearFit};
-use furrow_runtime::angle::wrap;
+use crate::error::Error;
+use furrow_control::angle::wrap;
 use serde::Serialize;
 
 /// `fits.lateral_slip` in `summary.json`.
@@ -41,10 +42,10 @@ pub fn points(iv: &[Interval], min_speed: f64) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// Fits the side slip; errors say why it cannot (too few points, no turning).
-pub fn lateral_slip(iv: &[Interval], min_speed: f64) -> Result<LateralSlip, String> {
+pub fn lateral_slip(iv: &[Interval], min_speed: f64) -> Result<LateralSlip, Error> {
     let (a, beta) = points(iv, min_speed);
     let f = fit(&["1", "lat_accel"], &[vec![1.0; a.len()], a], &beta)
-        .map_err(|e| format!("lateral slip: {e}"))?;
+        .map_err(|e| e.within("lateral slip"))?;
     Ok(LateralSlip {
         side_slip_gain_rad_per_mps2: -f.coefficients[1],
         side_slip_gain_std_error: f.std_errors[1],

@@ -12,6 +12,7 @@
 
 use super::gps_intervals::Interval;
 use super::lsq::{fit, LinearFit};
+use crate::error::Error;
 use serde::Serialize;
 
 /// One wheel's slip fits.
@@ -38,10 +39,10 @@ fn wheel(
     slip: Vec<f64>,
     accel: Vec<f64>,
     speed: Vec<f64>,
-) -> Result<WheelSlip, String> {
+) -> Result<WheelSlip, Error> {
     let n = slip.len();
     let mean = fit(&["1"], &[vec![1.0; n]], &slip)
-        .map_err(|e| format!("longitudinal slip ({which} wheel): {e}"))?;
+        .map_err(|e| e.within(format!("longitudinal slip ({which} wheel)")))?;
     let full = fit(
         &["1", "accel", "speed"],
         &[vec![1.0; n], accel, speed],
@@ -56,7 +57,7 @@ fn wheel(
         Err(e) => WheelSlip {
             mean,
             vs_accel_speed: None,
-            vs_accel_speed_error: Some(e),
+            vs_accel_speed_error: Some(e.to_string()),
         },
     })
 }
@@ -66,7 +67,7 @@ pub fn longitudinal_slip(
     iv: &[Interval],
     track_width: f64,
     min_speed: f64,
-) -> Result<LongitudinalSlip, String> {
+) -> Result<LongitudinalSlip, Error> {
     let mut l = (Vec::new(), Vec::new(), Vec::new());
     let mut r = (Vec::new(), Vec::new(), Vec::new());
     for k in 1..iv.len().saturating_sub(1) {

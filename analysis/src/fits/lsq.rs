@@ -9,6 +9,7 @@
 //! `p + 1` rows, every value finite, and `R` not singular (collinear regressors are an error that
 //! names the column).
 
+use crate::error::Error;
 use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
 use serde::Serialize;
@@ -49,37 +50,37 @@ impl LinearFit {
 }
 
 /// Fits `y` on the columns `x` (each `x[j]` as long as `y`), named `terms`.
-pub fn fit(terms: &[&str], x: &[Vec<f64>], y: &[f64]) -> Result<LinearFit, String> {
+pub fn fit(terms: &[&str], x: &[Vec<f64>], y: &[f64]) -> Result<LinearFit, Error> {
     let p = x.len();
     let n = y.len();
     if p == 0 || terms.len() != p {
-        return Err(format!(
+        return Err(Error::Fit(format!(
             "least squares needs one name per regressor: {} names, {p} columns",
             terms.len()
-        ));
+        )));
     }
     if let Some((j, c)) = x.iter().enumerate().find(|(_, c)| c.len() != n) {
-        return Err(format!(
+        return Err(Error::Fit(format!(
             "regressor `{}` has {} values but y has {n}",
             terms[j],
             c.len()
-        ));
+        )));
     }
     if n < p + 1 {
-        return Err(format!(
+        return Err(Error::Fit(format!(
             "{n} samples are too few to fit {p} coefficients with an error estimate (need {})",
             p + 1
-        ));
+        )));
     }
     if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-        return Err(format!("y[{i}] is not finite"));
+        return Err(Error::Fit(format!("y[{i}] is not finite")));
     }
     for (j, c) in x.iter().enumerate() {
         if let Some(i) = c.iter().position(|v| !v.is_finite()) {
-            return Err(format!(
+            return Err(Error::Fit(format!(
                 "regressor `{}` is not finite at sample {i}",
                 terms[j]
-            ));
+            )));
         }
     }
     let a = Mat::<f64>::from_fn(n, p, |i, j| x[j][i]);
@@ -89,11 +90,11 @@ pub fn fit(terms: &[&str], x: &[Vec<f64>], y: &[f64]) -> Result<LinearFit, Strin
     let scale = (0..p).map(|j| r[(j, j)].abs()).fold(0.0, f64::max);
     for j in 0..p {
         if !(r[(j, j)].abs() > 1e-10 * scale.max(f64::MIN_POSITIVE)) {
-            return Err(format!(
+            return Err(Error::Fit(format!(
                 "regressor `{}` is (nearly) a combination of the others: the data do not \
                  separate its effect (drive with more varied speed and turning)",
                 terms[j]
-            ));
+            )));
         }
     }
     let beta = qr.solve_lstsq(&b);
@@ -180,8 +181,10 @@ mod tests {
     fn bad_shapes_and_collinear_columns_are_errors() {
         assert!(fit(&["a"], &[vec![1.0, 2.0]], &[1.0, 2.0, 3.0]).is_err());
         assert!(fit(&["a", "b"], &[vec![1.0; 2], vec![2.0; 2]], &[1.0, 2.0]).is_err());
-        let e = fit(&["a", "b"], &[vec![1.0; 5], vec![2.0; 5]], &[1.0; 5]).unwrap_err();
-        assert!(e.contains("`b`"), "{e}");
+        let e = fit(&["a", "b"], &[vec![1.0; 5], vec![2.0; 5]], &[1.0; 5])
+            .unwrap_err()
+            .to_string();
+        assert!(e.to_string().contains("`b`"), "{e}");
         assert!(fit(&["a"], &[vec![1.0, f64::NAN, 1.0]], &[1.0; 3]).is_err());
     }
 }

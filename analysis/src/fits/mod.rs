@@ -16,6 +16,7 @@ pub mod lateral_slip;
 pub mod longitudinal_slip;
 pub mod lsq;
 
+use crate::error::Error;
 use serde::Serialize;
 
 /// A fit, or why it could not be made.
@@ -28,10 +29,12 @@ pub enum Outcome<T> {
 
 impl<T> Outcome<T> {
     /// From a fit result.
-    pub fn from(r: Result<T, String>) -> Self {
+    pub fn from(r: Result<T, Error>) -> Self {
         match r {
             Ok(v) => Outcome::Fitted(v),
-            Err(error) => Outcome::Failed { error },
+            Err(e) => Outcome::Failed {
+                error: e.to_string(),
+            },
         }
     }
 

@@ -15,15 +15,16 @@
 //!   the along-track error `s − s_r` (positive ahead of the reference robot) and the heading
 //!   error `ψ = wrap(θ − θ_path(s))` (positive turned left of the path direction).
 
+use crate::error::Error;
 use crate::frame::{bools, f64s, u64s};
 use crate::read::columns::LOG_TIME;
 use crate::read::Log;
 use crate::run::Run;
-use furrow_runtime::angle::wrap;
-use furrow_runtime::geometry::Pose2;
-use furrow_runtime::kinematics::tracking_error;
-use furrow_runtime::msg::topic;
-use furrow_runtime::reference::cross_track;
+use furrow_control::angle::wrap;
+use furrow_control::geometry::Pose2;
+use furrow_control::kinematics::tracking_error;
+use furrow_control::msg::topic;
+use furrow_control::reference::cross_track;
 
 /// Which pose the errors are of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -97,27 +98,27 @@ fn as_of(times: &[u64], t: u64, i: &mut usize) -> Option<usize> {
 
 /// Aligns pose, reference and command of `log`. Pose samples before the first reference are
 /// left out; a missing `/command` gives zero commands.
-pub fn align(log: &Log, run: &Run) -> Result<(Aligned, PoseSource), String> {
+pub fn align(log: &Log, run: &Run) -> Result<(Aligned, PoseSource), Error> {
     let name = log.path.display();
     let (pose_topic, source) = if log.channel(topic::POSE_TRUTH).is_some() {
         (topic::POSE_TRUTH, PoseSource::Truth)
     } else if log.channel(topic::POSE).is_some() {
         (topic::POSE, PoseSource::Estimate)
     } else {
-        return Err(format!(
+        return Err(Error::Log(format!(
             "{name}: no {} or {} channel: nothing to measure",
             topic::POSE_TRUTH,
             topic::POSE
-        ));
+        )));
     };
     let pose = log.channel(pose_topic).expect("checked above");
     let reference = log.channel(topic::REFERENCE).ok_or_else(|| {
-        format!(
+        Error::Log(format!(
             "{name}: no {} channel: the reference robot was not logged",
             topic::REFERENCE
-        )
+        ))
     })?;
-    let ctx = |e: String| format!("{name}: {e}");
+    let ctx = |e: Error| e.within(name.to_string());
     // Join on `valid_ns` when every channel has it in order, else on the log time.
     let sorted = |v: &Vec<u64>| v.windows(2).all(|w| w[0] <= w[1]);
     let key = |df: &polars::prelude::DataFrame, t: &str| -> Option<Vec<u64>> {
@@ -227,9 +228,9 @@ pub fn align(log: &Log, run: &Run) -> Result<(Aligned, PoseSource), String> {
         }
     }
     if a.is_empty() {
-        return Err(format!(
+        return Err(Error::Log(format!(
             "{name}: no pose sample at or after the first reference sample: nothing to measure"
-        ));
+        )));
     }
     Ok((a, source))
 }

@@ -1,6 +1,6 @@
 //! Descriptive statistics of a signed error sample.
 
-use crate::stats::percentile_sorted;
+use furrow_log::stats::percentile_sorted;
 use serde::Serialize;
 
 /// Statistics of a signed error `e` over `n` samples:

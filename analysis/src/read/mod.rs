@@ -5,7 +5,7 @@
 //! memory besides the growing columns. Messages of a chunk are kept only once the whole chunk
 //! has been read and its CRC checked, so a log cut mid-chunk (crash, power loss) is read up to
 //! its last complete chunk and reported as [`Truncation`]. Anything else that is wrong (not an
-//! MCAP file, CRC mismatch, a message that does not match its schema) is a [`ReadError`] naming
+//! MCAP file, CRC mismatch, a message that does not match its schema) is an [`Error::Read`] naming
 //! the file. No input panics.
 //!
 //! Decoding is driven by each channel's schema: protobuf channels whose schema is a
@@ -22,24 +22,10 @@ use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOp
 use polars::prelude::DataFrame;
 use schema::Layout;
 use std::collections::BTreeMap;
-use std::fmt;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// What went wrong reading a log: always names the file.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ReadError {
-    pub path: PathBuf,
-    pub message: String,
-}
-
-impl fmt::Display for ReadError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.path.display(), self.message)
-    }
-}
-
-impl std::error::Error for ReadError {}
+use crate::error::Error;
 
 /// How much of a log that ends early was recovered.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,8 +133,8 @@ struct State<'o> {
 }
 
 impl State<'_> {
-    fn err(&self, message: impl Into<String>) -> ReadError {
-        ReadError {
+    fn err(&self, message: impl Into<String>) -> Error {
+        Error::Read {
             path: self.path.clone(),
             message: message.into(),
         }
@@ -162,7 +148,7 @@ impl State<'_> {
     }
 
     /// Handles one record outside or inside a chunk.
-    fn record(&mut self, rec: Record<'_>, offset: u64) -> Result<(), ReadError> {
+    fn record(&mut self, rec: Record<'_>, offset: u64) -> Result<(), Error> {
         match rec {
             Record::Schema { header, data } => {
                 self.schemas
@@ -212,7 +198,7 @@ impl State<'_> {
                 let st = self
                     .channels
                     .get_mut(&header.channel_id)
-                    .ok_or_else(|| ReadError {
+                    .ok_or_else(|| Error::Read {
                         path: self.path.clone(),
                         message: format!(
                         "corrupt MCAP near byte {offset}: a message refers to channel {} which \
@@ -223,7 +209,7 @@ impl State<'_> {
                 if let (Some((layout, lookup)), Some(table)) = (&st.layout, &mut st.table) {
                     let row = table.len();
                     wire::decode_row(layout, lookup, table, header.log_time, &data).map_err(
-                        |e| ReadError {
+                        |e| Error::Read {
                             path: self.path.clone(),
                             message: format!(
                                 "channel {} ({}), message {row} (log time {} ns): {e}; the log \
@@ -251,7 +237,7 @@ impl State<'_> {
     }
 
     /// Decodes a whole chunk record; on error nothing of it is kept.
-    fn chunk(&mut self, opcode: u8, data: &[u8], offset: u64) -> Result<(), ReadError> {
+    fn chunk(&mut self, opcode: u8, data: &[u8], offset: u64) -> Result<(), Error> {
         let rows: Vec<(u16, usize)> = self
             .channels
             .iter()
@@ -272,7 +258,7 @@ impl State<'_> {
         result
     }
 
-    fn chunk_records(&mut self, opcode: u8, data: &[u8], offset: u64) -> Result<(), ReadError> {
+    fn chunk_records(&mut self, opcode: u8, data: &[u8], offset: u64) -> Result<(), Error> {
         let mut inner = LinearReader::new_with_options(
             LinearReaderOptions::default()
                 .with_skip_start_magic(true)
@@ -320,8 +306,8 @@ impl State<'_> {
 /// let pose = log.channel("/pose/truth").unwrap();
 /// assert!(pose.column("theta").is_ok());
 /// ```
-pub fn read_log(path: &Path, opts: &ReadOptions<'_>) -> Result<Log, ReadError> {
-    let err = |message: String| ReadError {
+pub fn read_log(path: &Path, opts: &ReadOptions<'_>) -> Result<Log, Error> {
+    let err = |message: String| Error::Read {
         path: path.to_path_buf(),
         message,
     };

@@ -6,6 +6,7 @@
 //! descriptor's field names, in declaration order, so a log written by another program with the
 //! same schemas decodes the same way.
 
+use crate::error::Error;
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FileDescriptorSet};
@@ -77,9 +78,9 @@ pub struct Layout {
 /// Builds the layout of `message_name` from a serialized `FileDescriptorSet`.
 ///
 /// Errors say what is wrong with the schema; the caller adds the file and channel.
-pub fn layout(descriptor_set: &[u8], message_name: &str) -> Result<Layout, String> {
+pub fn layout(descriptor_set: &[u8], message_name: &str) -> Result<Layout, Error> {
     let set = FileDescriptorSet::decode(descriptor_set)
-        .map_err(|e| format!("schema is not a protobuf FileDescriptorSet ({e})"))?;
+        .map_err(|e| Error::Decode(format!("schema is not a protobuf FileDescriptorSet ({e})")))?;
     let wanted = message_name.trim_start_matches('.');
     let mut found: Option<&DescriptorProto> = None;
     for file in &set.file {
@@ -97,7 +98,9 @@ pub fn layout(descriptor_set: &[u8], message_name: &str) -> Result<Layout, Strin
         }
     }
     let m = found.ok_or_else(|| {
-        format!("the schema's FileDescriptorSet does not define message `{wanted}`")
+        Error::Decode(format!(
+            "the schema's FileDescriptorSet does not define message `{wanted}`"
+        ))
     })?;
     let mut fields = Vec::new();
     let mut skipped = Vec::new();
@@ -105,7 +108,9 @@ pub fn layout(descriptor_set: &[u8], message_name: &str) -> Result<Layout, Strin
         let name = f.name.clone().unwrap_or_default();
         let number = f.number.unwrap_or(0);
         if number <= 0 {
-            return Err(format!("field `{name}` has invalid number {number}"));
+            return Err(Error::Decode(format!(
+                "field `{name}` has invalid number {number}"
+            )));
         }
         if f.label() == Label::Repeated {
             skipped.push(format!("{name} (repeated)"));

@@ -10,6 +10,7 @@
 
 use super::columns::{Table, Values};
 use super::schema::{Kind, Layout};
+use crate::error::Error;
 use std::collections::HashMap;
 
 /// Field number → column index, dense for the small numbers schemas normally use.
@@ -50,34 +51,37 @@ impl Lookup {
 }
 
 #[inline]
-fn varint(buf: &[u8], pos: &mut usize) -> Result<u64, String> {
+fn varint(buf: &[u8], pos: &mut usize) -> Result<u64, Error> {
     let mut out = 0u64;
     for shift in (0..64).step_by(7) {
-        let b = *buf
-            .get(*pos)
-            .ok_or_else(|| format!("varint runs past the end of the message at byte {}", *pos))?;
+        let b = *buf.get(*pos).ok_or_else(|| {
+            Error::Decode(format!(
+                "varint runs past the end of the message at byte {}",
+                *pos
+            ))
+        })?;
         *pos += 1;
         out |= u64::from(b & 0x7f) << shift;
         if b & 0x80 == 0 {
             return Ok(out);
         }
     }
-    Err(format!(
+    Err(Error::Decode(format!(
         "varint longer than 10 bytes ending at byte {}",
         *pos
-    ))
+    )))
 }
 
 #[inline]
-fn fixed<const N: usize>(buf: &[u8], pos: &mut usize) -> Result<[u8; N], String> {
+fn fixed<const N: usize>(buf: &[u8], pos: &mut usize) -> Result<[u8; N], Error> {
     let end = pos
         .checked_add(N)
         .filter(|&e| e <= buf.len())
         .ok_or_else(|| {
-            format!(
+            Error::Decode(format!(
                 "{N}-byte value at byte {} runs past the end of the message",
                 *pos
-            )
+            ))
         })?;
     let mut a = [0u8; N];
     a.copy_from_slice(&buf[*pos..end]);
@@ -93,7 +97,7 @@ pub fn decode_row(
     table: &mut Table,
     log_time: u64,
     buf: &[u8],
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let n = table.len();
     for c in &mut table.columns {
         c.push_default();
@@ -113,14 +117,16 @@ fn decode_fields(
     lookup: &Lookup,
     table: &mut Table,
     buf: &[u8],
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let mut pos = 0usize;
     while pos < buf.len() {
         let key = varint(buf, &mut pos)?;
         let wire = (key & 7) as u8;
         let number = key >> 3;
         if number == 0 || number > u64::from(u32::MAX >> 3) {
-            return Err(format!("invalid field number {number} at byte {pos}"));
+            return Err(Error::Decode(format!(
+                "invalid field number {number} at byte {pos}"
+            )));
         }
         let col = lookup.get(number as u32);
         let Some(i) = col else {
@@ -129,19 +135,19 @@ fn decode_fields(
         };
         let f = &layout.fields[i];
         if wire != f.kind.wire_type() {
-            return Err(format!(
+            return Err(Error::Decode(format!(
                 "field `{}` (number {number}) has wire type {wire}, but the schema's type needs {}",
                 f.name,
                 f.kind.wire_type()
-            ));
+            )));
         }
         set(&mut table.columns[i], f.kind, buf, &mut pos)
-            .map_err(|e| format!("field `{}`: {e}", f.name))?;
+            .map_err(|e| e.within(format!("field `{}`", f.name)))?;
     }
     Ok(())
 }
 
-fn skip(buf: &[u8], pos: &mut usize, wire: u8, number: u64) -> Result<(), String> {
+fn skip(buf: &[u8], pos: &mut usize, wire: u8, number: u64) -> Result<(), Error> {
     match wire {
         0 => {
             varint(buf, pos)?;
@@ -158,20 +164,24 @@ fn skip(buf: &[u8], pos: &mut usize, wire: u8, number: u64) -> Result<(), String
                 .ok()
                 .and_then(|l| pos.checked_add(l))
                 .filter(|&e| e <= buf.len())
-                .ok_or_else(|| format!("field number {number}: length {len} runs past the end"))?;
+                .ok_or_else(|| {
+                    Error::Decode(format!(
+                        "field number {number}: length {len} runs past the end"
+                    ))
+                })?;
             *pos = end;
         }
         w => {
-            return Err(format!(
+            return Err(Error::Decode(format!(
                 "field number {number} has unsupported wire type {w}"
-            ))
+            )))
         }
     }
     Ok(())
 }
 
 #[inline]
-fn set(col: &mut Values, kind: Kind, buf: &[u8], pos: &mut usize) -> Result<(), String> {
+fn set(col: &mut Values, kind: Kind, buf: &[u8], pos: &mut usize) -> Result<(), Error> {
     macro_rules! last {
         ($v:expr, $x:expr) => {
             if let Some(l) = $v.last_mut() {
@@ -202,11 +212,19 @@ fn set(col: &mut Values, kind: Kind, buf: &[u8], pos: &mut usize) -> Result<(), 
                 .ok()
                 .and_then(|l| pos.checked_add(l))
                 .filter(|&e| e <= buf.len())
-                .ok_or_else(|| format!("string length {len} runs past the end of the message"))?;
+                .ok_or_else(|| {
+                    Error::Decode(format!(
+                        "string length {len} runs past the end of the message"
+                    ))
+                })?;
             last!(v, String::from_utf8_lossy(&buf[*pos..end]).into_owned());
             *pos = end;
         }
-        (k, _) => return Err(format!("internal: column type does not match {k:?}")),
+        (k, _) => {
+            return Err(Error::Decode(format!(
+                "internal: column type does not match {k:?}"
+            )))
+        }
     }
     Ok(())
 }

@@ -1,12 +1,13 @@
 //! One log analysed: read, aligned, measured and fitted.
 
+use crate::error::Error;
 use crate::fits::{self, gps_intervals, Fits};
 use crate::metrics::align::{align, Aligned, PoseSource};
 use crate::metrics::{self, Tracking};
 use crate::read::{read_log, Log, ReadOptions};
 use crate::run::Run;
-use crate::summary::{summarize, RunInfo, Sample, Summary};
-use furrow_runtime::config::ReferenceKind;
+use furrow_control::config::ReferenceKind;
+use furrow_log::summary::{summarize, RunInfo, Sample, TrackingSummary};
 use std::io::Read;
 use std::path::Path;
 
@@ -37,7 +38,7 @@ pub struct RunReport {
     pub aligned: Aligned,
     pub source: PoseSource,
     /// The summary `furrow sim` writes, recomputed from the log.
-    pub summary: Summary,
+    pub summary: TrackingSummary,
     pub tracking: Tracking,
     pub fits: Fits,
     pub intervals: Vec<gps_intervals::Interval>,
@@ -46,15 +47,18 @@ pub struct RunReport {
 }
 
 /// FNV-1a 64 of the file at `path`, streamed.
-pub fn content_id(path: &Path) -> Result<String, String> {
-    let mut f =
-        std::fs::File::open(path).map_err(|e| format!("{}: cannot open: {e}", path.display()))?;
+pub fn content_id(path: &Path) -> Result<String, Error> {
+    let mut f = std::fs::File::open(path).map_err(|e| Error::Read {
+        path: path.to_path_buf(),
+        message: format!("cannot open: {e}"),
+    })?;
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut buf = vec![0u8; 1 << 20];
     loop {
-        let n = f
-            .read(&mut buf)
-            .map_err(|e| format!("{}: read error: {e}", path.display()))?;
+        let n = f.read(&mut buf).map_err(|e| Error::Read {
+            path: path.to_path_buf(),
+            message: format!("read error: {e}"),
+        })?;
         if n == 0 {
             break;
         }
@@ -96,15 +100,14 @@ pub fn analyze(
     path: &Path,
     opts: &AnalysisOptions,
     progress: Option<&dyn Fn(u64)>,
-) -> Result<RunReport, String> {
+) -> Result<RunReport, Error> {
     let log = read_log(
         path,
         &ReadOptions {
             topics: None,
             progress,
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let mut warnings = Vec::new();
     if let Some(t) = &log.truncation {
         warnings.push(t.warning(path));
@@ -120,8 +123,8 @@ pub fn analyze(
     let info = RunInfo {
         robot: cfg.robot.name.clone(),
         controller: cfg.controller.kind.name().to_string(),
-        reference: format!("{:?}", cfg.reference.kind).to_lowercase(),
-        timing: format!("{:?}", cfg.reference.timing).to_lowercase(),
+        reference: cfg.reference.kind.name().to_string(),
+        timing: cfg.reference.timing.name().to_string(),
         error_source: source.name().to_string(),
         duration_s: aligned.len() as f64 * dt,
         settle_s,

@@ -9,8 +9,8 @@ use crate::frame::{f64s, u64s};
 use crate::metrics::error_stats::ErrorStats;
 use crate::metrics::groups::Group;
 use crate::metrics::ErrorSet;
-use furrow_runtime::config::ControllerConfig;
-use furrow_runtime::msg::topic;
+use furrow_control::config::ControllerConfig;
+use furrow_control::msg::topic;
 
 fn s(x: &str) -> String {
     x.to_string()
@@ -233,7 +233,7 @@ fn fits_blocks(r: &RunReport, out: &mut Vec<Block>) {
 
 fn sim_summary_table(r: &RunReport) -> Block {
     let m = &r.summary;
-    let row = |n: &str, a: &crate::stats::AbsStats| {
+    let row = |n: &str, a: &furrow_log::stats::AbsStats| {
         vec![s(n), num(a.max), num(a.mean), num(a.rms), num(a.p95)]
     };
     Block::Table {

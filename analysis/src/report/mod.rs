@@ -9,23 +9,29 @@
 //! logs give byte-identical reports.
 
 pub mod analyze;
+pub mod command;
 pub mod content;
 pub mod doc;
 pub mod json;
 pub mod parquet;
 pub mod plots;
 
+use crate::error::Error;
 use analyze::RunReport;
 use doc::Block;
 use std::path::Path;
 
 /// Files written by [`write_report`], relative to the output directory, in order.
-pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, String> {
+pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Error> {
     if runs.is_empty() {
-        return Err("no log to report on".into());
+        return Err(Error::Output("no log to report on".into()));
     }
-    std::fs::create_dir_all(out)
-        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| {
+        Error::Output(format!(
+            "cannot create the output directory {}: {e}",
+            out.display()
+        ))
+    })?;
     let title = if runs.len() == 1 {
         format!("Furrow report: {}", content::label(&runs[0]))
     } else {
@@ -42,9 +48,10 @@ pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Strin
         html_blocks.extend(content::run_blocks(r, 2, true));
     }
     let mut written = Vec::new();
-    let mut put = |name: &str, text: String| -> Result<(), String> {
+    let mut put = |name: &str, text: String| -> Result<(), Error> {
         let p = out.join(name);
-        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        std::fs::write(&p, text)
+            .map_err(|e| Error::Output(format!("cannot write {}: {e}", p.display())))?;
         written.push(name.to_string());
         Ok(())
     };

@@ -4,6 +4,7 @@
 //! and their errors ([`crate::metrics::align`]).
 
 use super::analyze::RunReport;
+use crate::error::Error;
 use polars::prelude::{Column, DataFrame, ParquetCompression, ParquetWriter};
 use std::path::{Path, PathBuf};
 
@@ -31,7 +32,7 @@ pub fn run_dir(out: &Path, r: &RunReport) -> PathBuf {
 }
 
 /// The aligned errors as a table.
-pub fn errors_frame(r: &RunReport) -> Result<DataFrame, String> {
+pub fn errors_frame(r: &RunReport) -> Result<DataFrame, Error> {
     let a = &r.aligned;
     let f = |n: &str, v: &Vec<f64>| Column::new(n.into(), v.clone());
     let cols = vec![
@@ -56,23 +57,24 @@ pub fn errors_frame(r: &RunReport) -> Result<DataFrame, String> {
         f("cmd_omega", &a.cmd_omega),
         Column::new("saturated".into(), a.saturated.clone()),
     ];
-    DataFrame::new(a.len(), cols).map_err(|e| format!("errors table: {e}"))
+    DataFrame::new(a.len(), cols).map_err(|e| Error::Output(format!("errors table: {e}")))
 }
 
-fn write(path: &Path, df: &mut DataFrame) -> Result<(), String> {
+fn write(path: &Path, df: &mut DataFrame) -> Result<(), Error> {
     let f = std::fs::File::create(path)
-        .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        .map_err(|e| Error::Output(format!("cannot create {}: {e}", path.display())))?;
     ParquetWriter::new(f)
         .with_compression(ParquetCompression::Zstd(None))
         .finish(df)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        .map_err(|e| Error::Output(format!("cannot write {}: {e}", path.display())))?;
     Ok(())
 }
 
 /// Writes the run's tables; returns the files written (relative to `out`).
-pub fn write_run(out: &Path, r: &RunReport) -> Result<Vec<String>, String> {
+pub fn write_run(out: &Path, r: &RunReport) -> Result<Vec<String>, Error> {
     let dir = run_dir(out, r);
-    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| Error::Output(format!("cannot create {}: {e}", dir.display())))?;
     let mut written = Vec::new();
     for (topic, c) in &r.log.channels {
         let name = channel_file(topic);

@@ -19,17 +19,19 @@
 
 pub mod nmea_out;
 pub mod odrive_device;
+pub mod options;
 pub mod pty;
 
+use crate::error::Error;
 use crate::motor::odrive::OdriveConfig;
 use crate::nmea::FixQuality;
 use crate::plant::{DiffDrivePlant, PlantParams};
 use crate::sensors::gps::{GpsParams, GpsSensor};
 use crate::serial::LineSplitter;
-use furrow_runtime::config::Config;
-use furrow_runtime::geodesy::LocalFrame;
-use furrow_runtime::geometry::{Pose2, Twist};
-use furrow_runtime::rng::Rng;
+use furrow_control::config::Config;
+use furrow_control::geodesy::LocalFrame;
+use furrow_control::geometry::{Pose2, Twist};
+use furrow_control::rng::Rng;
 use nmea_out::{write_epoch, Epoch, Sentences};
 use odrive_device::{DeviceCounters, OdriveDevice};
 use pty::PtyDevice;
@@ -150,19 +152,23 @@ impl EmulatorConfig {
     }
 
     /// Checks what the constructors below do not.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         if !(self.step_hz >= 1.0 && self.step_hz <= 10_000.0) {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "emulate: step rate must be in [1, 10000] Hz, got {}",
                 self.step_hz
-            ));
+            )));
         }
         if self.encoder_cpr == 0 {
-            return Err("emulate: encoders.ticks_per_rev must be > 0".into());
+            return Err(Error::Param(
+                "emulate: encoders.ticks_per_rev must be > 0".into(),
+            ));
         }
         if let Some(d) = self.duration_s {
             if !(d > 0.0 && d.is_finite()) {
-                return Err(format!("emulate: --duration must be > 0 s, got {d}"));
+                return Err(Error::Param(format!(
+                    "emulate: --duration must be > 0 s, got {d}"
+                )));
             }
         }
         for (name, r) in [
@@ -171,7 +177,9 @@ impl EmulatorConfig {
             ("over-long lines", self.faults.overlong_per_s),
         ] {
             if !(r >= 0.0 && r.is_finite()) {
-                return Err(format!("emulate: {name} per second must be >= 0, got {r}"));
+                return Err(Error::Param(format!(
+                    "emulate: {name} per second must be >= 0, got {r}"
+                )));
             }
         }
         self.wiring.validate()?;
@@ -262,11 +270,12 @@ struct Shared {
 }
 
 /// Sets the returned flag on SIGINT and SIGTERM.
-pub fn stop_on_signals() -> Result<Arc<AtomicBool>, String> {
+pub fn stop_on_signals() -> Result<Arc<AtomicBool>, Error> {
     let flag = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&flag))
-            .map_err(|e| format!("cannot install the handler of signal {sig}: {e}"))?;
+        signal_hook::flag::register(sig, Arc::clone(&flag)).map_err(Error::os(format!(
+            "cannot install the handler of signal {sig}"
+        )))?;
     }
     Ok(flag)
 }
@@ -278,10 +287,12 @@ pub fn run(
     dir: &Path,
     stop: &AtomicBool,
     on_ready: impl FnOnce(&Paths),
-) -> Result<Summary, String> {
+) -> Result<Summary, Error> {
     cfg.validate()?;
-    std::fs::create_dir_all(dir)
-        .map_err(|e| format!("cannot create the directory {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(Error::os(format!(
+        "cannot create the directory {}",
+        dir.display()
+    )))?;
     let gps_link = dir.join("gps");
     let motor_link = dir.join("motor");
     let mut gps_port = Some(PtyDevice::create(&gps_link)?);
@@ -335,7 +346,7 @@ pub fn run(
                     &unplug,
                 )
             })
-            .map_err(|e| format!("cannot start the motor thread: {e}"))?
+            .map_err(Error::os("cannot start the motor thread"))?
     };
     on_ready(&paths);
 
@@ -352,7 +363,10 @@ pub fn run(
         // t = 0 on a whole UTC second: a receiver's epochs fall on fractions of the second.
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
-            .map_err(|e| format!("the system clock is before 1970: {e}"))?;
+            .map_err(|e| Error::Os {
+                what: "the system clock is before 1970".into(),
+                detail: e.to_string(),
+            })?;
         let next = now.as_secs() + 1;
         std::thread::sleep(Duration::from_secs(next) - now);
         next as f64
@@ -373,7 +387,9 @@ pub fn run(
         // Wheel speeds the device drives, then one plant step.
         let (wl, wr) = {
             let Ok(mut s) = shared.lock() else {
-                break Err("emulator state poisoned (motor thread panicked)".to_string());
+                break Err(Error::Thread(
+                    "emulator state poisoned (motor thread panicked)".into(),
+                ));
             };
             s.device.tick(t - dt);
             let side = |i: usize| {
@@ -396,7 +412,9 @@ pub fn run(
         );
         {
             let Ok(mut s) = shared.lock() else {
-                break Err("emulator state poisoned (motor thread panicked)".to_string());
+                break Err(Error::Thread(
+                    "emulator state poisoned (motor thread panicked)".into(),
+                ));
             };
             let a = plant.wheel_angles();
             let w = plant.wheel_speeds_radps();
@@ -505,7 +523,7 @@ pub fn run(
     result?;
     match motor_result {
         Ok(r) => r?,
-        Err(_) => return Err("the motor thread panicked".into()),
+        Err(_) => return Err(Error::Thread("the motor thread panicked".into())),
     }
     Ok(summary)
 }
@@ -630,14 +648,17 @@ fn motor_loop(
     wiring: &OdriveConfig,
     cpr: f64,
     unplug: &[(f64, f64)],
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let mut port = Some(port);
     let mut splitter = LineSplitter::new();
     let mut buf = [0u8; 512];
     let mut out = String::new();
     let mut lines: Vec<String> = Vec::new();
     while !stop.load(Ordering::Relaxed) {
-        let t = shared.lock().map_err(|_| "emulator state poisoned")?.t;
+        let t = shared
+            .lock()
+            .map_err(|_| Error::Thread("emulator state poisoned".into()))?
+            .t;
         let gone = Faults::in_any(unplug, t);
         if gone && port.is_some() {
             port = None; // closes master and slave: the client sees a hang-up
@@ -645,7 +666,7 @@ fn motor_loop(
             splitter.reset_line();
             shared
                 .lock()
-                .map_err(|_| "emulator state poisoned")?
+                .map_err(|_| Error::Thread("emulator state poisoned".into()))?
                 .motor_unplugs += 1;
         } else if !gone && port.is_none() {
             port = Some(PtyDevice::create(&link)?);
@@ -662,7 +683,9 @@ fn motor_loop(
         splitter.push(&buf[..n], |l| lines.push(l.as_str().to_string()));
         out.clear();
         {
-            let mut s = shared.lock().map_err(|_| "emulator state poisoned")?;
+            let mut s = shared
+                .lock()
+                .map_err(|_| Error::Thread("emulator state poisoned".into()))?;
             let (angle, speed, now) = (s.wheel_angle, s.wheel_speed, s.t);
             let feedback = |axis: usize| {
                 let side = if axis == wiring.left_axis as usize {

@@ -4,7 +4,7 @@ use crate::nmea::writer::{
     faa_mode_for, utc_from_unix, write_gga, write_gst, write_hdt, write_rmc, write_vtg,
 };
 use crate::nmea::{FixQuality, Gga, Gst, Hdt, Rmc, RmcStatus, Vtg};
-use furrow_runtime::geodesy::LocalFrame;
+use furrow_control::geodesy::LocalFrame;
 use nalgebra::Vector3;
 
 /// Which sentences to send.

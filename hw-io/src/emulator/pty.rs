@@ -2,6 +2,7 @@
 
 use serialport::{SerialPort, TTYPort};
 
+use crate::error::Error;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -18,29 +19,31 @@ pub struct PtyDevice {
 
 impl PtyDevice {
     /// Opens a pair and points `link` at its slave (replacing what was there, atomically).
-    pub fn create(link: &Path) -> Result<PtyDevice, String> {
-        let (master, slave) = TTYPort::pair().map_err(|e| {
-            format!(
-                "cannot create a pseudo-terminal for {}: {e} (is /dev/ptmx available?)",
-                link.display()
-            )
+    pub fn create(link: &Path) -> Result<PtyDevice, Error> {
+        let (master, slave) = TTYPort::pair().map_err(|e| Error::Os {
+            what: format!("cannot create a pseudo-terminal for {}", link.display()),
+            detail: format!("{e} (is /dev/ptmx available?)"),
         })?;
         // The slave is kept without a lock (`pair` takes none), so a client can open it
         // exclusively (serialport's default: TIOCEXCL and an exclusive flock).
         let tty = PathBuf::from(slave.name().unwrap_or_default());
         if tty.as_os_str().is_empty() {
-            return Err("pseudo-terminal has no slave name".into());
+            return Err(Error::Os {
+                what: "pseudo-terminal".into(),
+                detail: "it has no slave name".into(),
+            });
         }
         let tmp = link.with_extension("tmp-link");
         let _ = std::fs::remove_file(&tmp);
         std::os::unix::fs::symlink(&tty, &tmp)
             .and_then(|_| std::fs::rename(&tmp, link))
-            .map_err(|e| {
-                format!(
-                    "cannot create the symlink {} -> {}: {e} (is the directory writable?)",
+            .map_err(|e| Error::Os {
+                what: format!(
+                    "cannot create the symlink {} -> {}",
                     link.display(),
                     tty.display()
-                )
+                ),
+                detail: format!("{e} (is the directory writable?)"),
             })?;
         Ok(PtyDevice {
             master,

@@ -20,6 +20,7 @@
 
 pub mod odrive;
 
+use crate::error::Error;
 use crate::serial::LinkStatus;
 
 /// Wheel angles and speeds read from the controller (wheel terms, positive forwards).
@@ -77,61 +78,35 @@ pub struct MotorCounters {
     pub stops: u64,
 }
 
-/// Why a driver call failed. Always says which device and what to check.
-#[derive(Debug, Clone, PartialEq)]
-pub enum MotorError {
-    /// The link is down or a write failed (unplugged, wrong path, permissions).
-    Link(String),
-    /// No reply within the timeout.
-    Timeout(String),
-    /// A reply that could not be understood, or an error reported by the device.
-    Protocol(String),
-    /// The device is not in the state asked for (e.g. closed loop refused).
-    State(String),
-}
-
-impl core::fmt::Display for MotorError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            MotorError::Link(m)
-            | MotorError::Timeout(m)
-            | MotorError::Protocol(m)
-            | MotorError::State(m) => f.write_str(m),
-        }
-    }
-}
-
-impl std::error::Error for MotorError {}
-
 /// A two-wheel motor controller.
 pub trait MotorDriver {
     /// Puts both wheels under speed control (and arms the device watchdog if configured).
-    fn enable(&mut self) -> Result<(), MotorError>;
+    fn enable(&mut self) -> Result<(), Error>;
 
     /// Commands wheel angular speeds (rad/s, positive forwards). A non-finite value is sent
     /// as 0 and counted.
-    fn set_wheel_speeds_radps(&mut self, left: f64, right: f64) -> Result<(), MotorError>;
+    fn set_wheel_speeds_radps(&mut self, left: f64, right: f64) -> Result<(), Error>;
 
     /// Wheel radius (m) used by [`set_wheel_speeds_mps`](Self::set_wheel_speeds_mps).
     fn wheel_radius_m(&self) -> f64;
 
     /// Commands wheel surface speeds (m/s): `ω = v / r`.
-    fn set_wheel_speeds_mps(&mut self, left: f64, right: f64) -> Result<(), MotorError> {
+    fn set_wheel_speeds_mps(&mut self, left: f64, right: f64) -> Result<(), Error> {
         let r = self.wheel_radius_m();
         self.set_wheel_speeds_radps(left / r, right / r)
     }
 
     /// Reads both wheels' angle and speed.
-    fn read_feedback(&mut self) -> Result<WheelFeedback, MotorError>;
+    fn read_feedback(&mut self) -> Result<WheelFeedback, Error>;
 
     /// Emergency stop: zero speed, then both axes idle (no torque). Sent by the watchdog.
-    fn stop(&mut self) -> Result<(), MotorError>;
+    fn stop(&mut self) -> Result<(), Error>;
 
     /// Feeds the device watchdog without changing the setpoint.
-    fn feed_watchdog(&mut self) -> Result<(), MotorError>;
+    fn feed_watchdog(&mut self) -> Result<(), Error>;
 
     /// Reads bus voltage, axis errors and states.
-    fn health(&mut self) -> Result<MotorHealth, MotorError>;
+    fn health(&mut self) -> Result<MotorHealth, Error>;
 
     /// Traffic counters.
     fn counters(&self) -> MotorCounters;

@@ -53,7 +53,7 @@ pub struct GnssFix {
 /// assert!((bearing_to_enu_rad(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-12); // north
 /// ```
 pub fn bearing_to_enu_rad(bearing_deg: f64) -> f64 {
-    furrow_runtime::angle::wrap((90.0 - bearing_deg).to_radians())
+    furrow_control::angle::wrap((90.0 - bearing_deg).to_radians())
 }
 
 impl GnssFix {
@@ -66,7 +66,7 @@ impl GnssFix {
                 return Some(a.max(b));
             }
         }
-        Some(furrow_runtime::ekf::typical_gps_sigma_m(
+        Some(furrow_control::estimator::ekf::typical_gps_sigma_m(
             self.quality.code() as u32,
         ))
     }
@@ -236,7 +236,7 @@ mod tests {
     use super::*;
     use crate::emulator::nmea_out::{write_epoch, Epoch, Sentences};
     use crate::nmea::Reader;
-    use furrow_runtime::geodesy::LocalFrame;
+    use furrow_control::geodesy::LocalFrame;
 
     fn epoch(i: u32, quality: FixQuality) -> Epoch {
         Epoch {

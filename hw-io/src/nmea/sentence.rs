@@ -497,9 +497,8 @@ fn parse_deg_min(s: &[u8]) -> Option<f64> {
             return None;
         }
         core::str::from_utf8(frac).ok()?.parse::<f64>().ok()?
-    } else if frac.len() == 1 {
-        0.0
     } else {
+        // "" or a lone ".": no fraction.
         0.0
     };
     if min_int >= 60.0 {

@@ -1,7 +1,7 @@
 //! Tests of the NMEA input: hand cases, gpsd's decodings of real captures as oracle, fuzzing.
 
 use super::*;
-use furrow_runtime::rng::Rng;
+use furrow_control::rng::Rng;
 
 const GGA: &[u8] = b"$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47";
 
@@ -402,10 +402,9 @@ fn counters_count_each_outcome_once() {
 
 // ---------------------------------------------------------------- gpsd captures as oracle
 
-const GPSD_DIR: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/testdata/gpsd-nmea/"
-);
+/// The gpsd project's captures and its answers, copied into the repository with its licence
+/// (see the README there).
+const GPSD_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/testdata/gpsd-nmea/");
 
 /// One sentence as gpsd echoed it, with the JSON reports it produced after it.
 struct GpsdSentence {
@@ -415,7 +414,7 @@ struct GpsdSentence {
 
 fn gpsd_sentences(name: &str) -> Vec<GpsdSentence> {
     let text = std::fs::read(format!("{GPSD_DIR}{name}.chk"))
-        .unwrap_or_else(|e| panic!("{GPSD_DIR}{name}.chk: {e} (shared/ must sit beside the repo)"));
+        .unwrap_or_else(|e| panic!("{GPSD_DIR}{name}.chk: {e}"));
     let text = String::from_utf8_lossy(&text);
     let mut out: Vec<GpsdSentence> = Vec::new();
     for line in text.lines() {
@@ -717,7 +716,7 @@ fn fuzz_random_and_mutated_input_never_panics_and_counts_add_up() {
     while chunks < 1_000_000 {
         buf.clear();
         let r = rng.next_u64();
-        if r % 4 == 0 {
+        if r.is_multiple_of(4) {
             // Pure random bytes.
             let n = 1 + (r >> 8) as usize % 64;
             buf.extend((0..n).map(|_| rng.next_u64() as u8));

@@ -30,8 +30,9 @@
 
 use super::motor::respond;
 use super::params::{PlantParams, MAX_SIDE_SLIP_RAD, WHEEL_SPEED_CEILING_MPS};
-use furrow_runtime::angle::wrap;
-use furrow_runtime::geometry::{Pose2, Twist};
+use crate::error::Error;
+use furrow_control::angle::wrap;
+use furrow_control::geometry::{Pose2, Twist};
 
 /// Longest `dt` one [`step`](DiffDrivePlant::step) integrates (s); longer steps are clamped.
 /// A step of 11.6 days is not a control period, and the bound keeps `v·h` and `ω·h` finite.
@@ -48,7 +49,7 @@ pub struct WheelPair {
 ///
 /// ```
 /// use furrow_hw_io::plant::{DiffDrivePlant, PlantParams};
-/// use furrow_runtime::geometry::{Pose2, Twist};
+/// use furrow_control::geometry::{Pose2, Twist};
 /// let mut plant = DiffDrivePlant::new(PlantParams::ideal(0.5, 0.1), Pose2::default()).unwrap();
 /// // Quarter of a circle of radius 1 m: v = 1 m/s, ω = 1 rad/s for π/2 s.
 /// plant.step(Twist { v: 1.0, omega: 1.0 }, std::f64::consts::FRAC_PI_2);
@@ -72,7 +73,7 @@ pub struct DiffDrivePlant {
 
 impl DiffDrivePlant {
     /// A plant at rest at `pose` (heading wrapped to `(−π, π]`; non-finite components → 0).
-    pub fn new(params: PlantParams, pose: Pose2) -> Result<Self, String> {
+    pub fn new(params: PlantParams, pose: Pose2) -> Result<Self, Error> {
         params.validate()?;
         let mut plant = DiffDrivePlant {
             params,
@@ -121,7 +122,7 @@ impl DiffDrivePlant {
 
     /// Changes the ground under the robot (e.g. driving into a wet patch), keeping the state.
     /// On error nothing changes.
-    pub fn set_ground_factor(&mut self, ground_factor: f64) -> Result<(), String> {
+    pub fn set_ground_factor(&mut self, ground_factor: f64) -> Result<(), Error> {
         let params = PlantParams {
             ground_factor,
             ..self.params

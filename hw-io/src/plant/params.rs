@@ -4,6 +4,7 @@
 //! wheel mapping `v_l = v − ω·b/2`, `v_r = v + ω·b/2`. The field test it reports (wet ground,
 //! wheels limited to 2 m/s, error 0.21 m) is not explained by that model; these parameters add
 //! what is missing: actuator limits, motor lag and slip.
+use crate::error::Error;
 
 /// Wheel surface speed no motor in this simulation exceeds (m/s), with or without a configured
 /// limit. It keeps every intermediate finite for any finite command (3600 km/h is far beyond
@@ -33,7 +34,7 @@ pub const MAX_SIDE_SLIP_RAD: f64 = 0.5;
 /// assert!(p.validate().is_ok());
 /// p.motor_time_constant_s = -1.0;
 /// assert_eq!(
-///     p.validate().unwrap_err(),
+///     p.validate().unwrap_err().to_string(),
 ///     "plant.motor_time_constant_s must be >= 0 (0 = no lag), got -1"
 /// );
 /// ```
@@ -95,83 +96,87 @@ impl PlantParams {
     /// let mut p = PlantParams::ideal(0.5, 0.1);
     /// p.slip_ratio_left = 0.6;
     /// p.ground_factor = 2.0;
-    /// assert!(p.validate().unwrap_err().contains("slip_ratio_left × plant.ground_factor"));
+    /// assert!(p.validate().unwrap_err().to_string().contains("slip_ratio_left × plant.ground_factor"));
     /// ```
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         at_least("plant.track_width_m", self.track_width_m, MIN_LENGTH_M)?;
         at_least("plant.wheel_radius_m", self.wheel_radius_m, MIN_LENGTH_M)?;
         if let Some(vmax) = self.max_wheel_speed_mps {
             if !(vmax > 0.0 && vmax <= WHEEL_SPEED_CEILING_MPS) {
-                return Err(format!(
+                return Err(Error::Param(format!(
                     "plant.max_wheel_speed_mps must be > 0 and <= {WHEEL_SPEED_CEILING_MPS} \
                      (leave it unset for no limit), got {vmax}"
-                ));
+                )));
             }
         }
         if let Some(amax) = self.max_wheel_accel_mps2 {
             if !(amax > 0.0 && amax.is_finite()) {
-                return Err(format!(
+                return Err(Error::Param(format!(
                     "plant.max_wheel_accel_mps2 must be > 0 and finite \
                      (leave it unset for no limit), got {amax}"
-                ));
+                )));
             }
         }
         let tau = self.motor_time_constant_s;
         if !(tau >= 0.0 && tau.is_finite()) {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "plant.motor_time_constant_s must be >= 0 (0 = no lag), got {tau}"
-            ));
+            )));
         }
         if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "plant.substeps must be in 1..={MAX_SUBSTEPS}, got {}",
                 self.substeps
-            ));
+            )));
         }
         slip_ratio("plant.slip_ratio_left", self.slip_ratio_left)?;
         slip_ratio("plant.slip_ratio_right", self.slip_ratio_right)?;
         let k = self.side_slip_gain_rad_per_mps2;
         if !(k >= 0.0 && k.is_finite()) {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "plant.side_slip_gain_rad_per_mps2 must be >= 0 and finite \
                  (0 = no side slip), got {k}"
-            ));
+            )));
         }
         let g = self.ground_factor;
         if !(g >= 0.0 && g.is_finite()) {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "plant.ground_factor must be >= 0 and finite (1 = dry), got {g}"
-            ));
+            )));
         }
         for (side, s) in [
             ("left", self.slip_ratio_left),
             ("right", self.slip_ratio_right),
         ] {
             if s * g >= 1.0 {
-                return Err(format!(
+                return Err(Error::Param(format!(
                     "plant.slip_ratio_{side} × plant.ground_factor must be < 1 (a slipping \
                      wheel still drives forwards), got {s} × {g} = {}",
                     s * g
-                ));
+                )));
             }
         }
         Ok(())
     }
 }
 
-fn at_least(field: &str, x: f64, min: f64) -> Result<(), String> {
+fn at_least(field: &str, x: f64, min: f64) -> Result<(), Error> {
     if x >= min && x.is_finite() {
         Ok(())
     } else {
-        Err(format!("{field} must be >= {min} m and finite, got {x}"))
+        Err(Error::Param(format!(
+            "{field} must be >= {min} m and finite, got {x}"
+        )))
     }
 }
 
-fn slip_ratio(field: &str, s: f64) -> Result<(), String> {
+fn slip_ratio(field: &str, s: f64) -> Result<(), Error> {
     if (0.0..1.0).contains(&s) {
         Ok(())
     } else {
-        Err(format!("{field} must be in [0, 1) (0 = no slip), got {s}"))
+        Err(Error::Param(format!(
+            "{field} must be in [0, 1) (0 = no slip), got {s}"
+        )))
     }
 }
 
@@ -242,7 +247,7 @@ mod tests {
             ),
         ];
         for (p, msg) in cases {
-            assert_eq!(p.validate().unwrap_err(), msg);
+            assert_eq!(p.validate().unwrap_err().to_string(), msg);
         }
     }
 }

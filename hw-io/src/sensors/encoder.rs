@@ -12,6 +12,7 @@
 //! ground: longitudinal slip is invisible to them, which is why slip has to be estimated.
 
 use super::epoch;
+use crate::error::Error;
 use crate::plant::WheelPair;
 use std::f64::consts::TAU;
 
@@ -21,7 +22,7 @@ use std::f64::consts::TAU;
 /// use furrow_hw_io::sensors::encoder::EncoderParams;
 /// assert!(EncoderParams { rate_hz: 50.0, ticks_per_rev: 4096 }.validate().is_ok());
 /// assert_eq!(
-///     EncoderParams { rate_hz: 50.0, ticks_per_rev: 0 }.validate().unwrap_err(),
+///     EncoderParams { rate_hz: 50.0, ticks_per_rev: 0 }.validate().unwrap_err().to_string(),
 ///     "encoder.ticks_per_rev must be > 0, got 0"
 /// );
 /// ```
@@ -35,13 +36,17 @@ pub struct EncoderParams {
 
 impl EncoderParams {
     /// Checks every field; the error names the first bad one, its range and the value.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         let r = self.rate_hz;
         if !(r > 0.0 && r.is_finite()) {
-            return Err(format!("encoder.rate_hz must be > 0 and finite, got {r}"));
+            return Err(Error::Param(format!(
+                "encoder.rate_hz must be > 0 and finite, got {r}"
+            )));
         }
         if self.ticks_per_rev == 0 {
-            return Err("encoder.ticks_per_rev must be > 0, got 0".to_string());
+            return Err(Error::Param(
+                "encoder.ticks_per_rev must be > 0, got 0".into(),
+            ));
         }
         Ok(())
     }
@@ -89,13 +94,13 @@ pub struct Encoders {
 
 impl Encoders {
     /// Encoders on wheels of radius `wheel_radius_m` (> 0), nothing sampled yet.
-    pub fn new(params: EncoderParams, wheel_radius_m: f64) -> Result<Self, String> {
+    pub fn new(params: EncoderParams, wheel_radius_m: f64) -> Result<Self, Error> {
         params.validate()?;
         if !(wheel_radius_m > 0.0 && wheel_radius_m.is_finite()) {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "encoder wheel radius (plant.wheel_radius_m) must be > 0 and finite, got \
                  {wheel_radius_m}"
-            ));
+            )));
         }
         Ok(Encoders {
             params,

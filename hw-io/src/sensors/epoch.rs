@@ -46,7 +46,6 @@ mod tests {
     fn tolerates_accumulated_clock_error() {
         // 0.3 − 0.1 = 0.19999999999999998 is epoch 1 at 5 Hz (0.2 s), and
         // 0.1 + 0.2 = 0.30000000000000004 is epoch 3 at 10 Hz, not epoch 4.
-        assert!(0.3 - 0.1 < 0.2 && 0.1 + 0.2 > 0.3);
         assert_eq!(last_at_or_before(0.3 - 0.1, 5.0), 1);
         assert_eq!(first_at_or_after(0.1 + 0.2, 10.0), 3);
         assert_eq!(last_at_or_before(0.59, 5.0), 2);

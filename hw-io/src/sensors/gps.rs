@@ -23,8 +23,9 @@
 //! stream), then the outage up-time draws that epoch needs (none when λ or the duration is 0).
 
 use super::epoch;
-use furrow_runtime::geometry::Pose2;
-use furrow_runtime::rng::Rng;
+use crate::error::Error;
+use furrow_control::geometry::Pose2;
+use furrow_control::rng::Rng;
 
 /// NMEA GGA fix quality "no fix".
 pub const QUALITY_NONE: u8 = 0;
@@ -45,7 +46,7 @@ const MAX_OUTAGE_DRAWS: u32 = 1000;
 /// let p = GpsParams { noise_sigma_m: 0.02, latency_s: 0.1, ..GpsParams::ideal(5.0) };
 /// assert!(p.validate().is_ok());
 /// let bad = GpsParams { rate_hz: 0.0, ..p };
-/// assert_eq!(bad.validate().unwrap_err(), "gps.rate_hz must be > 0 and finite, got 0");
+/// assert_eq!(bad.validate().unwrap_err().to_string(), "gps.rate_hz must be > 0 and finite, got 0");
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GpsParams {
@@ -83,12 +84,14 @@ impl GpsParams {
     /// ```
     /// use furrow_hw_io::sensors::gps::GpsParams;
     /// let p = GpsParams { latency_s: 1e6, ..GpsParams::ideal(5.0) };
-    /// assert!(p.validate().unwrap_err().starts_with("gps.latency_s × gps.rate_hz must be <= 1024"));
+    /// assert!(p.validate().unwrap_err().to_string().starts_with("gps.latency_s × gps.rate_hz must be <= 1024"));
     /// ```
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         let r = self.rate_hz;
         if !(r > 0.0 && r.is_finite()) {
-            return Err(format!("gps.rate_hz must be > 0 and finite, got {r}"));
+            return Err(Error::Param(format!(
+                "gps.rate_hz must be > 0 and finite, got {r}"
+            )));
         }
         non_negative("gps.noise_sigma_m", self.noise_sigma_m)?;
         non_negative("gps.latency_s", self.latency_s)?;
@@ -96,21 +99,23 @@ impl GpsParams {
         non_negative("gps.dropout_duration_s", self.dropout_duration_s)?;
         let in_flight = self.latency_s * r;
         if in_flight > MAX_FIXES_IN_FLIGHT {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "gps.latency_s × gps.rate_hz must be <= {MAX_FIXES_IN_FLIGHT} (fixes in flight; \
                  lower the latency or the rate), got {} × {r} = {in_flight}",
                 self.latency_s
-            ));
+            )));
         }
         Ok(())
     }
 }
 
-fn non_negative(field: &str, x: f64) -> Result<(), String> {
+fn non_negative(field: &str, x: f64) -> Result<(), Error> {
     if x >= 0.0 && x.is_finite() {
         Ok(())
     } else {
-        Err(format!("{field} must be >= 0 and finite, got {x}"))
+        Err(Error::Param(format!(
+            "{field} must be >= 0 and finite, got {x}"
+        )))
     }
 }
 
@@ -146,8 +151,8 @@ struct Pending {
 ///
 /// ```
 /// use furrow_hw_io::sensors::gps::{GpsParams, GpsSensor};
-/// use furrow_runtime::geometry::Pose2;
-/// use furrow_runtime::rng::Rng;
+/// use furrow_control::geometry::Pose2;
+/// use furrow_control::rng::Rng;
 /// let mut gps = GpsSensor::new(GpsParams { latency_s: 0.1, ..GpsParams::ideal(5.0) }).unwrap();
 /// let mut rng = Rng::new(7);
 /// let pose = Pose2 { x: 1.0, y: 2.0, theta: 0.0 };
@@ -181,7 +186,7 @@ pub struct GpsSensor {
 impl GpsSensor {
     /// A receiver with nothing measured yet; the first epoch is the first at or after the
     /// first tick's time.
-    pub fn new(params: GpsParams) -> Result<Self, String> {
+    pub fn new(params: GpsParams) -> Result<Self, Error> {
         params.validate()?;
         // Epochs in flight at a tick: those in (t − latency, t], plus the one being delivered.
         let cap = (params.latency_s * params.rate_hz).floor() as usize + 2;
@@ -226,9 +231,11 @@ impl GpsSensor {
     /// assert!(gps.inject_outage(3.0, 2.0).is_ok());
     /// assert!(gps.inject_outage(3.0, -2.0).is_err());
     /// ```
-    pub fn inject_outage(&mut self, start_s: f64, duration_s: f64) -> Result<(), String> {
+    pub fn inject_outage(&mut self, start_s: f64, duration_s: f64) -> Result<(), Error> {
         if !start_s.is_finite() {
-            return Err(format!("gps outage start must be finite, got {start_s}"));
+            return Err(Error::Param(format!(
+                "gps outage start must be finite, got {start_s}"
+            )));
         }
         non_negative("gps outage duration", duration_s)?;
         self.injected = Some((start_s, start_s + duration_s));

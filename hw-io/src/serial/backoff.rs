@@ -1,5 +1,6 @@
 //! Exponential backoff between attempts to reopen a device.
 
+use crate::error::Error;
 use std::time::Duration;
 
 /// Delay before reopen attempt `n` (1-based, counting consecutive failures):
@@ -41,21 +42,23 @@ impl Backoff {
     /// use furrow_hw_io::serial::Backoff;
     /// use std::time::Duration;
     /// let e = Backoff::new(Duration::ZERO, 2.0, Duration::from_secs(1)).unwrap_err();
-    /// assert!(e.contains("initial"));
+    /// assert!(e.to_string().contains("initial"));
     /// ```
-    pub fn new(initial: Duration, factor: f64, max: Duration) -> Result<Self, String> {
+    pub fn new(initial: Duration, factor: f64, max: Duration) -> Result<Self, Error> {
         if initial.is_zero() {
-            return Err("backoff: initial delay must be > 0 (a zero delay is a busy loop)".into());
+            return Err(Error::Param(
+                "backoff: initial delay must be > 0 (a zero delay is a busy loop)".into(),
+            ));
         }
         if !(factor >= 1.0 && factor.is_finite()) {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "backoff: factor must be >= 1 and finite, got {factor}"
-            ));
+            )));
         }
         if max < initial {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "backoff: max delay {max:?} must be >= initial delay {initial:?}"
-            ));
+            )));
         }
         Ok(Backoff {
             initial,

@@ -1,6 +1,7 @@
 //! A byte link to a device that may disappear: opened lazily, reopened with backoff.
 
 use super::backoff::Backoff;
+use crate::error::Error;
 use std::io;
 use std::time::{Duration, Instant};
 
@@ -212,13 +213,13 @@ impl<C: Connector> Link<C> {
     }
 
     /// Writes all of `bytes`, opening the device first if an attempt is due.
-    pub fn write(&mut self, bytes: &[u8]) -> Result<(), String> {
+    pub fn write(&mut self, bytes: &[u8]) -> Result<(), Error> {
         if !self.ensure_open() {
             self.counters.write_failures += 1;
-            return Err(self.down_message());
+            return Err(Error::Link(self.down_message()));
         }
         let Some(conn) = self.conn.as_mut() else {
-            return Err(self.down_message());
+            return Err(Error::Link(self.down_message()));
         };
         match self.connector.write(conn, bytes) {
             Ok(()) => {
@@ -228,7 +229,7 @@ impl<C: Connector> Link<C> {
             Err(e) => {
                 self.counters.write_failures += 1;
                 self.drop_conn("write", &e);
-                Err(self.down_message())
+                Err(Error::Link(self.down_message()))
             }
         }
     }

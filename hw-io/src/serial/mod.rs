@@ -6,7 +6,7 @@
 //!   counted in [`LinkCounters`].
 //! - [`LineSplitter`] / [`LineLink`]: text lines of printable ASCII (motor-controller replies),
 //!   with over-long and garbage lines dropped and counted.
-//! - [`NmeaInput`]: a link feeding the NMEA [`Reader`](crate::nmea::Reader).
+//! - [`NmeaInput`]: a link feeding the NMEA [`crate::nmea::Reader`].
 //!
 //! Nothing a device sends can make these panic, and no call blocks longer than its timeout.
 //!
@@ -29,6 +29,7 @@ pub use connectors::{SerialConnector, TcpConnector, UdpConnector};
 pub use lines::{LineCounters, LineSplitter, TextLine, MAX_TEXT_LINE};
 pub use link::{Connector, Link, LinkCounters, LinkStatus, ReadOutcome};
 
+use crate::error::Error;
 use crate::nmea::{Reader, Sentence};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -118,7 +119,7 @@ impl<C: Connector> LineLink<C> {
     }
 
     /// Writes `bytes` (one or more complete lines).
-    pub fn write(&mut self, bytes: &[u8]) -> Result<(), String> {
+    pub fn write(&mut self, bytes: &[u8]) -> Result<(), Error> {
         self.link.write(bytes)
     }
 

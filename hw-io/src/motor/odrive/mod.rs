@@ -10,7 +10,7 @@
 
 pub mod protocol;
 
-use super::{MotorCounters, MotorDriver, MotorError, MotorHealth, WheelFeedback};
+use super::{Error, MotorCounters, MotorDriver, MotorHealth, WheelFeedback};
 use crate::serial::{Backoff, Connector, LineCounters, LineLink, LinkStatus};
 use protocol::{
     parse_feedback, parse_value, Property, ProtocolError, Request, AXIS_STATE_CLOSED_LOOP,
@@ -65,21 +65,21 @@ impl OdriveConfig {
     /// ```
     /// use furrow_hw_io::motor::odrive::OdriveConfig;
     /// let c = OdriveConfig { gear_ratio: 0.0, ..OdriveConfig::new(0.2) };
-    /// assert_eq!(c.validate().unwrap_err(), "odrive.gear_ratio must be > 0 and finite, got 0");
+    /// assert_eq!(c.validate().unwrap_err().to_string(), "odrive.gear_ratio must be > 0 and finite, got 0");
     /// ```
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         if self.left_axis == self.right_axis {
-            return Err(format!(
+            return Err(Error::Param(format!(
                 "odrive: left_axis and right_axis must differ, both are {}",
                 self.left_axis
-            ));
+            )));
         }
         for (n, s) in [
             ("left_sign", self.left_sign),
             ("right_sign", self.right_sign),
         ] {
             if s != 1.0 && s != -1.0 {
-                return Err(format!("odrive.{n} must be 1 or -1, got {s}"));
+                return Err(Error::Param(format!("odrive.{n} must be 1 or -1, got {s}")));
             }
         }
         for (n, x) in [
@@ -87,17 +87,19 @@ impl OdriveConfig {
             ("wheel_radius_m", self.wheel_radius_m),
         ] {
             if !(x > 0.0 && x.is_finite()) {
-                return Err(format!("odrive.{n} must be > 0 and finite, got {x}"));
+                return Err(Error::Param(format!(
+                    "odrive.{n} must be > 0 and finite, got {x}"
+                )));
             }
         }
         if self.reply_timeout.is_zero() {
-            return Err("odrive.reply_timeout must be > 0".into());
+            return Err(Error::Param("odrive.reply_timeout must be > 0".into()));
         }
         if let Some(w) = self.watchdog_timeout_s {
             if !(w > 0.0 && w.is_finite()) {
-                return Err(format!(
+                return Err(Error::Param(format!(
                     "odrive.watchdog_timeout_s must be > 0 and finite, got {w}"
-                ));
+                )));
             }
         }
         Ok(())
@@ -140,7 +142,7 @@ pub struct OdriveDriver<C: Connector> {
 
 impl<C: Connector> OdriveDriver<C> {
     /// A driver; the port is opened on first use and reopened with `backoff`.
-    pub fn new(connector: C, backoff: Backoff, cfg: OdriveConfig) -> Result<Self, String> {
+    pub fn new(connector: C, backoff: Backoff, cfg: OdriveConfig) -> Result<Self, Error> {
         cfg.validate()?;
         Ok(OdriveDriver {
             link: LineLink::new(connector, backoff),
@@ -166,18 +168,18 @@ impl<C: Connector> OdriveDriver<C> {
         self.link.line_counters()
     }
 
-    fn send(&mut self, reqs: &[Request]) -> Result<(), MotorError> {
+    fn send(&mut self, reqs: &[Request]) -> Result<(), Error> {
         self.buf.clear();
         for r in reqs {
             r.encode(self.cfg.checksums, &mut self.buf);
         }
         self.link
             .write(self.buf.as_bytes())
-            .map_err(|e| MotorError::Link(format!("ODrive: {e}")))
+            .map_err(|e| Error::Link(format!("ODrive: {e}")))
     }
 
     /// Sends one request and waits for its one-line reply.
-    fn ask(&mut self, req: Request) -> Result<crate::serial::TextLine, MotorError> {
+    fn ask(&mut self, req: Request) -> Result<crate::serial::TextLine, Error> {
         self.counters.stale_lines += self.link.discard_input() as u64;
         self.send(&[req])?;
         match self.link.read_line(self.cfg.reply_timeout) {
@@ -187,10 +189,10 @@ impl<C: Connector> OdriveDriver<C> {
     }
 
     /// Counts a reply timeout; the error says what to check.
-    fn timeout(&mut self, req: Request) -> MotorError {
+    fn timeout(&mut self, req: Request) -> Error {
         self.counters.reply_timeouts += 1;
         let st = self.link.link_status();
-        MotorError::Timeout(format!(
+        Error::Timeout(format!(
             "ODrive: no reply to {req:?} within {} ms{}; check the baud rate, that the device is \
              an ODrive (firmware 0.5+) and that its ASCII protocol is enabled on this interface",
             self.cfg.reply_timeout.as_millis(),
@@ -198,32 +200,32 @@ impl<C: Connector> OdriveDriver<C> {
         ))
     }
 
-    fn protocol_error(&mut self, req: &str, line: &str, e: ProtocolError) -> MotorError {
+    fn protocol_error(&mut self, req: &str, line: &str, e: ProtocolError) -> Error {
         if e == ProtocolError::DeviceError {
             self.counters.device_errors += 1;
         } else {
             self.counters.bad_replies += 1;
         }
-        MotorError::Protocol(format!("ODrive: reply {line:?} to {req}: {e}"))
+        Error::Protocol(format!("ODrive: reply {line:?} to {req}: {e}"))
     }
 
-    fn read_number(&mut self, prop: &str) -> Result<f64, MotorError> {
+    fn read_number(&mut self, prop: &str) -> Result<f64, Error> {
         let p = Property::new(prop)
-            .ok_or_else(|| MotorError::Protocol(format!("ODrive: bad property name {prop:?}")))?;
+            .ok_or_else(|| Error::Protocol(format!("ODrive: bad property name {prop:?}")))?;
         let line = self.ask(Request::Read(p))?;
         parse_value(line.as_str(), self.cfg.checksums)
             .map_err(|e| self.protocol_error(&format!("r {prop}"), line.as_str(), e))
     }
 
-    fn write_prop(&mut self, prop: &str, value: f64) -> Result<(), MotorError> {
+    fn write_prop(&mut self, prop: &str, value: f64) -> Result<(), Error> {
         let p = Property::new(prop)
-            .ok_or_else(|| MotorError::Protocol(format!("ODrive: bad property name {prop:?}")))?;
+            .ok_or_else(|| Error::Protocol(format!("ODrive: bad property name {prop:?}")))?;
         self.send(&[Request::Write(p, value)])
     }
 
     /// Both wheels' feedback in one round trip: the two requests go in one write and the
     /// ODrive answers them in order (half the latency of two `ask`s on a USB or pty link).
-    fn feedback_both(&mut self) -> Result<[protocol::Feedback; 2], MotorError> {
+    fn feedback_both(&mut self) -> Result<[protocol::Feedback; 2], Error> {
         self.counters.stale_lines += self.link.discard_input() as u64;
         let reqs = [0, 1].map(|side| Request::Feedback {
             axis: self.cfg.axis(side),
@@ -248,7 +250,7 @@ impl<C: Connector> OdriveDriver<C> {
 }
 
 impl<C: Connector> MotorDriver for OdriveDriver<C> {
-    fn enable(&mut self) -> Result<(), MotorError> {
+    fn enable(&mut self) -> Result<(), Error> {
         for side in 0..2 {
             let a = self.cfg.axis(side);
             self.send(&[Request::ClearErrors])?;
@@ -274,7 +276,7 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
                 let err = self
                     .read_number(&format!("axis{a}.error"))
                     .unwrap_or(f64::NAN);
-                return Err(MotorError::State(format!(
+                return Err(Error::State(format!(
                     "ODrive axis{a} did not enter closed-loop control (current_state {state}, \
                      axis error {err}): check that the motor and encoder are calibrated \
                      (pre_calibrated), the motor supply is on, and no error is latched"
@@ -284,7 +286,7 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
         Ok(())
     }
 
-    fn set_wheel_speeds_radps(&mut self, left: f64, right: f64) -> Result<(), MotorError> {
+    fn set_wheel_speeds_radps(&mut self, left: f64, right: f64) -> Result<(), Error> {
         let mut w = [left, right];
         for x in &mut w {
             if !x.is_finite() {
@@ -306,7 +308,7 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
         self.cfg.wheel_radius_m
     }
 
-    fn read_feedback(&mut self) -> Result<WheelFeedback, MotorError> {
+    fn read_feedback(&mut self) -> Result<WheelFeedback, Error> {
         let [l, r] = self.feedback_both()?;
         self.counters.feedback_ok += 1;
         Ok(WheelFeedback {
@@ -317,14 +319,13 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
         })
     }
 
-    fn stop(&mut self) -> Result<(), MotorError> {
+    fn stop(&mut self) -> Result<(), Error> {
         self.counters.stops += 1;
         let mut reqs = [Request::ClearErrors; 4];
         for (side, pair) in reqs.chunks_mut(2).enumerate() {
             let axis = self.cfg.axis(side);
-            let idle = Property::new(&format!("axis{axis}.requested_state")).ok_or_else(|| {
-                MotorError::Protocol(format!("ODrive: no property for axis {axis}"))
-            })?;
+            let idle = Property::new(&format!("axis{axis}.requested_state"))
+                .ok_or_else(|| Error::Protocol(format!("ODrive: no property for axis {axis}")))?;
             pair[0] = Request::Velocity {
                 axis,
                 turns_per_s: 0.0,
@@ -336,7 +337,7 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
         self.send(&[reqs[0], reqs[2], reqs[1], reqs[3]])
     }
 
-    fn feed_watchdog(&mut self) -> Result<(), MotorError> {
+    fn feed_watchdog(&mut self) -> Result<(), Error> {
         let (a, b) = (self.cfg.left_axis, self.cfg.right_axis);
         self.send(&[
             Request::FeedWatchdog { axis: a },
@@ -344,7 +345,7 @@ impl<C: Connector> MotorDriver for OdriveDriver<C> {
         ])
     }
 
-    fn health(&mut self) -> Result<MotorHealth, MotorError> {
+    fn health(&mut self) -> Result<MotorHealth, Error> {
         let bus_voltage_v = self.read_number("vbus_voltage")?;
         let mut axis_errors = [0u32; 2];
         let mut closed_loop = true;

@@ -401,7 +401,7 @@ proptest! {
             ground_factor: g,
         };
         match DiffDrivePlant::new(p, Pose2::default()) {
-            Err(msg) => prop_assert!(msg.starts_with("plant.")),
+            Err(msg) => prop_assert!(msg.to_string().starts_with("plant.")),
             Ok(mut pl) => {
                 pl.step(Twist { v, omega }, dt);
                 prop_assert!(pl.pose().x.is_finite() && pl.pose().theta.is_finite());

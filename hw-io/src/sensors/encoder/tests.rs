@@ -1,6 +1,6 @@
 use super::*;
 use crate::plant::{DiffDrivePlant, PlantParams};
-use furrow_runtime::geometry::{Pose2, Twist};
+use furrow_control::geometry::{Pose2, Twist};
 use proptest::prelude::*;
 
 const R: f64 = 0.1;
@@ -122,14 +122,17 @@ fn validation_names_the_field() {
         ticks_per_rev: 10,
     };
     assert_eq!(
-        p.validate().unwrap_err(),
+        p.validate().unwrap_err().to_string(),
         "encoder.rate_hz must be > 0 and finite, got -5"
     );
     let p = EncoderParams {
         rate_hz: 5.0,
         ticks_per_rev: 10,
     };
-    assert!(Encoders::new(p, 0.0).unwrap_err().contains("wheel radius"));
+    assert!(Encoders::new(p, 0.0)
+        .unwrap_err()
+        .to_string()
+        .contains("wheel radius"));
 }
 
 proptest! {

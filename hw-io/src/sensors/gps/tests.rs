@@ -1,5 +1,5 @@
 use super::*;
-use furrow_runtime::rng::Rng;
+use furrow_control::rng::Rng;
 use proptest::prelude::*;
 
 /// Runs a receiver for `n` control steps of `dt` with the robot at `pose_at(t)`.
@@ -228,11 +228,11 @@ proptest! {
             dropout_rate_per_min: drop_rate, dropout_duration_s: drop_dur,
         };
         match GpsSensor::new(p) {
-            Err(msg) => prop_assert!(msg.starts_with("gps.")),
+            Err(msg) => prop_assert!(msg.to_string().starts_with("gps.")),
             Ok(mut gps) => {
                 let mut rng = Rng::new(3);
                 for t in times {
-                    if let Some(f) = gps.tick(t, straight(t.min(1e6).max(-1e6)), &mut rng) {
+                    if let Some(f) = gps.tick(t, straight(t.clamp(-1e6, 1e6)), &mut rng) {
                         prop_assert!(f.valid_t.is_finite());
                     }
                 }

@@ -1,0 +1,142 @@
+//! `[controller]`: the control law and its gains.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{positive, Error};
+
+/// Which control law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    Xue2018,
+    Smc,
+    Kanayama,
+    PurePursuit,
+    Stanley,
+}
+
+impl ControllerKind {
+    /// Every law, in the order the docs list them.
+    pub const ALL: [ControllerKind; 5] = [
+        ControllerKind::Xue2018,
+        ControllerKind::Smc,
+        ControllerKind::Kanayama,
+        ControllerKind::PurePursuit,
+        ControllerKind::Stanley,
+    ];
+
+    /// The law named `name` (as in `controller.kind`).
+    ///
+    /// ```
+    /// use furrow_control::config::ControllerKind;
+    /// assert_eq!(ControllerKind::from_name("smc"), Some(ControllerKind::Smc));
+    /// assert_eq!(ControllerKind::from_name("lqr"), None);
+    /// ```
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The name in `controller.kind`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Xue2018 => "xue2018",
+            ControllerKind::Smc => "smc",
+            ControllerKind::Kanayama => "kanayama",
+            ControllerKind::PurePursuit => "pure_pursuit",
+            ControllerKind::Stanley => "stanley",
+        }
+    }
+}
+
+/// `switching` of the sliding-mode laws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwitchingKind {
+    /// The literal `sgn(s)`.
+    Sign,
+    /// Boundary layer `sat(s/φ)`.
+    Sat,
+}
+
+/// `[controller]`: the law and its gains. Gains of other laws may stay in the table, so that
+/// `--set controller.kind=smc` switches law without editing the file; `k1`, `k2`, `k3` mean the
+/// same thing (switching, reaching and along-track gain) in `xue2018` and `smc`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    pub kind: ControllerKind,
+    pub k1: Option<f64>,
+    pub k2: Option<f64>,
+    pub k3: Option<f64>,
+    pub switching: Option<SwitchingKind>,
+    /// Boundary-layer width φ (rad) for `switching = "sat"`.
+    pub phi: Option<f64>,
+    /// `smc`: lateral weight c of the surface θ_e + arctan(c·y_e) (1/m).
+    pub c: Option<f64>,
+    /// `kanayama`: Kx (1/s), Ky (1/m²), Kθ (1/m).
+    pub kx: Option<f64>,
+    pub ky: Option<f64>,
+    pub ktheta: Option<f64>,
+    /// `pure_pursuit`: minimum look-ahead (m) and look-ahead time (s).
+    pub lookahead_min_m: Option<f64>,
+    pub lookahead_time_s: Option<f64>,
+    /// `stanley`: cross-track gain k, softening speed k_s (m/s), heading-to-yaw-rate gain (1/s).
+    pub k: Option<f64>,
+    pub k_soft: Option<f64>,
+    pub k_yaw: Option<f64>,
+}
+
+impl ControllerConfig {
+    /// The switching function the sliding-mode laws use unless `switching` says otherwise
+    /// (xue2018: the paper's literal sign; smc: the boundary layer); `None` for the others.
+    pub fn default_switching(kind: ControllerKind) -> Option<SwitchingKind> {
+        match kind {
+            ControllerKind::Xue2018 => Some(SwitchingKind::Sign),
+            ControllerKind::Smc => Some(SwitchingKind::Sat),
+            _ => None,
+        }
+    }
+
+    /// The gains the chosen law reads, by field name, in the order it reads them.
+    pub fn gains(&self) -> Vec<(&'static str, Option<f64>)> {
+        match self.kind {
+            ControllerKind::Xue2018 => vec![("k1", self.k1), ("k2", self.k2), ("k3", self.k3)],
+            ControllerKind::Smc => vec![
+                ("k1", self.k1),
+                ("k2", self.k2),
+                ("k3", self.k3),
+                ("c", self.c),
+            ],
+            ControllerKind::Kanayama => {
+                vec![("kx", self.kx), ("ky", self.ky), ("ktheta", self.ktheta)]
+            }
+            ControllerKind::PurePursuit => vec![
+                ("lookahead_min_m", self.lookahead_min_m),
+                ("lookahead_time_s", self.lookahead_time_s),
+            ],
+            ControllerKind::Stanley => {
+                vec![
+                    ("k", self.k),
+                    ("k_soft", self.k_soft),
+                    ("k_yaw", self.k_yaw),
+                ]
+            }
+        }
+    }
+
+    /// Checks the gains of the chosen law (and φ when it switches with a boundary layer);
+    /// gains of other laws may stay in the table unchecked, as they are unused.
+    pub fn validate(&self) -> Result<(), Error> {
+        for (field, v) in self.gains() {
+            if let Some(v) = v {
+                positive(&format!("controller.{field}"), v)?;
+            }
+        }
+        let sat = Self::default_switching(self.kind)
+            .is_some_and(|d| self.switching.unwrap_or(d) == SwitchingKind::Sat);
+        if let (true, Some(phi)) = (sat, self.phi) {
+            positive("controller.phi", phi)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,281 @@
+//! The scenario configuration: one TOML file per scenario, plain data that validates itself,
+//! with errors that name the file, the field and the fix.
+//!
+//! Loading is two steps: [`load`] reads the file, applies `--set key=value` overrides to the
+//! TOML tree and deserialises it (unknown fields are errors); [`Config::validate`] then has
+//! each section check its own values. Nothing here builds a path or a law: the factories live
+//! beside what they build, and [`crate::scenario::Scenario`] builds them once from a validated
+//! config. The resolved config ([`Config::to_toml`]) is stored in each log, so a run can be
+//! reproduced from its log alone.
+
+mod controller;
+mod estimator;
+mod gps;
+mod hw;
+mod log;
+mod plant;
+mod reference;
+mod robot;
+mod runtime;
+mod sim;
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+pub use controller::{ControllerConfig, ControllerKind, SwitchingKind};
+pub use estimator::{EstimatorConfig, EstimatorKind, MinFixQuality};
+pub use gps::GpsConfig;
+pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};
+pub use log::LogConfig;
+pub use plant::{EncoderConfig, Ground, PlantConfig};
+pub use reference::{Direction, ReferenceConfig, ReferenceKind, TimingKind};
+pub use robot::RobotConfig;
+pub use runtime::{RestartConfig, RestartPolicy, RtProcesses, RtSettings, RuntimeConfig};
+pub use sim::{MetricsConfig, SimConfig, StartConfig, MAX_STEPS};
+
+use crate::error::Error;
+
+/// The serde default of the flags that are on unless turned off.
+fn yes() -> bool {
+    true
+}
+
+/// A whole scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub robot: RobotConfig,
+    pub sim: SimConfig,
+    pub controller: ControllerConfig,
+    pub reference: ReferenceConfig,
+    pub start: StartConfig,
+    #[serde(default)]
+    pub plant: PlantConfig,
+    #[serde(default)]
+    pub gps: GpsConfig,
+    #[serde(default)]
+    pub encoders: EncoderConfig,
+    #[serde(default)]
+    pub estimator: EstimatorConfig,
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+    #[serde(default)]
+    pub log: LogConfig,
+    #[serde(default)]
+    pub runtime: RuntimeConfig,
+    #[serde(default)]
+    pub hw: HwConfig,
+}
+
+/// Reads `path`, applies `overrides` (`key.path=value`, the value parsed as TOML, else taken
+/// as a string), deserialises and validates. Polyline waypoint files are read relative to the
+/// config file and inlined.
+///
+/// ```
+/// let e = furrow_control::config::from_str("[robot]", "x.toml", std::path::Path::new("."), &[])
+///     .unwrap_err();
+/// assert!(e.to_string().starts_with("x.toml: TOML parse error at line 1"), "{e}");
+/// assert!(e.to_string().contains("missing field `name`"), "{e}");
+/// ```
+pub fn load(path: &Path, overrides: &[String]) -> Result<Config, Error> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Read(e.to_string()).within(origin.clone()))?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    from_str(&text, &origin, &base, overrides)
+}
+
+/// As [`load`], from text; `origin` names it in errors, `base_dir` resolves relative files.
+pub fn from_str(
+    text: &str,
+    origin: &str,
+    base_dir: &Path,
+    overrides: &[String],
+) -> Result<Config, Error> {
+    let err = |e: Error| e.within(origin);
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| err(Error::Syntax(e.to_string())))?;
+    for o in overrides {
+        apply_override(&mut table, o).map_err(|e| e.within(format!("--set {o}")))?;
+    }
+    let mut cfg: Config = match Config::deserialize(table) {
+        Ok(c) => c,
+        // The tree has lost the file's line numbers: if the file alone is at fault, report the
+        // error from parsing the text, which points at the line; else an override is.
+        Err(e) => {
+            return Err(match toml::from_str::<Config>(text) {
+                Err(file_err) => err(Error::Syntax(file_err.to_string().trim_end().to_string())),
+                Ok(_) => Error::Syntax(e.to_string().trim_end().to_string())
+                    .within(format!("{origin} with --set {}", overrides.join(" --set "))),
+            })
+        }
+    };
+    cfg.reference.resolve_files(base_dir).map_err(err)?;
+    cfg.validate().map_err(err)?;
+    Ok(cfg)
+}
+
+/// Sets `a.b.c = value` in the tree; only existing sections can be entered.
+fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), Error> {
+    let (key, raw) = spec
+        .split_once('=')
+        .ok_or_else(|| Error::Override("expected key=value, e.g. --set controller.k1=20".into()))?;
+    let key = key.trim();
+    let raw = raw.trim();
+    let value: toml::Value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(Error::Override(format!(
+            "'{key}' is not a dotted field name like controller.k1"
+        )));
+    }
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        cur = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| {
+                Error::Override(format!("'{p}' in '{key}' is a value, not a section"))
+            })?;
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+impl Config {
+    /// Has every section check its values, then the rules that join sections; the message
+    /// names the field, the rule and the value.
+    pub fn validate(&self) -> Result<(), Error> {
+        self.robot.validate()?;
+        self.sim.validate()?;
+        self.controller.validate()?;
+        self.reference.validate()?;
+        self.start.validate()?;
+        self.plant.validate()?;
+        self.gps.validate()?;
+        self.encoders.validate()?;
+        self.estimator.validate()?;
+        if self.estimator.kind != EstimatorKind::Truth && !self.gps.enabled {
+            return Err(Error::invalid(
+                "estimator.kind = \"gps_odometry\" or \"ekf\" needs gps.enabled = true",
+            ));
+        }
+        self.metrics.validate()?;
+        self.runtime.validate(self.sim.control_period_s)?;
+        self.hw.validate(self.sim.control_period_s)?;
+        if self.hw.kind == HwKind::Serial && self.estimator.kind == EstimatorKind::Truth {
+            return Err(Error::invalid(
+                "estimator.kind = \"truth\" needs the simulated hardware: with hw.kind = \"serial\" \
+                 there is no ground truth; use \"gps_odometry\" or \"ekf\"",
+            ));
+        }
+        self.runtime.validate_rt()
+    }
+
+    /// Number of control periods in the run.
+    pub fn steps(&self) -> u64 {
+        self.sim.steps()
+    }
+
+    /// The resolved config as TOML (waypoints inline), for the log's metadata.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# config could not be serialised: {e}\n"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[robot]
+name = "r1"
+track_width_m = 0.6
+wheel_radius_m = 0.15
+[sim]
+duration_s = 10
+control_period_s = 0.01
+[controller]
+kind = "xue2018"
+k1 = 50
+[reference]
+kind = "circle"
+timing = "time"
+speed_mps = 1.0
+radius_m = 7
+[start]
+x_m = 7.0
+y_m = 0
+theta_deg = 90
+"#;
+
+    fn parse(overrides: &[&str]) -> Result<Config, Error> {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        from_str(MINIMAL, "test.toml", Path::new("."), &o)
+    }
+
+    #[test]
+    fn integers_are_accepted_for_reals_and_defaults_fill_in() {
+        let c = parse(&[]).unwrap();
+        assert_eq!(c.controller.k1, Some(50.0));
+        assert_eq!(c.sim.duration_s, 10.0);
+        assert_eq!(c.steps(), 1000);
+        assert_eq!(c.gps.rate_hz, 5.0);
+    }
+
+    #[test]
+    fn overrides_change_fields_and_switch_controller() {
+        let c = parse(&["controller.k1=20", "controller.kind=smc"]).unwrap();
+        assert_eq!(c.controller.k1, Some(20.0));
+        assert!(matches!(
+            crate::controller::AnyController::from_config(&c.controller).unwrap(),
+            crate::controller::AnyController::Smc(crate::controller::Smc { k1, .. }) if k1 == 20.0
+        ));
+    }
+
+    #[test]
+    fn errors_name_source_field_and_value() {
+        let e = parse(&["controller.k1=-3"]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "test.toml: controller.k1 must be > 0, got -3"
+        );
+        let e = parse(&["controller.kind=lqr"]).unwrap_err();
+        assert!(e.to_string().contains("unknown variant `lqr`"), "{e}");
+        assert!(e.to_string().contains("xue2018"), "lists the choices: {e}");
+        let e = parse(&["controller.gain=1"]).unwrap_err();
+        assert!(e.to_string().contains("unknown field `gain`"), "{e}");
+        let e = parse(&["robot.track_width_m=0"]).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("robot.track_width_m must be >= 0.001, got 0"),
+            "{e}"
+        );
+        let e = parse(&["sim.control_period_s=1e-9"]).unwrap_err();
+        assert!(e.to_string().contains("at most 2e7 steps"), "{e}");
+        let e = parse(&["nonsense"]).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("--set nonsense: expected key=value"),
+            "{e}"
+        );
+        let e = load(Path::new("/nonexistent/x.toml"), &[]).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("/nonexistent/x.toml: cannot read"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn resolved_config_round_trips() {
+        let c = parse(&[]).unwrap();
+        let again = from_str(&c.to_toml(), "resolved", Path::new("."), &[]).unwrap();
+        assert_eq!(c, again);
+    }
+}

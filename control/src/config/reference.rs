@@ -1,0 +1,128 @@
+//! `[reference]`: the path and how the reference robot moves along it.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+use crate::error::{finite, positive, Error};
+
+/// Which path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceKind {
+    Circle,
+    Sine,
+    Line,
+    Polyline,
+}
+
+/// How the reference moves along the path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimingKind {
+    /// On the clock, as in the paper: s = s0 + v·t.
+    Time,
+    /// The robot's projection on the path, advanced at the nominal speed.
+    Path,
+}
+
+/// Turning direction of a circle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    Ccw,
+    Cw,
+}
+
+/// `[reference]`: the path and how it is followed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceConfig {
+    pub kind: ReferenceKind,
+    pub timing: TimingKind,
+    /// Nominal speed `v_r` along the path (m/s).
+    pub speed_mps: f64,
+    /// Arc length where the reference starts (m).
+    #[serde(default)]
+    pub start_s_m: f64,
+    /// circle: centre, radius, angle of the start point, direction.
+    pub center_m: Option<[f64; 2]>,
+    pub radius_m: Option<f64>,
+    pub start_angle_deg: Option<f64>,
+    pub direction: Option<Direction>,
+    /// sine: y = A·sin(2π·x/λ) for x in [0, length], rotated by heading, moved to origin.
+    pub amplitude_m: Option<f64>,
+    pub wavelength_m: Option<f64>,
+    pub length_m: Option<f64>,
+    pub origin_m: Option<[f64; 2]>,
+    pub heading_deg: Option<f64>,
+    /// line: the A and B points of an A-B line.
+    pub a_m: Option<[f64; 2]>,
+    pub b_m: Option<[f64; 2]>,
+    /// polyline: a CSV file of waypoints (x,y per line, relative to the config file), or the
+    /// waypoints inline; the resolved config always holds them inline.
+    pub file: Option<String>,
+    pub waypoints: Option<Vec<[f64; 2]>>,
+    pub closed: Option<bool>,
+}
+
+impl ReferenceKind {
+    /// The name in `reference.kind`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ReferenceKind::Circle => "circle",
+            ReferenceKind::Sine => "sine",
+            ReferenceKind::Line => "line",
+            ReferenceKind::Polyline => "polyline",
+        }
+    }
+}
+
+impl TimingKind {
+    /// The name in `reference.timing`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimingKind::Time => "time",
+            TimingKind::Path => "path",
+        }
+    }
+}
+
+impl ReferenceConfig {
+    /// Checks the speed and the start; the path's own fields are checked when it is built
+    /// (`reference::build_path`), which is where their meaning lives.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive("reference.speed_mps", self.speed_mps)?;
+        finite("reference.start_s_m", self.start_s_m)?;
+        Ok(())
+    }
+
+    /// Reads a polyline's waypoint file (relative to `base_dir`) into `waypoints`, so the
+    /// resolved config holds them inline.
+    pub fn resolve_files(&mut self, base_dir: &Path) -> Result<(), Error> {
+        if self.kind != ReferenceKind::Polyline {
+            return Ok(());
+        }
+        match (&self.file, &self.waypoints) {
+            (Some(_), Some(_)) => Err(Error::invalid(
+                "reference.file and reference.waypoints are both given; keep one",
+            )),
+            (None, None) => Err(Error::invalid(
+                "reference.kind = \"polyline\" needs reference.file (a CSV of x,y) or reference.waypoints",
+            )),
+            (None, Some(_)) => Ok(()),
+            (Some(f), None) => {
+                let p = base_dir.join(f);
+                let text = std::fs::read_to_string(&p).map_err(|e| {
+                    Error::invalid(format!(
+                        "reference.file: cannot read {}: {e} (paths are relative to the config file)",
+                        p.display()
+                    ))
+                })?;
+                let pts = crate::reference::parse_waypoints_csv(&text, &p.display().to_string())?;
+                self.waypoints = Some(pts.into_iter().map(|(x, y)| [x, y]).collect());
+                self.file = None;
+                Ok(())
+            }
+        }
+    }
+}

@@ -1,0 +1,204 @@
+//! `[runtime]`: the multi-process stack's timeouts, wake-up, real-time settings and restart
+//! policies.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check, positive, Error};
+use crate::msg::Process;
+
+/// What the launcher does when a process dies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// Stop the whole stack safely.
+    #[default]
+    Never,
+    /// Start the process again (up to 3 times).
+    OnFailure,
+}
+
+/// `[runtime.restart]`: a policy per process.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RestartConfig {
+    #[serde(default)]
+    pub estimator: RestartPolicy,
+    #[serde(default)]
+    pub reference: RestartPolicy,
+    #[serde(default)]
+    pub controller: RestartPolicy,
+}
+
+/// `[runtime]`: the multi-process stack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RuntimeConfig {
+    /// hw-io stops the wheels when no command arrived for this long (s).
+    #[serde(default = "default_command_timeout")]
+    pub command_timeout_s: f64,
+    /// The controller commands a stop when the pose is older than this (s).
+    #[serde(default = "default_pose_timeout")]
+    pub pose_timeout_s: f64,
+    /// The controller commands a stop when the pose has been dead-reckoned (no GPS fix
+    /// accepted) for longer than this (s): odometry alone drifts on a wet field.
+    #[serde(default = "default_max_dead_reckoning")]
+    pub max_dead_reckoning_s: f64,
+    /// Real-time clock: each process polls for its input from this long (µs) before it is
+    /// due until this long after, and blocks otherwise (0: block only).
+    #[serde(default)]
+    pub spin_us: f64,
+    /// Real-time clock: SCHED_FIFO priority (1..=99) of the control processes; absent = normal.
+    pub sched_fifo_priority: Option<i32>,
+    /// Real-time clock: lock the processes' memory (mlockall).
+    #[serde(default)]
+    pub mlockall: bool,
+    #[serde(default)]
+    pub restart: RestartConfig,
+    /// Real-time clock: per-process overrides (`[runtime.rt.hw_io]`, …).
+    #[serde(default)]
+    pub rt: RtProcesses,
+}
+
+/// Real-time settings of one process.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RtSettings {
+    /// SCHED_FIFO priority (1..=99); absent = `runtime.sched_fifo_priority`.
+    pub sched_fifo_priority: Option<i32>,
+    /// mlockall; absent = `runtime.mlockall`.
+    pub mlockall: Option<bool>,
+    /// Pin the process to this CPU.
+    pub cpu: Option<usize>,
+}
+
+/// `[runtime.rt.<process>]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RtProcesses {
+    #[serde(default)]
+    pub hw_io: RtSettings,
+    #[serde(default)]
+    pub estimator: RtSettings,
+    #[serde(default)]
+    pub reference: RtSettings,
+    #[serde(default)]
+    pub controller: RtSettings,
+    #[serde(default)]
+    pub logger: RtSettings,
+}
+
+impl RtProcesses {
+    /// The settings of `process` (`[runtime.rt.<process>]`).
+    pub fn of(&self, process: Process) -> &RtSettings {
+        match process {
+            Process::HwIo => &self.hw_io,
+            Process::Estimator => &self.estimator,
+            Process::Reference => &self.reference,
+            Process::Controller => &self.controller,
+            Process::Logger => &self.logger,
+        }
+    }
+}
+
+impl RestartConfig {
+    /// The policy of `process`; hw-io and the logger are never restarted.
+    pub fn of(&self, process: Process) -> RestartPolicy {
+        match process {
+            Process::Estimator => self.estimator,
+            Process::Reference => self.reference,
+            Process::Controller => self.controller,
+            Process::HwIo | Process::Logger => RestartPolicy::Never,
+        }
+    }
+}
+
+impl RuntimeConfig {
+    /// The effective real-time settings of `process`: its own, else the runtime-wide priority
+    /// and mlockall.
+    pub fn rt_for(&self, process: Process) -> RtSettings {
+        let own = self.rt.of(process);
+        RtSettings {
+            sched_fifo_priority: own.sched_fifo_priority.or(self.sched_fifo_priority),
+            mlockall: Some(own.mlockall.unwrap_or(self.mlockall)),
+            cpu: own.cpu,
+        }
+    }
+
+    /// Checks the timeouts, the spin window (against the control period) and every process's
+    /// real-time settings.
+    pub fn validate(&self, control_period_s: f64) -> Result<(), Error> {
+        positive("runtime.command_timeout_s", self.command_timeout_s)?;
+        positive("runtime.pose_timeout_s", self.pose_timeout_s)?;
+        check(
+            self.max_dead_reckoning_s > 0.0,
+            "runtime.max_dead_reckoning_s",
+            "> 0 (inf: never stop for lack of GPS)",
+            self.max_dead_reckoning_s,
+        )?;
+        check(
+            self.spin_us >= 0.0 && self.spin_us * 4e-6 <= control_period_s,
+            "runtime.spin_us",
+            "in [0, control period / 4] (0: block only)",
+            self.spin_us,
+        )?;
+        Ok(())
+    }
+
+    /// Checks `[runtime.rt.<process>]` and the runtime-wide priority.
+    pub fn validate_rt(&self) -> Result<(), Error> {
+        for p in Process::ALL {
+            let r = self.rt.of(p);
+            let name = p.config_key();
+            if let Some(prio) = r.sched_fifo_priority {
+                check(
+                    (1..=99).contains(&prio),
+                    &format!("runtime.rt.{name}.sched_fifo_priority"),
+                    "in 1..=99",
+                    prio as f64,
+                )?;
+            }
+            if let Some(c) = r.cpu {
+                check(
+                    c < 1024,
+                    &format!("runtime.rt.{name}.cpu"),
+                    "a CPU index below 1024",
+                    c as f64,
+                )?;
+            }
+        }
+        if let Some(p) = self.sched_fifo_priority {
+            check(
+                (1..=99).contains(&p),
+                "runtime.sched_fifo_priority",
+                "in 1..=99",
+                p as f64,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+fn default_command_timeout() -> f64 {
+    0.2
+}
+fn default_pose_timeout() -> f64 {
+    0.3
+}
+fn default_max_dead_reckoning() -> f64 {
+    1.0
+}
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        RuntimeConfig {
+            command_timeout_s: default_command_timeout(),
+            pose_timeout_s: default_pose_timeout(),
+            max_dead_reckoning_s: default_max_dead_reckoning(),
+            spin_us: 0.0,
+            sched_fifo_priority: None,
+            mlockall: false,
+            restart: RestartConfig::default(),
+            rt: RtProcesses::default(),
+        }
+    }
+}

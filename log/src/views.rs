@@ -1,0 +1,113 @@
+//! Foxglove views of Furrow's messages: well-known schemas that Foxglove's 3D and Map panels
+//! display without configuration.
+
+use foxglove::schemas::{
+    line_primitive, location_fix, Color, LinePrimitive, LocationFix, Point3, Pose, PoseInFrame,
+    Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3,
+};
+use furrow_control::msg::{GpsFixMsg, PoseMsg, ReferenceMsg};
+use furrow_control::reference::Path;
+
+/// The local east/north/up frame all poses are in.
+pub const FRAME: &str = "map";
+
+fn stamp(ns: u64) -> Timestamp {
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
+    let (s, c) = (0.5 * theta).sin_cos();
+    Pose {
+        position: Some(Vector3 { x, y, z: 0.0 }),
+        orientation: Some(Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: s,
+            w: c,
+        }),
+    }
+}
+
+/// `foxglove.PoseInFrame` of a pose message.
+pub fn pose_in_frame(p: &PoseMsg) -> PoseInFrame {
+    PoseInFrame {
+        timestamp: Some(stamp(p.valid_ns)),
+        frame_id: FRAME.into(),
+        pose: Some(planar_pose(p.x, p.y, p.theta)),
+    }
+}
+
+/// `foxglove.PoseInFrame` of the reference robot.
+pub fn reference_in_frame(r: &ReferenceMsg) -> PoseInFrame {
+    PoseInFrame {
+        timestamp: Some(stamp(r.valid_ns)),
+        frame_id: FRAME.into(),
+        pose: Some(planar_pose(r.x, r.y, r.theta)),
+    }
+}
+
+/// `foxglove.LocationFix` of a GPS fix, with its diagonal covariance (σ² east/north, (2σ)² up).
+pub fn location_fix(g: &GpsFixMsg) -> LocationFix {
+    let h = g.sigma_m * g.sigma_m;
+    LocationFix {
+        timestamp: Some(stamp(g.valid_ns)),
+        frame_id: "gps".into(),
+        latitude: g.latitude_deg,
+        longitude: g.longitude_deg,
+        altitude: g.altitude_m,
+        position_covariance: vec![h, 0.0, 0.0, 0.0, h, 0.0, 0.0, 0.0, 4.0 * h],
+        position_covariance_type: location_fix::PositionCovarianceType::DiagonalKnown as i32,
+        heading: None,
+        velocity: None,
+        color: None,
+        metadata: vec![],
+    }
+}
+
+/// `foxglove.SceneUpdate` drawing the path as a line strip (a loop for closed paths), sampled
+/// every 5 cm or 2000 points at most; open paths are drawn over `[s0, s1]`.
+pub fn path_scene(path: &dyn Path, s0: f64, s1: f64, ns: u64) -> SceneUpdate {
+    let len = (s1 - s0).max(0.0);
+    let n = ((len / 0.05).ceil() as usize).clamp(2, 2000);
+    let points = (0..n)
+        .map(|i| {
+            let p = path.at(s0 + len * i as f64 / (n - 1) as f64);
+            Point3 {
+                x: p.x,
+                y: p.y,
+                z: 0.0,
+            }
+        })
+        .collect();
+    let kind = if path.is_closed() {
+        line_primitive::Type::LineLoop
+    } else {
+        line_primitive::Type::LineStrip
+    };
+    SceneUpdate {
+        deletions: vec![],
+        entities: vec![SceneEntity {
+            timestamp: Some(stamp(ns)),
+            frame_id: FRAME.into(),
+            id: "path".into(),
+            lifetime: None,
+            frame_locked: true,
+            lines: vec![LinePrimitive {
+                r#type: kind as i32,
+                pose: Some(planar_pose(0.0, 0.0, 0.0)),
+                thickness: 0.05,
+                scale_invariant: false,
+                points,
+                color: Some(Color {
+                    r: 0.2,
+                    g: 0.8,
+                    b: 0.2,
+                    a: 1.0,
+                }),
+                colors: vec![],
+                indices: vec![],
+            }],
+            ..Default::default()
+        }],
+    }
+}

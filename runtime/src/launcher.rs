@@ -1,0 +1,350 @@
+//! `furrow run`: starts every process as a child, supervises them and shuts them down.
+//!
+//! - cleans up what dead iceoryx2 nodes of an earlier crash left under the run's prefix;
+//! - starts logger, estimator, reference, controller and hw-io; hw-io waits until every channel
+//!   is connected before the first period;
+//! - supervises: a child that exits or stops sending its status heartbeat (hung, 3 s) is
+//!   reported with its exit status; with `restart = "on-failure"` (estimator, reference,
+//!   controller) it is started again, up to 3 times, else the rest is stopped — in real time
+//!   hw-io's watchdog ramps the wheels down meanwhile;
+//! - on Ctrl-C/SIGTERM, or when the run is done, sends SIGTERM and, after 3 s, SIGKILL to a child
+//!   that ignores it.
+
+//!
+//! The children are this same executable run with a process command, `<process>` being
+//! [`Process::name`]: `EXE <process> CONFIG [--set K=V]... --clock C --prefix P --origin-ns N`,
+//! and `--out DIR` for the logger.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus};
+use std::time::Duration;
+
+use furrow_control::config::{HwKind, RestartPolicy};
+use furrow_control::msg::{topic, Process, StatusMsg};
+use furrow_control::Scenario;
+use furrow_log::summary::{CpuSummary, RunSummary};
+
+use crate::clock::{monotonic_ns, realtime_ns, ClockMode};
+use crate::error::{Error, Result};
+use crate::ipc::{cleanup_dead_nodes, remove_prefix_files, Bus};
+
+/// What `furrow run` runs.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// The scenario (TOML).
+    pub config: PathBuf,
+    /// Output directory for run.mcap and summary.json.
+    pub out: PathBuf,
+    /// The clock; `None`: lockstep on the simulated hardware, realtime with
+    /// `hw.kind = "serial"`, which only runs in real time.
+    pub clock: Option<ClockMode>,
+    /// Overrides of config fields (`key=value`).
+    pub set: Vec<String>,
+    /// iceoryx2 prefix of this run; `None`: one per robot and launcher process.
+    pub prefix: Option<String>,
+}
+
+/// What a finished run wrote.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    pub clock: ClockMode,
+    pub summary: RunSummary,
+}
+
+/// The order the launcher starts the processes in: consumers first, hw-io (which starts the
+/// periods) last.
+const START_ORDER: [Process; 5] = [
+    Process::Logger,
+    Process::Estimator,
+    Process::Reference,
+    Process::Controller,
+    Process::HwIo,
+];
+
+struct Proc {
+    id: Process,
+    child: Option<Child>,
+    restarts: u32,
+    last_status_mono: u64,
+    exited: Option<ExitStatus>,
+    /// CPU time (s) of earlier instances (restarts) and of the current one, last read.
+    cpu_s: (f64, f64),
+}
+
+/// User + system CPU time (s) of a process, all threads, from /proc/<pid>/stat; readable until
+/// it is reaped, so reading it just before `try_wait` catches a child's final figure.
+fn cpu_seconds(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name (which may hold spaces), from field 3: utime is 14, stime 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split(' ').collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+    Some(ticks / hz)
+}
+
+/// CPU seconds per process (all its instances) and the launcher's, over `wall_s`.
+fn cpu_summary(procs: &[Proc], wall_s: f64) -> CpuSummary {
+    let mut cpu_s = BTreeMap::new();
+    for p in procs {
+        cpu_s.insert(p.id.name().to_string(), p.cpu_s.0 + p.cpu_s.1);
+    }
+    // SAFETY: getrusage fills the struct we own.
+    let me = unsafe {
+        let mut r: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut r);
+        let t = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        t(r.ru_utime) + t(r.ru_stime)
+    };
+    cpu_s.insert("launcher".into(), me);
+    CpuSummary {
+        cpu_s,
+        cpu_wall_s: wall_s,
+    }
+}
+
+fn describe(s: &ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (s.code(), s.signal()) {
+        (Some(c), _) => format!("exit code {c}"),
+        (None, Some(sig)) => format!("signal {sig}"),
+        _ => "unknown status".into(),
+    }
+}
+
+fn signal(child: &Child, sig: i32) {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as libc::pid_t, sig) };
+}
+
+/// Runs the stack: starts every process, supervises them until the run is done, stops them,
+/// and returns the summary the logger wrote (with the CPU times in real time).
+pub fn run(args: &RunOptions) -> Result<RunOutcome> {
+    let scenario = Scenario::load(&args.config, &args.set)?;
+    let cfg = &scenario.config;
+    let serial = cfg.hw.kind == HwKind::Serial;
+    let clock = match (args.clock, serial) {
+        (None, false) => ClockMode::Lockstep,
+        (None, true) | (Some(ClockMode::Realtime), _) => ClockMode::Realtime,
+        (Some(ClockMode::Lockstep), true) => {
+            return Err(Error::Run(format!(
+                "{}: hw.kind = \"serial\" drives real devices, which cannot wait for a simulated \
+                 clock: use --clock realtime (the default for serial hardware)",
+                args.config.display()
+            )))
+        }
+        (Some(ClockMode::Lockstep), false) => ClockMode::Lockstep,
+    };
+    let started_mono = monotonic_ns();
+    let prefix = args
+        .prefix
+        .clone()
+        .unwrap_or_else(|| format!("furrow_{}_{}_", cfg.robot.name, std::process::id()));
+    let cleaned = cleanup_dead_nodes(Some(&prefix))?;
+    if cleaned > 0 {
+        eprintln!(
+            "run: removed the resources of {cleaned} dead iceoryx2 node(s) of an earlier run"
+        );
+    }
+    std::fs::create_dir_all(&args.out)
+        .map_err(Error::os(format!("cannot create {}", args.out.display())))?;
+    let origin_ns = match clock {
+        ClockMode::Lockstep => cfg.sim.origin_ns(),
+        // Period 0 starts 3 s from now, time for every process to connect.
+        ClockMode::Realtime => realtime_ns() + 3_000_000_000,
+    };
+    let bus = Bus::new(&cfg.robot.name, "launcher", Some(&prefix))?;
+    let status_rx = bus.receiver::<StatusMsg>(topic::STATUS)?;
+    let exe = std::env::current_exe().map_err(Error::os("cannot find the furrow executable"))?;
+    let spawn = |id: Process| -> Result<Child> {
+        let name = id.name();
+        let mut c = Command::new(&exe);
+        c.arg(name).arg(&args.config);
+        for s in &args.set {
+            c.arg("--set").arg(s);
+        }
+        c.args([
+            "--clock",
+            clock.name(),
+            "--prefix",
+            &prefix,
+            "--origin-ns",
+            &origin_ns.to_string(),
+        ]);
+        if id == Process::Logger {
+            c.arg("--out").arg(&args.out);
+        }
+        // A child must not outlive the launcher (killed, or its terminal gone): it gets
+        // SIGTERM when the launcher dies.
+        // SAFETY: prctl in the forked child before exec; async-signal-safe.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            c.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
+        c.spawn().map_err(Error::os(format!("cannot start {name}")))
+    };
+    let mut procs: Vec<Proc> = Vec::new();
+    for id in START_ORDER {
+        procs.push(Proc {
+            id,
+            child: Some(spawn(id)?),
+            restarts: 0,
+            last_status_mono: monotonic_ns(),
+            exited: None,
+            cpu_s: (0.0, 0.0),
+        });
+    }
+    let mut failure: Option<String> = None;
+    let mut hw_done = false;
+    let mut logger_failed = false;
+    let mut hw_done_at = 0;
+    loop {
+        std::thread::sleep(Duration::from_millis(20));
+        let now = monotonic_ns();
+        while let Some(s) = status_rx.try_recv()? {
+            if let Some(p) = procs.iter_mut().find(|p| p.id as u32 == s.process) {
+                p.last_status_mono = now;
+            }
+        }
+        if bus.stop_requested() {
+            failure.get_or_insert_with(|| "interrupted".into());
+            break;
+        }
+        for p in procs.iter_mut() {
+            let name = p.id.name();
+            let Some(child) = p.child.as_mut() else {
+                continue;
+            };
+            p.cpu_s.1 = cpu_seconds(child.id()).unwrap_or(p.cpu_s.1);
+            let status = child
+                .try_wait()
+                .map_err(Error::os(format!("cannot wait for {name}")))?;
+            let hung = status.is_none()
+                && now.saturating_sub(p.last_status_mono) > 3_000_000_000
+                && !hw_done;
+            if hung {
+                eprintln!("run: {name} stopped answering (no status for 3 s); killing it");
+                signal(child, libc::SIGKILL);
+                continue; // reaped as an exit next round
+            }
+            let Some(st) = status else { continue };
+            p.child = None;
+            p.exited = Some(st);
+            if p.id == Process::HwIo && st.success() {
+                hw_done = true;
+                hw_done_at = now;
+                continue;
+            }
+            // The logger ends by itself once it has recorded the last period. If it dies, the
+            // robot is not at risk: report it and let the run go on (the log stays readable up
+            // to its last flushed chunk).
+            if p.id == Process::Logger {
+                if !st.success() {
+                    eprintln!(
+                        "run: logger died ({}); the run goes on without a log",
+                        describe(&st)
+                    );
+                    logger_failed = true;
+                }
+                continue;
+            }
+            if hw_done {
+                if !st.success() {
+                    eprintln!("run: {name} ended with {} after the run", describe(&st));
+                }
+                continue;
+            }
+            eprintln!("run: {name} died ({})", describe(&st));
+            if cfg.runtime.restart.of(p.id) == RestartPolicy::OnFailure && p.restarts < 3 {
+                p.restarts += 1;
+                eprintln!("run: restarting {name} (restart {} of 3)", p.restarts);
+                p.child = Some(spawn(p.id)?);
+                p.cpu_s = (p.cpu_s.0 + p.cpu_s.1, 0.0);
+                p.last_status_mono = now;
+                p.exited = None;
+            } else {
+                failure.get_or_insert_with(|| format!("{name} died ({})", describe(&st)));
+            }
+        }
+        if failure.is_some() {
+            break;
+        }
+        let logger_done = procs
+            .iter()
+            .any(|p| p.id == Process::Logger && p.exited.is_some());
+        if hw_done && (logger_done || now.saturating_sub(hw_done_at) > 30_000_000_000) {
+            break;
+        }
+    }
+    // A process died: hw-io's watchdog brings the robot to a stop within the command timeout
+    // plus the ramp down from full speed; keep hw-io and the logger running that long so the
+    // stop happens, and is logged, before the stack goes down.
+    if failure.as_deref().is_some_and(|f| f != "interrupted") && !hw_done {
+        let wait = cfg.runtime.command_timeout_s + cfg.robot.stop_ramp_s() + 0.3;
+        eprintln!("run: stopping the robot ({wait:.1} s for the watchdog and the ramp)");
+        std::thread::sleep(Duration::from_secs_f64(wait));
+    }
+    // Stop whatever is still running: SIGTERM, then SIGKILL after 3 s.
+    let mut ignored = Vec::new();
+    for p in procs.iter() {
+        if let Some(c) = &p.child {
+            signal(c, libc::SIGTERM);
+        }
+    }
+    let deadline = monotonic_ns() + 3_000_000_000;
+    for p in procs.iter_mut() {
+        let Some(c) = p.child.as_mut() else { continue };
+        loop {
+            p.cpu_s.1 = cpu_seconds(c.id()).unwrap_or(p.cpu_s.1);
+            if let Some(st) = c
+                .try_wait()
+                .map_err(Error::os(format!("cannot wait for {}", p.id.name())))?
+            {
+                p.exited = Some(st);
+                break;
+            }
+            if monotonic_ns() > deadline {
+                ignored.push(p.id.name());
+                let _ = c.kill();
+                p.exited = c.wait().ok();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        p.child = None;
+    }
+    for name in &ignored {
+        eprintln!("run: {name} ignored SIGTERM for 3 s; killed");
+    }
+    drop(status_rx);
+    drop(bus);
+    let _ = cleanup_dead_nodes(Some(&prefix));
+    remove_prefix_files(&prefix);
+    if logger_failed && failure.is_none() {
+        failure = Some("the logger died; run.mcap holds what it had flushed".into());
+    }
+    if let Some(f) = failure {
+        return Err(Error::Run(format!(
+            "{f}; the stack was stopped (log so far in {})",
+            args.out.display()
+        )));
+    }
+    let summary_path = args.out.join("summary.json");
+    let mut summary = RunSummary::read(&summary_path).map_err(|e| {
+        Error::from(e).within(format!(
+            "the logger wrote no readable {}",
+            summary_path.display()
+        ))
+    })?;
+    if clock == ClockMode::Realtime {
+        let wall_s = monotonic_ns().saturating_sub(started_mono) as f64 * 1e-9;
+        summary.cpu = Some(cpu_summary(&procs, wall_s));
+        summary.write(&summary_path)?;
+    }
+    Ok(RunOutcome { clock, summary })
+}

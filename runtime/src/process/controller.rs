@@ -1,0 +1,85 @@
+//! `furrow controller`: pose and reference in, command and tracking error out; a stop when the
+//! pose goes stale.
+
+use std::time::Duration;
+
+use furrow_control::msg::status_flags::{DEAD_RECKONING, POSE_STALE};
+use furrow_control::msg::{topic, CommandMsg, PoseMsg, Process, ReferenceMsg, TrackingErrorMsg};
+use furrow_control::node::ControllerNode;
+
+use super::node::{take_seq, Node, NodeOptions};
+use crate::clock::ClockMode;
+use crate::error::Result;
+
+/// Runs the controller process until a stop is requested.
+pub fn run(opts: &NodeOptions) -> Result<()> {
+    let mut node = Node::start(opts, Process::Controller)?;
+    let pose_timeout_s = node.scenario.config.runtime.pose_timeout_s;
+    let pose_rx = node.bus.receiver::<PoseMsg>(topic::POSE)?;
+    let ref_rx = node.bus.receiver::<ReferenceMsg>(topic::REFERENCE)?;
+    let err_tx = node.bus.sender::<TrackingErrorMsg>(topic::TRACKING_ERROR)?;
+    let cmd_tx = node.bus.sender::<CommandMsg>(topic::COMMAND)?;
+    let timeout = match node.clock {
+        // Simulated time never goes stale.
+        ClockMode::Lockstep => f64::INFINITY,
+        ClockMode::Realtime => pose_timeout_s,
+    };
+    let mut ctl = ControllerNode::new(&node.scenario, timeout);
+    // Logger reads the error; hw-io and logger the command.
+    node.wait_connected(&[
+        ("tracking_error", &|| err_tx.receivers(), 1),
+        ("command", &|| cmd_tx.receivers(), 2),
+    ])?;
+    // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
+    err_tx.update_connections()?;
+    cmd_tx.update_connections()?;
+
+    let mut pending = None;
+    let mut skipped = 0;
+    let mut last: Option<(PoseMsg, ReferenceMsg)> = None;
+    let mut stop_seq = u64::MAX / 2;
+    loop {
+        if node.bus.stop_requested() {
+            return Ok(());
+        }
+        // The reference of a period follows its pose, so the pose is already queued.
+        match node.wake.wait(&ref_rx, Duration::from_millis(20))? {
+            Some(r) => {
+                let Some(p) = take_seq(&pose_rx, &mut pending, r.seq, &mut skipped)? else {
+                    continue;
+                };
+                let (e, c) = ctl.step(&p, &r, node.now(p.publish_ns));
+                err_tx.send(&e)?;
+                cmd_tx.send(&c)?;
+                last = Some((p, r));
+                node.status.periods += 1;
+            }
+            None => {
+                // No pose for a while (estimator or reference down): keep commanding a stop so
+                // hw-io ramps the wheels down instead of waiting for its own watchdog.
+                if node.clock == ClockMode::Realtime {
+                    if let Some((p, r)) = last {
+                        let (_, mut c) = ctl.step(&p, &r, node.now(0));
+                        c.seq = stop_seq;
+                        stop_seq += 1;
+                        cmd_tx.send(&c)?;
+                    }
+                }
+            }
+        }
+        node.status.watchdog_fired = ctl.stale_poses;
+        node.status.rejected = ctl.rejected;
+        node.status.dropped = skipped;
+        let stale = last.is_some_and(|(p, _)| {
+            node.clock == ClockMode::Realtime
+                && node.now(0).saturating_sub(p.valid_ns) as f64 * 1e-9 > pose_timeout_s
+        });
+        let flags = if stale { POSE_STALE } else { 0 }
+            | if ctl.dead_reckoning {
+                DEAD_RECKONING
+            } else {
+                0
+            };
+        node.set_flags(flags)?;
+    }
+}

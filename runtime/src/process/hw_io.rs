@@ -1,0 +1,379 @@
+//! `furrow hw-io`: the hardware side. Each period it publishes the encoder readings and GPS
+//! fixes and the period's closing message — the true pose for the simulated hardware, a
+//! [`TickMsg`] for real devices — and applies the period's command through the watchdog. One
+//! loop for both, over [`Hardware`].
+
+use std::time::Duration;
+
+use furrow_control::config::{Config, HwKind};
+use furrow_control::geometry::Twist;
+use furrow_control::msg::{
+    state, status_flags, topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, PoseMsg,
+    Process, StatusMsg, TickMsg, WheelsMsg,
+};
+use furrow_control::watchdog::{CommandWatchdog, WatchdogState};
+use furrow_hw_io::serial_hardware::SerialHardware;
+use furrow_hw_io::sim_hardware::SimHardware;
+use furrow_hw_io::Hardware;
+
+use super::node::{Node, NodeOptions};
+use crate::clock::{monotonic_ns, realtime_ns, sleep_until, ClockMode};
+use crate::error::{Error, Result};
+use crate::ipc::{Receiver, Sender};
+use crate::wakeup::PeriodicWait;
+
+/// How far (periods) hw-io may run ahead of the logger in lockstep; below `ipc::BUFFER`.
+const LOG_WINDOW: u64 = 256;
+
+/// Runs the hw-io process until the scenario's duration is done or a stop is requested.
+pub fn run(opts: &NodeOptions) -> Result<()> {
+    let node = Node::start(opts, Process::HwIo)?;
+    let cfg = &node.scenario.config;
+    match cfg.hw.kind {
+        HwKind::Sim => {
+            let hw = SimHardware::new(cfg, node.origin_ns)?;
+            run_loop(node, hw)
+        }
+        HwKind::Serial => {
+            if node.clock != ClockMode::Realtime {
+                return Err(Error::Run(
+                    "hw.kind = \"serial\" drives real devices, which cannot wait for a simulated \
+                     clock: run with --clock realtime"
+                        .into(),
+                ));
+            }
+            let hw = SerialHardware::new(cfg, realtime_ns)?;
+            run_loop(node, hw)
+        }
+    }
+}
+
+/// Period 0 starts at the launcher's origin (CLOCK_REALTIME), on CLOCK_MONOTONIC.
+fn realtime_start(node: &Node) -> u64 {
+    let (rt, mono) = (realtime_ns(), monotonic_ns());
+    if node.origin_ns < rt {
+        eprintln!(
+            "warning: hw-io: connected {} ms after the run's origin; starting now",
+            (rt - node.origin_ns) / 1_000_000
+        );
+    }
+    mono + node.origin_ns.saturating_sub(rt)
+}
+
+/// Real time: takes every command that arrives until just before `next_tick`; the one of
+/// period `k` (whose pose was valid at `valid_ns`) is measured.
+fn wait_command_realtime(
+    wake: &mut PeriodicWait,
+    cmd_rx: &Receiver<CommandMsg>,
+    watchdog: &mut CommandWatchdog,
+    k: u64,
+    valid_ns: u64,
+    next_tick: u64,
+) -> Result<LatencyMsg> {
+    let mut lat = LatencyMsg {
+        seq: k,
+        valid_ns,
+        pose_to_command_ns: -1,
+        command_to_applied_ns: -1,
+        deadline_miss: true,
+        ..Default::default()
+    };
+    loop {
+        let left = next_tick.saturating_sub(monotonic_ns() + 100_000);
+        if left == 0 {
+            return Ok(lat);
+        }
+        // Short waits: the listener's timed wait can overshoot by milliseconds, a late tick
+        // costs more than a few extra wake-ups.
+        if let Some(c) = wake.wait(cmd_rx, Duration::from_nanos(left.min(500_000)))? {
+            let taken = realtime_ns();
+            if watchdog.on_command(&c, taken) && c.seq == k {
+                lat.pose_to_command_ns = c.publish_ns as i64 - c.valid_ns as i64;
+                lat.command_to_applied_ns = taken as i64 - c.publish_ns as i64;
+                lat.deadline_miss = false;
+                // This period's command is in; sleep precisely to the next tick.
+                return Ok(lat);
+            }
+        }
+    }
+}
+
+fn command_watchdog(cfg: &Config) -> CommandWatchdog {
+    CommandWatchdog::new(
+        cfg.runtime.command_timeout_s,
+        cfg.robot.track_width_m,
+        cfg.robot.max_wheel_accel_mps2,
+    )
+}
+
+/// What closes a period: the simulator's truth, or real hardware's tick.
+enum Closer {
+    Truth(Sender<PoseMsg>),
+    Tick(Sender<TickMsg>),
+}
+
+/// The ports of hw-io.
+struct Ports {
+    wheels: Sender<WheelsMsg>,
+    gps: Sender<GpsFixMsg>,
+    closer: Closer,
+    /// Real devices only.
+    devices: Option<Sender<DeviceStatusMsg>>,
+    commands: Receiver<CommandMsg>,
+    latency: Sender<LatencyMsg>,
+    /// The simulator only: the logger's progress, which paces lockstep.
+    logged: Option<Receiver<StatusMsg>>,
+}
+
+impl Ports {
+    /// Creates the ports in a fixed order, waits for their receivers and connects.
+    fn open(node: &mut Node, simulated: bool) -> Result<Ports> {
+        let bus = &node.bus;
+        let wheels = bus.sender::<WheelsMsg>(topic::WHEELS)?;
+        let gps = bus.sender::<GpsFixMsg>(topic::GPS)?;
+        let closer = if simulated {
+            Closer::Truth(bus.sender::<PoseMsg>(topic::POSE_TRUTH)?)
+        } else {
+            Closer::Tick(bus.sender::<TickMsg>(topic::TICK)?)
+        };
+        let devices = (!simulated)
+            .then(|| bus.sender::<DeviceStatusMsg>(topic::DEVICES))
+            .transpose()?;
+        let commands = bus.receiver::<CommandMsg>(topic::COMMAND)?;
+        let latency = bus.sender::<LatencyMsg>(topic::LATENCY)?;
+        let logged = simulated
+            .then(|| bus.receiver::<StatusMsg>(topic::LOGGED))
+            .transpose()?;
+        // Estimator and logger read every sensor channel; the estimator the tick, the logger
+        // the device counters.
+        let wheels_n = || wheels.receivers();
+        let gps_n = || gps.receivers();
+        let closer_n = || match &closer {
+            Closer::Truth(t) => t.receivers(),
+            Closer::Tick(t) => t.receivers(),
+        };
+        let devices_n = || devices.as_ref().map_or(0, |d| d.receivers());
+        let mut expected: Vec<(&str, &dyn Fn() -> usize, usize)> = vec![
+            ("wheels", &wheels_n, 2),
+            ("gps", &gps_n, 2),
+            match closer {
+                Closer::Truth(_) => ("pose/truth", &closer_n, 2),
+                Closer::Tick(_) => ("tick", &closer_n, 1),
+            },
+        ];
+        if devices.is_some() {
+            expected.push(("status/devices", &devices_n, 1));
+        }
+        node.wait_connected(&expected)?;
+        // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
+        wheels.update_connections()?;
+        gps.update_connections()?;
+        match &closer {
+            Closer::Truth(t) => t.update_connections()?,
+            Closer::Tick(t) => t.update_connections()?,
+        }
+        if let Some(d) = &devices {
+            d.update_connections()?;
+        }
+        latency.update_connections()?;
+        Ok(Ports {
+            wheels,
+            gps,
+            closer,
+            devices,
+            commands,
+            latency,
+            logged,
+        })
+    }
+}
+
+/// The loop of hw-io on any hardware.
+fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
+    let cfg = node.scenario.config.clone();
+    let ports = Ports::open(&mut node, hw.simulated())?;
+    let dt = cfg.sim.control_period_s;
+    let dt_ns = cfg.sim.period_ns();
+    let mut watchdog = command_watchdog(&cfg);
+    let realtime = node.clock == ClockMode::Realtime;
+    let start_mono = if realtime {
+        crate::realtime::apply(Process::HwIo.name(), &cfg.runtime.rt_for(Process::HwIo));
+        let start = realtime_start(&node);
+        sleep_until(start);
+        start
+    } else {
+        monotonic_ns()
+    };
+    hw.start();
+    let mut logged = 0u64;
+    let mut last_devices_mono = 0u64;
+    let mut last_device_flags = 0u32;
+    let mut last_error: Option<String> = None;
+    for k in 0..cfg.steps() {
+        if node.bus.stop_requested() {
+            break;
+        }
+        if realtime {
+            sleep_until(start_mono + k * dt_ns);
+        } else if let Some(logged_rx) = &ports.logged {
+            // Lockstep includes the logger: stay at most LOG_WINDOW periods ahead of what it has
+            // recorded, well inside the channels' buffers, so a descheduled logger loses nothing.
+            while k >= logged + LOG_WINDOW {
+                match logged_rx.wait(Duration::from_millis(100))? {
+                    Some(m) => logged = logged.max(m.periods),
+                    None if node.bus.stop_requested() => return finish(&mut node, &mut hw, &ports),
+                    None => node.set_state(node.status.state)?,
+                }
+            }
+            while let Some(m) = logged_rx.try_recv()? {
+                logged = logged.max(m.periods);
+            }
+        }
+        let valid_ns = node.origin_ns + k * dt_ns;
+        let now = node.now(valid_ns);
+        let mut s = hw.sense(now);
+        if realtime {
+            for p in [
+                s.truth.as_mut().map(|t| &mut t.publish_ns),
+                s.wheels.as_mut().map(|w| &mut w.publish_ns),
+                s.gps.as_mut().map(|g| &mut g.publish_ns),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                *p = now;
+            }
+        }
+        if let Some(w) = &s.wheels {
+            ports.wheels.send(w)?;
+        }
+        if let Some(g) = &s.gps {
+            ports.gps.send(g)?;
+        }
+        // The closing message follows the period's sensor messages.
+        match (&ports.closer, &s.truth) {
+            (Closer::Truth(tx), Some(t)) => tx.send(t)?,
+            (Closer::Tick(tx), _) => tx.send(&TickMsg {
+                seq: k,
+                valid_ns,
+                publish_ns: realtime_ns(),
+            })?,
+            (Closer::Truth(_), None) => {
+                return Err(Error::Run(
+                    "hw-io: the simulated hardware reported no true pose".into(),
+                ))
+            }
+        }
+        let latency = if realtime {
+            let next_tick = start_mono + (k + 1) * dt_ns;
+            Some(wait_command_realtime(
+                &mut node.wake,
+                &ports.commands,
+                &mut watchdog,
+                k,
+                valid_ns,
+                next_tick,
+            )?)
+        } else {
+            // The plant advances only once this period's command has arrived.
+            loop {
+                match ports.commands.wait(Duration::from_millis(100))? {
+                    Some(c) if c.seq == k => {
+                        watchdog.on_command(&c, now);
+                        break;
+                    }
+                    Some(_) => continue,
+                    None if node.bus.stop_requested() => return finish(&mut node, &mut hw, &ports),
+                    // Still alive, just waiting: keep the heartbeat going.
+                    None => node.set_state(node.status.state)?,
+                }
+            }
+            None
+        };
+        let (tw, wst) = watchdog.output(node.now(now), dt);
+        hw.actuate(
+            Twist {
+                v: tw.v,
+                omega: tw.omega,
+            },
+            wst == WatchdogState::Stopped,
+        );
+        if let Some(mut lat) = latency {
+            lat.applied_v = tw.v;
+            lat.applied_omega = tw.omega;
+            lat.watchdog = wst as u32;
+            lat.publish_ns = realtime_ns();
+            ports.latency.send(&lat)?;
+        }
+        let device_flags = hw.flags(now);
+        if let Some(e) = hw.take_error() {
+            // Each new kind of device error once, not once per period.
+            if last_error.as_deref() != Some(e.as_str()) {
+                eprintln!("hw-io: {e}");
+                last_error = Some(e);
+            }
+        }
+        if let Some(tx) = &ports.devices {
+            let mono = monotonic_ns();
+            if device_flags != last_device_flags || mono - last_devices_mono >= 1_000_000_000 {
+                if device_flags != last_device_flags {
+                    report_device_change(last_device_flags, device_flags);
+                }
+                if let Some(d) = hw.device_status(realtime_ns()) {
+                    tx.send(&d)?;
+                }
+                last_devices_mono = mono;
+                last_device_flags = device_flags;
+            }
+        }
+        node.status.watchdog_fired = watchdog.fired;
+        node.status.rejected = watchdog.rejected_non_finite;
+        node.status.periods = k + 1;
+        let watchdog_flag = if wst == WatchdogState::Stopped {
+            status_flags::COMMAND_WATCHDOG
+        } else {
+            0
+        };
+        node.set_flags(watchdog_flag | device_flags)?;
+    }
+    finish(&mut node, &mut hw, &ports)
+}
+
+/// One line per device state change, for the operator.
+fn report_device_change(old: u32, new: u32) {
+    for (bit, what) in [
+        (
+            status_flags::GPS_PORT_DOWN,
+            "GPS port down (reopening with backoff)",
+        ),
+        (status_flags::GPS_SILENT, "no GPS fix for 1 s"),
+        (
+            status_flags::MOTOR_PORT_DOWN,
+            "motor controller down or not armed",
+        ),
+    ] {
+        if new & bit != 0 && old & bit == 0 {
+            eprintln!("hw-io: {what}");
+        } else if new & bit == 0 && old & bit != 0 {
+            eprintln!("hw-io: {what}: recovered");
+        }
+    }
+}
+
+/// Stops the devices, publishes their last counters and the final STOPPING status.
+fn finish<H: Hardware>(node: &mut Node, hw: &mut H, ports: &Ports) -> Result<()> {
+    hw.shutdown();
+    if let Some(tx) = &ports.devices {
+        if let Some(d) = hw.device_status(realtime_ns()) {
+            tx.send(&d)?;
+        }
+    }
+    if node.clock == ClockMode::Realtime {
+        eprintln!(
+            "hw-io: {} periods, command watchdog fired {} times",
+            node.status.periods, node.status.watchdog_fired
+        );
+    }
+    node.status.state = state::STOPPING;
+    node.publish_status()
+}

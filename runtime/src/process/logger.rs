@@ -1,0 +1,213 @@
+//! `furrow logger`: subscribes to every channel and writes the MCAP log and the summary, as
+//! `furrow sim` does. It closes a chunk at least every second, so a crash loses at most the
+//! last second; it never blocks a publisher (channels overflow oldest-first and the gaps are
+//! counted as drops).
+
+use std::path::Path;
+use std::time::Duration;
+
+use furrow_control::config::HwKind;
+use furrow_control::msg::{
+    state, topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, PoseMsg, Process,
+    ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
+};
+use furrow_log::summary::{LatencyRecorder, RunSummary};
+use furrow_log::{LogWriter, Recorder, Step};
+
+use super::node::{take_seq, Node, NodeOptions};
+use crate::clock::{monotonic_ns, ClockMode};
+use crate::error::{Error, Result};
+use crate::ipc::{Receiver, ZeroCopySend};
+
+/// Keeps the one message a receiver handed out early (wheels, GPS: at most one per period).
+fn take_until<T: Copy + std::fmt::Debug + ZeroCopySend>(
+    rx: &Receiver<T>,
+    pending: &mut Option<T>,
+    publish_ns: impl Fn(&T) -> u64,
+    until_ns: u64,
+) -> Result<Option<T>> {
+    let mut found = None;
+    loop {
+        let m = match pending.take() {
+            Some(m) => m,
+            None => match rx.try_recv()? {
+                Some(m) => m,
+                None => return Ok(found),
+            },
+        };
+        if publish_ns(&m) > until_ns {
+            *pending = Some(m);
+            return Ok(found);
+        }
+        found = Some(m);
+    }
+}
+
+/// Runs the logger until the last period is recorded (or a stop is requested), writing
+/// `out/run.mcap` and `out/summary.json`.
+pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
+    let mut node = Node::start(opts, Process::Logger)?;
+    let cfg = node.scenario.config.clone();
+    let pose_rx = node.bus.receiver::<PoseMsg>(topic::POSE)?;
+    let ref_rx = node.bus.receiver::<ReferenceMsg>(topic::REFERENCE)?;
+    let err_rx = node
+        .bus
+        .receiver::<TrackingErrorMsg>(topic::TRACKING_ERROR)?;
+    let cmd_rx = node.bus.receiver::<CommandMsg>(topic::COMMAND)?;
+    let wheels_rx = node.bus.receiver::<WheelsMsg>(topic::WHEELS)?;
+    let gps_rx = node.bus.receiver::<GpsFixMsg>(topic::GPS)?;
+    let status_rx = node.bus.receiver::<StatusMsg>(topic::STATUS)?;
+    // Created after the others: made first, this port lost its connection to hw-io in about a
+    // third of lockstep runs (iceoryx2 0.10; under investigation), after it none in 30.
+    // Real hardware has no truth; it has device counters.
+    let sim = cfg.hw.kind == HwKind::Sim;
+    let truth_rx = if sim {
+        Some(node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?)
+    } else {
+        None
+    };
+    let devices_rx = if sim {
+        None
+    } else {
+        Some(node.bus.receiver::<DeviceStatusMsg>(topic::DEVICES)?)
+    };
+    let latency_rx = node.bus.receiver::<LatencyMsg>(topic::LATENCY)?;
+    let logged_tx = node.bus.sender::<StatusMsg>(topic::LOGGED)?;
+    let lockstep = opts.clock == ClockMode::Lockstep;
+    let mut latency = LatencyRecorder::default();
+    std::fs::create_dir_all(out).map_err(Error::os(format!("cannot create {}", out.display())))?;
+    let log = LogWriter::create(&out.join("run.mcap"), cfg.log.compress)?;
+    logged_tx.update_connections()?;
+    let mut rec = Recorder::start(
+        &node.scenario,
+        Some(log),
+        node.origin_ns,
+        opts.clock.log_name(),
+    )?;
+    node.set_state(state::RUNNING)?;
+    let (mut p_truth, mut p_pose, mut p_ref, mut p_err, mut p_wheels, mut p_gps) =
+        (None, None, None, None, None, None);
+    let mut dropped = 0u64;
+    let mut recorded = 0u64;
+    let mut last_flush = monotonic_ns();
+    let mut hw_done = false;
+    let steps = cfg.steps();
+    let result = (|| -> Result<()> {
+        while recorded < steps {
+            while let Some(s) = status_rx.try_recv()? {
+                if s.process == Process::HwIo as u32 && s.state == state::STOPPING {
+                    hw_done = true;
+                }
+                rec.status(&s)?;
+            }
+            while let Some(m) = latency_rx.try_recv()? {
+                latency.record(&m);
+                rec.latency(&m)?;
+            }
+            if let Some(rx) = &devices_rx {
+                while let Some(m) = rx.try_recv()? {
+                    rec.devices(&m)?;
+                }
+            }
+            node.set_state(state::RUNNING)?;
+            let Some(c) = cmd_rx.wait(Duration::from_millis(50))? else {
+                if node.bus.stop_requested() || hw_done {
+                    break;
+                }
+                continue;
+            };
+            if c.seq >= u64::MAX / 2 {
+                continue; // the controller's stop commands while its input is stale
+            }
+            let k = c.seq;
+            let truth = match &truth_rx {
+                Some(rx) => match take_seq(rx, &mut p_truth, k, &mut dropped)? {
+                    Some(t) => Some(t),
+                    None => {
+                        dropped += 1;
+                        continue;
+                    }
+                },
+                None => None,
+            };
+            let pose = take_seq(&pose_rx, &mut p_pose, k, &mut dropped)?;
+            let reference = take_seq(&ref_rx, &mut p_ref, k, &mut dropped)?;
+            let error = take_seq(&err_rx, &mut p_err, k, &mut dropped)?;
+            let (Some(pose), Some(reference), Some(error)) = (pose, reference, error) else {
+                dropped += 1;
+                continue;
+            };
+            // The period's sensor messages were published before what closes it: the true
+            // pose, or (real hardware) the tick the pose answers.
+            let until = truth.map_or(pose.publish_ns, |t| t.publish_ns);
+            let wheels = take_until(&wheels_rx, &mut p_wheels, |w| w.publish_ns, until)?;
+            let gps = take_until(&gps_rx, &mut p_gps, |g| g.publish_ns, until)?;
+            rec.step(&Step {
+                wheels,
+                gps,
+                truth,
+                pose,
+                reference,
+                error,
+                command: c,
+            })?;
+            recorded += 1;
+            if lockstep && recorded.is_multiple_of(32) {
+                let m = StatusMsg {
+                    process: Process::Logger as u32,
+                    periods: recorded,
+                    ..Default::default()
+                };
+                logged_tx.send(&m)?;
+            }
+            if monotonic_ns().saturating_sub(last_flush) >= 1_000_000_000 {
+                rec.flush()?;
+                last_flush = monotonic_ns();
+                node.status.periods = recorded;
+                node.status.dropped = dropped;
+                node.set_state(state::RUNNING)?;
+            }
+        }
+        // hw-io's last latency record follows the last command: take it before closing.
+        let until = monotonic_ns() + 500_000_000;
+        while !lockstep && !hw_done && monotonic_ns() < until {
+            while let Some(m) = latency_rx.try_recv()? {
+                latency.record_late();
+                rec.latency(&m)?;
+            }
+            // Woken by hw-io's final status (STOPPING), which follows its last record.
+            if let Some(s) = status_rx.wait(Duration::from_millis(20))? {
+                hw_done |= s.process == Process::HwIo as u32 && s.state == state::STOPPING;
+                rec.status(&s)?;
+            }
+        }
+        if let Some(rx) = &devices_rx {
+            while let Some(m) = rx.try_recv()? {
+                rec.devices(&m)?;
+            }
+        }
+        while let Some(m) = latency_rx.try_recv()? {
+            latency.record_late();
+            rec.latency(&m)?;
+        }
+        Ok(())
+    })();
+    let summary = rec.finish();
+    result?;
+    let summary = summary?;
+    node.status.periods = recorded;
+    node.status.dropped = dropped;
+    node.status.state = state::STOPPING;
+    node.publish_status()?;
+    let mut summary = RunSummary::new(summary);
+    if !lockstep {
+        summary.latency = Some(latency.finish(dropped));
+    }
+    summary.write(&out.join("summary.json"))?;
+    if dropped > 0 {
+        eprintln!(
+            "logger: {dropped} messages were lost or out of order; {recorded} periods recorded"
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,246 @@
+//! What every process shares: its options, scenario, bus, clock and status reporting.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use furrow_control::msg::{state, topic, Process, Stamped, StatusMsg};
+use furrow_control::Scenario;
+
+use crate::clock::{monotonic_ns, realtime_ns, ClockMode};
+use crate::error::{Error, Result};
+use crate::ipc::{Bus, Receiver, Sender, ZeroCopySend};
+use crate::wakeup::PeriodicWait;
+
+/// What starts a process (`furrow hw-io|estimator|reference|controller|logger CONFIG …`).
+#[derive(Clone, Debug)]
+pub struct NodeOptions {
+    /// The scenario (TOML).
+    pub config: PathBuf,
+    /// Overrides of config fields (`key=value`).
+    pub set: Vec<String>,
+    /// The clock of the run.
+    pub clock: ClockMode,
+    /// iceoryx2 `global.prefix` (the launcher gives each run its own).
+    pub prefix: Option<String>,
+    /// Origin of the run clock (ns since the Unix epoch); `None`: the config's epoch.
+    pub origin_ns: Option<u64>,
+}
+
+/// A started process: scenario, bus, clock and status publisher.
+pub struct Node {
+    pub process: Process,
+    pub scenario: Scenario,
+    pub bus: Bus,
+    pub clock: ClockMode,
+    pub origin_ns: u64,
+    status_tx: Sender<StatusMsg>,
+    pub status: StatusMsg,
+    last_status_mono: u64,
+    /// Flags of the last published status: a change is published at once.
+    published_flags: u32,
+    /// How this process waits for its periodic input.
+    pub wake: PeriodicWait,
+    fault: Option<Fault>,
+    started_mono: u64,
+}
+
+/// Misbehaviour on purpose, for the launcher's fault tests (as dora-rs's fault-injection nodes):
+/// `FURROW_FAULT=<process>:hang:<after_s>` stops answering (no messages, no heartbeat) after
+/// that many seconds; `FURROW_FAULT=<process>:ignore-sigterm` ignores SIGTERM.
+#[derive(Debug, Clone, Copy)]
+enum Fault {
+    HangAfter(f64),
+}
+
+fn fault_for(process: Process) -> Option<String> {
+    let spec = std::env::var("FURROW_FAULT").ok()?;
+    let (who, what) = spec.split_once(':')?;
+    (who == process.name()).then(|| what.to_string())
+}
+
+impl Node {
+    /// Loads the scenario and joins the robot's bus as `process`.
+    pub fn start(opts: &NodeOptions, process: Process) -> Result<Self> {
+        let scenario = Scenario::load(&opts.config, &opts.set)?;
+        let cfg = &scenario.config;
+        let name = process.name();
+        let bus = Bus::new(&cfg.robot.name, name, opts.prefix.as_deref()).map_err(|e| {
+            e.within(format!(
+                "{name}: cannot join the bus of robot '{}'",
+                cfg.robot.name
+            ))
+        })?;
+        let origin_ns = opts.origin_ns.unwrap_or(cfg.sim.origin_ns());
+        let status_tx = bus.sender::<StatusMsg>(topic::STATUS)?;
+        let wake = PeriodicWait::new(
+            Duration::from_secs_f64(cfg.sim.control_period_s),
+            match opts.clock {
+                // Lockstep has no period in wall time to predict from.
+                ClockMode::Lockstep => Duration::ZERO,
+                ClockMode::Realtime => Duration::from_secs_f64(cfg.runtime.spin_us * 1e-6),
+            },
+        );
+        let status = StatusMsg {
+            process: process as u32,
+            state: state::STARTING,
+            ..Default::default()
+        };
+        let mut fault = None;
+        match fault_for(process).as_deref() {
+            Some("ignore-sigterm") => {
+                // Blocked, not ignored: iceoryx2 installs its own handler lazily, which would
+                // replace SIG_IGN; a blocked signal stays pending whatever the handler.
+                // SAFETY: sigset operations on a local set, then sigprocmask on this thread.
+                unsafe {
+                    let mut set: libc::sigset_t = std::mem::zeroed();
+                    libc::sigemptyset(&mut set);
+                    libc::sigaddset(&mut set, libc::SIGTERM);
+                    libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+                }
+                eprintln!("{name}: fault injection: ignoring SIGTERM");
+            }
+            Some(f) if f.starts_with("hang:") => {
+                fault = Some(Fault::HangAfter(f[5..].parse().unwrap_or(1.0)));
+            }
+            _ => {}
+        }
+        let mut n = Node {
+            process,
+            scenario,
+            bus,
+            clock: opts.clock,
+            origin_ns,
+            status_tx,
+            status,
+            last_status_mono: 0,
+            published_flags: 0,
+            wake,
+            fault,
+            started_mono: monotonic_ns(),
+        };
+        // hw-io applies its settings itself once connected, just before its first tick.
+        if n.clock == ClockMode::Realtime && process != Process::HwIo {
+            crate::realtime::apply(name, &n.scenario.config.runtime.rt_for(process));
+        }
+        n.publish_status()?;
+        Ok(n)
+    }
+
+    /// The process's current time: simulated (`sim_ns`) in lockstep, CLOCK_REALTIME otherwise.
+    pub fn now(&self, sim_ns: u64) -> u64 {
+        match self.clock {
+            ClockMode::Lockstep => sim_ns,
+            ClockMode::Realtime => realtime_ns(),
+        }
+    }
+
+    /// Publishes the status now.
+    pub fn publish_status(&mut self) -> Result<()> {
+        let ns = realtime_ns();
+        self.status.seq += 1;
+        self.status.valid_ns = ns;
+        self.status.publish_ns = ns;
+        self.status_tx.send(&self.status)?;
+        self.published_flags = self.status.flags;
+        self.last_status_mono = monotonic_ns();
+        Ok(())
+    }
+
+    /// Sets the state, publishing on change and at least once a second.
+    pub fn set_state(&mut self, s: u32) -> Result<()> {
+        if let Some(Fault::HangAfter(after)) = self.fault {
+            if monotonic_ns().saturating_sub(self.started_mono) as f64 * 1e-9 > after {
+                eprintln!("{}: fault injection: hanging", self.process.name());
+                loop {
+                    std::thread::sleep(Duration::from_secs(1));
+                }
+            }
+        }
+        if s != self.status.state
+            || self.status.flags != self.published_flags
+            || monotonic_ns().saturating_sub(self.last_status_mono) > 1_000_000_000
+        {
+            self.status.state = s;
+            self.publish_status()?;
+        }
+        Ok(())
+    }
+
+    /// Sets the flags and the state they imply (degraded while any is set).
+    pub fn set_flags(&mut self, flags: u32) -> Result<()> {
+        self.status.flags = flags;
+        let s = if flags != 0 {
+            state::DEGRADED
+        } else {
+            state::RUNNING
+        };
+        self.set_state(s)
+    }
+
+    /// Waits until every sender has at least its expected number of receivers, then reports
+    /// RUNNING. Gives up after 20 s with an error naming the channel.
+    pub fn wait_connected(&mut self, expected: &[(&str, &dyn Fn() -> usize, usize)]) -> Result<()> {
+        let deadline = monotonic_ns() + 20_000_000_000;
+        for (name, count, want) in expected {
+            while count() < *want {
+                if self.bus.stop_requested() {
+                    return Err(Error::Run(format!(
+                        "stopped while waiting for receivers of {name}"
+                    )));
+                }
+                if monotonic_ns() > deadline {
+                    return Err(Error::Run(format!(
+                        "{name}: only {} of {want} receivers connected after 20 s",
+                        count()
+                    )));
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        self.set_state(state::RUNNING)
+    }
+}
+
+/// Drains `rx` until a message with `seq` is found (older ones are skipped and counted);
+/// `pending` keeps a newer message for the next call.
+pub fn take_seq<T: Copy + std::fmt::Debug + Stamped + ZeroCopySend>(
+    rx: &Receiver<T>,
+    pending: &mut Option<T>,
+    seq: u64,
+    skipped: &mut u64,
+) -> Result<Option<T>> {
+    loop {
+        let m = match pending.take() {
+            Some(m) => m,
+            None => match rx.try_recv()? {
+                Some(m) => m,
+                None => return Ok(None),
+            },
+        };
+        if m.seq() == seq {
+            return Ok(Some(m));
+        }
+        if m.seq() > seq {
+            *pending = Some(m);
+            return Ok(None);
+        }
+        *skipped += 1;
+    }
+}
+
+/// Waits on `rx` for up to 100 ms at a time until a message arrives or a stop is requested,
+/// keeping the status heartbeat going meanwhile.
+pub fn next<T: Copy + std::fmt::Debug + ZeroCopySend>(
+    node: &mut Node,
+    rx: &Receiver<T>,
+) -> Result<Option<T>> {
+    loop {
+        if let Some(m) = node.wake.wait(rx, Duration::from_millis(100))? {
+            return Ok(Some(m));
+        }
+        if node.bus.stop_requested() {
+            return Ok(None);
+        }
+        node.set_state(node.status.state)?;
+    }
+}

@@ -1,0 +1,90 @@
+//! `furrow sim`: controller, reference, estimator and plant in one thread, lockstep, at full
+//! speed, writing the MCAP log and the summary. The nodes are those of the processes, chained
+//! in the order the lockstep clock imposes, so the log is the multi-process run's, bit for bit.
+
+use std::io::{Seek, Write};
+use std::path::PathBuf;
+
+use furrow_control::geometry::Twist;
+use furrow_control::node::{ControllerNode, EstimatorNode, ReferenceNode};
+use furrow_control::Scenario;
+use furrow_hw_io::sim_hardware::SimHardware;
+use furrow_log::recorder::ClockName;
+use furrow_log::summary::RunSummary;
+use furrow_log::{LogWriter, Recorder, Step};
+
+use crate::error::{Error, Result};
+
+/// What `furrow sim` runs.
+#[derive(Clone, Debug)]
+pub struct SimOptions {
+    /// The scenario (TOML).
+    pub config: PathBuf,
+    /// Output directory (created if missing) for run.mcap and summary.json.
+    pub out: PathBuf,
+    /// Overrides of config fields (`key=value`).
+    pub set: Vec<String>,
+}
+
+/// Runs `opts.config`, writes `out/run.mcap` and `out/summary.json`, returns the summary.
+pub fn run(opts: &SimOptions) -> Result<RunSummary> {
+    let scenario = Scenario::load(&opts.config, &opts.set)?;
+    std::fs::create_dir_all(&opts.out).map_err(Error::os(format!(
+        "cannot create the output directory {}",
+        opts.out.display()
+    )))?;
+    let log = LogWriter::create(&opts.out.join("run.mcap"), scenario.config.log.compress)?;
+    let summary = RunSummary::new(
+        simulate(&scenario, Some(log)).map_err(|e| e.within(opts.config.display().to_string()))?,
+    );
+    summary.write(&opts.out.join("summary.json"))?;
+    Ok(summary)
+}
+
+/// Runs the scenario, logging every message when `log` is given, and returns the tracking
+/// summary (true pose against the reference).
+pub fn simulate<W: Write + Seek>(
+    scenario: &Scenario,
+    log: Option<LogWriter<W>>,
+) -> Result<furrow_log::summary::TrackingSummary> {
+    let cfg = &scenario.config;
+    let origin = cfg.sim.origin_ns();
+    let mut hw = SimHardware::new(cfg, origin)?;
+    let mut estimator = EstimatorNode::new(cfg, origin)?;
+    let mut reference = ReferenceNode::new(scenario, origin)?;
+    let mut controller = ControllerNode::new(scenario, f64::INFINITY);
+    let mut rec = Recorder::start(scenario, log, origin, ClockName::Lockstep)?;
+    let result = (|| -> Result<()> {
+        for _ in 0..cfg.steps() {
+            let s = hw.sample();
+            if let Some(w) = &s.wheels {
+                estimator.on_wheels(w);
+            }
+            if let Some(g) = &s.gps {
+                estimator.on_gps(g);
+            }
+            let truth = s.truth.unwrap_or_default();
+            let pose = estimator.pose(&truth);
+            let r = reference.step(&pose);
+            let (error, command) = controller.step(&pose, &r, pose.publish_ns);
+            rec.step(&Step {
+                wheels: s.wheels,
+                gps: s.gps,
+                truth: s.truth,
+                pose,
+                reference: r,
+                error,
+                command,
+            })?;
+            hw.step(Twist {
+                v: command.v,
+                omega: command.omega,
+            });
+        }
+        Ok(())
+    })();
+    // Finish the log whatever happened, so what was written stays readable.
+    let summary = rec.finish();
+    result?;
+    Ok(summary?)
+}

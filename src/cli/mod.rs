@@ -1,0 +1,45 @@
+//! One module per command, each a clap definition turned into the crate's options and a call.
+
+pub mod bench;
+pub mod emulate;
+pub mod process;
+pub mod report;
+pub mod run;
+pub mod sim;
+
+use furrow_control::config::ControllerKind;
+use furrow_runtime::clock::ClockMode;
+
+/// `--clock`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Clock {
+    /// Simulated time; the plant waits for each period's command. Deterministic.
+    Lockstep,
+    /// Wall-clock periods with absolute deadlines.
+    Realtime,
+}
+
+impl From<Clock> for ClockMode {
+    fn from(c: Clock) -> Self {
+        match c {
+            Clock::Lockstep => ClockMode::Lockstep,
+            Clock::Realtime => ClockMode::Realtime,
+        }
+    }
+}
+
+/// `--compare a,b,c`: the laws to run one after the other on the same scenario.
+pub fn controllers(list: &str) -> anyhow::Result<Vec<ControllerKind>> {
+    list.split(',')
+        .map(|n| {
+            ControllerKind::from_name(n.trim()).ok_or_else(|| {
+                let all: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+                anyhow::anyhow!(
+                    "--compare: unknown controller {:?}; choose from {}",
+                    n.trim(),
+                    all.join(", ")
+                )
+            })
+        })
+        .collect()
+}
