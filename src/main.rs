@@ -51,14 +51,14 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    use furrow_control::msg::Process;
+    use furrow_runtime::process::{controller, estimator, hw_io, reference};
     let result = match Cli::parse().command {
         Command::Sim(a) => cli::sim::run(a),
         Command::Run(a) => cli::run::run(a),
-        Command::HwIo(a) => cli::process::run(Process::HwIo, a),
-        Command::Estimator(a) => cli::process::run(Process::Estimator, a),
-        Command::Reference(a) => cli::process::run(Process::Reference, a),
-        Command::Controller(a) => cli::process::run(Process::Controller, a),
+        Command::HwIo(a) => cli::process::run(hw_io::run, a),
+        Command::Estimator(a) => cli::process::run(estimator::run, a),
+        Command::Reference(a) => cli::process::run(reference::run, a),
+        Command::Controller(a) => cli::process::run(controller::run, a),
         Command::Logger(a) => cli::process::logger(a),
         Command::Report(a) => cli::report::run(a),
         Command::Emulate(a) => cli::emulate::run(a),
@@ -69,6 +69,26 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+    use furrow_control::msg::Process;
+
+    /// The launcher starts each process as `furrow <Process::name()>`: every one must be a
+    /// subcommand of that name.
+    #[test]
+    fn every_process_is_a_subcommand_of_its_name() {
+        let cli = super::Cli::command();
+        for p in Process::ALL {
+            assert!(
+                cli.find_subcommand(p.name()).is_some(),
+                "no `furrow {}` subcommand",
+                p.name()
+            );
         }
     }
 }

@@ -311,7 +311,7 @@ fn log_without_config_is_a_clear_error() {
         .unwrap()
         .to_string();
     assert!(
-        e.to_string().contains("noconfig.mcap") && e.to_string().contains("furrow.config"),
+        e.contains("noconfig.mcap") && e.contains("furrow.config"),
         "{e}"
     );
 }

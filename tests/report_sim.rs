@@ -169,7 +169,7 @@ fn settle_option_overrides_the_config() {
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        e.to_string().contains("nonexistent.mcap") && e.to_string().contains("cannot open"),
+        e.contains("nonexistent.mcap") && e.contains("cannot open"),
         "{e}"
     );
 }

@@ -14,7 +14,7 @@ use std::process::{Command, Stdio};
 use std::time::Instant;
 
 use furrow_control::msg::Process;
-use furrow_log::summary::RunSummary;
+use furrow_log::summary::{CpuSummary, RunSummary};
 
 use super::stats::Stats;
 use super::table::{us, Table};
@@ -58,7 +58,7 @@ fn cpu_names() -> impl Iterator<Item = &'static str> {
     Process::ALL
         .into_iter()
         .map(Process::name)
-        .chain(std::iter::once("launcher"))
+        .chain(std::iter::once(CpuSummary::LAUNCHER))
 }
 
 struct RunResult {

@@ -121,9 +121,10 @@ pub fn robot_time(steps: u64) -> String {
     }
 }
 
+/// The median of `xs` (sorted in place), by the one percentile definition.
 pub fn median(xs: &mut [f64]) -> f64 {
     xs.sort_by(f64::total_cmp);
-    xs[xs.len() / 2]
+    furrow_log::stats::percentile_sorted(xs, 0.5)
 }
 
 /// `furrow bench sim`.

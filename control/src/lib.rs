@@ -11,7 +11,8 @@
 //! - [`node`]: each on-robot process's computation, message in, message out;
 //! - [`config`]: the TOML scenario as plain data that validates itself; [`scenario`]: a
 //!   validated config with its path, law and limits built once;
-//! - [`rng`]: the seeded generator every simulated noise draws from.
+//! - [`rng`]: the seeded generator every simulated noise draws from; [`clock`]: which clock a
+//!   run is on.
 //!
 //! What it may not depend on: no other crate of Furrow's, and no I/O (no IPC, no serial port,
 //! no log format) beyond reading a scenario file. The control code is pure and allocation-free
@@ -23,6 +24,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod angle;
+pub mod clock;
 pub mod config;
 pub mod controller;
 pub mod error;

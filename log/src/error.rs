@@ -27,9 +27,9 @@ pub enum Error {
         path: PathBuf,
         source: serde_json::Error,
     },
-    /// The scenario's path cannot be built (the config was not validated).
-    #[error(transparent)]
-    Scenario(#[from] furrow_control::Error),
+    /// An error while doing something (`{context}: {inner}`).
+    #[error("{context}: {inner}")]
+    Within { context: String, inner: Box<Error> },
 }
 
 impl Error {

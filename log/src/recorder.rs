@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::sync::Arc;
 
+use furrow_control::clock::ClockMode;
 use furrow_control::config::HwKind;
 use furrow_control::geometry::Pose2;
 use furrow_control::kinematics::tracking_error;
@@ -25,25 +26,6 @@ use crate::views;
 use crate::writer::{Channel, LogWriter};
 
 type Result<T> = std::result::Result<T, Error>;
-
-/// The clock a run is on, as the log's `furrow.run` record names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ClockName {
-    /// Simulated time; every message of the run is logged.
-    Lockstep,
-    /// The wall clock; hw-io's latency records and every status are logged too.
-    Realtime,
-}
-
-impl ClockName {
-    /// `lockstep` or `realtime`.
-    pub fn name(self) -> &'static str {
-        match self {
-            ClockName::Lockstep => "lockstep",
-            ClockName::Realtime => "realtime",
-        }
-    }
-}
 
 /// The messages of one control period.
 #[derive(Debug, Clone, Copy)]
@@ -102,19 +84,15 @@ impl SummaryRecorder {
             truth_s: None,
             origin_ns,
             samples: Vec::with_capacity(steps),
-            info: RunInfo {
-                robot: cfg.robot.name.clone(),
-                controller: cfg.controller.kind.name().to_string(),
-                reference: cfg.reference.kind.name().to_string(),
-                timing: cfg.reference.timing.name().to_string(),
-                error_source: match cfg.hw.kind {
+            info: RunInfo::of(
+                cfg,
+                match cfg.hw.kind {
                     HwKind::Sim => "truth",
                     HwKind::Serial => "estimate",
-                }
-                .to_string(),
-                duration_s: 0.0,
-                settle_s: cfg.metrics.settle_s,
-            },
+                },
+                0.0,
+                cfg.metrics.settle_s,
+            ),
             dt: cfg.sim.control_period_s,
         }
     }
@@ -167,11 +145,11 @@ impl<W: Write + Seek> Recorder<W> {
         scenario: &Scenario,
         log: Option<LogWriter<W>>,
         origin_ns: u64,
-        clock: ClockName,
+        clock: ClockMode,
     ) -> Result<Self> {
         let cfg = &scenario.config;
         let summary = SummaryRecorder::new(scenario, origin_ns);
-        let realtime = clock == ClockName::Realtime;
+        let realtime = clock == ClockMode::Realtime;
         let log = match log {
             None => None,
             Some(mut l) => {

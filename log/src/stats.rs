@@ -6,9 +6,13 @@ use serde::{Deserialize, Serialize};
 /// `{max, mean, rms, p95}` of the absolute values of a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct AbsStats {
+    #[serde(deserialize_with = "nan_if_null")]
     pub max: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub rms: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub p95: f64,
 }
 
@@ -61,7 +65,7 @@ pub struct Percentiles {
 }
 
 /// JSON has no NaN: serde_json writes it as `null`, read back here as NaN.
-fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+pub(crate) fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 

@@ -5,8 +5,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use furrow_control::config::Config;
+
 use crate::error::Error;
-use crate::stats::{abs_stats, AbsStats, Percentiles};
+use crate::stats::{abs_stats, nan_if_null, AbsStats, Percentiles};
 use serde::{Deserialize, Serialize};
 
 /// One control period's true tracking situation and command.
@@ -29,16 +31,22 @@ pub struct Sample {
 /// The final tracking error, eq. (5).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct FinalError {
+    #[serde(deserialize_with = "nan_if_null")]
     pub x_e: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub y_e: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub theta_e: f64,
 }
 
 /// Command statistics over the whole run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct CommandStats {
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_v: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_omega: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub saturated_fraction: f64,
 }
 
@@ -51,8 +59,10 @@ pub struct TrackingSummary {
     pub timing: String,
     /// Which pose the errors are of: `truth` in simulation.
     pub error_source: String,
+    #[serde(deserialize_with = "nan_if_null")]
     pub duration_s: f64,
     pub steps: u64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub settle_s: f64,
     /// Number of samples after `settle_s`, which the statistics below are over.
     pub samples_after_settle: u64,
@@ -75,6 +85,22 @@ pub struct RunInfo {
     pub error_source: String,
     pub duration_s: f64,
     pub settle_s: f64,
+}
+
+impl RunInfo {
+    /// The descriptive fields of a run of `cfg`, its errors measured on `error_source`
+    /// (`truth` or `estimate`).
+    pub fn of(cfg: &Config, error_source: &str, duration_s: f64, settle_s: f64) -> Self {
+        RunInfo {
+            robot: cfg.robot.name.clone(),
+            controller: cfg.controller.kind.name().to_string(),
+            reference: cfg.reference.kind.name().to_string(),
+            timing: cfg.reference.timing.name().to_string(),
+            error_source: error_source.to_string(),
+            duration_s,
+            settle_s,
+        }
+    }
 }
 
 /// Builds the summary from the samples of every control period.
@@ -187,7 +213,7 @@ pub struct CpuSummary {
 /// # use furrow_log::summary::*;
 /// let info = RunInfo { robot: "r".into(), controller: "smc".into(), settle_s: 1.0, ..Default::default() };
 /// let s = RunSummary::new(summarize(&info, &[]));
-/// let text = s.to_json();
+/// let text = s.to_json().unwrap();
 /// assert!(text.starts_with("{\n  \"robot\": \"r\""));
 /// assert!(!text.contains("latency_us"), "lockstep runs have no latency part");
 /// assert_eq!(serde_json::from_str::<RunSummary>(&text).unwrap(), s);
@@ -204,6 +230,11 @@ pub struct RunSummary {
     pub cpu: Option<CpuSummary>,
 }
 
+impl CpuSummary {
+    /// The key of the launcher's own CPU time in `cpu_s`, beside the processes' names.
+    pub const LAUNCHER: &'static str = "launcher";
+}
+
 impl RunSummary {
     /// A summary of tracking alone (lockstep and `furrow sim`).
     pub fn new(tracking: TrackingSummary) -> Self {
@@ -215,9 +246,8 @@ impl RunSummary {
     }
 
     /// The JSON text of `summary.json` (pretty, with a final newline).
-    pub fn to_json(&self) -> String {
-        // A struct of numbers, strings and maps with string keys always serialises.
-        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        Ok(serde_json::to_string_pretty(self)? + "\n")
     }
 
     /// The four lines `furrow sim` prints about a run written to `out`.
@@ -261,7 +291,11 @@ impl RunSummary {
 
     /// Writes `summary.json` at `path`: the one place the file is written.
     pub fn write(&self, path: &Path) -> Result<(), Error> {
-        std::fs::write(path, self.to_json()).map_err(Error::io("write", path))
+        let text = self.to_json().map_err(|source| Error::Json {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        std::fs::write(path, text).map_err(Error::io("write", path))
     }
 
     /// Reads a `summary.json`.
@@ -327,7 +361,7 @@ mod tests {
         let empty = LatencyRecorder::default().finish(0);
         let mut s = RunSummary::new(summarize(&info, &[]));
         s.latency = Some(empty);
-        let text = s.to_json();
+        let text = s.to_json().unwrap();
         assert!(text.contains("\"p50\": null"), "{text}");
         let back: RunSummary = serde_json::from_str(&text).unwrap();
         assert!(back.latency.unwrap().latency_us.p50.is_nan());

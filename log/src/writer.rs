@@ -34,7 +34,10 @@ impl LogWriter<BufWriter<File>> {
     /// Creates `path` (replacing it), zstd-compressed chunks when `compress`.
     pub fn create(path: &Path, compress: bool) -> Result<Self> {
         let f = File::create(path).map_err(Error::io("create", path))?;
-        Self::new(BufWriter::with_capacity(1 << 20, f), compress)
+        Self::new(BufWriter::with_capacity(1 << 20, f), compress).map_err(|e| Error::Within {
+            context: format!("cannot start the MCAP log {}", path.display()),
+            inner: Box::new(e),
+        })
     }
 }
 

@@ -1,30 +1,6 @@
 //! Clocks of the runtime: simulated (lockstep) or CLOCK_MONOTONIC/CLOCK_REALTIME (realtime).
 
-use furrow_log::recorder::ClockName;
-
-/// Which clock the stack runs on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ClockMode {
-    /// Simulated time; the plant waits for each period's command. Deterministic.
-    Lockstep,
-    /// Wall-clock periods with absolute deadlines.
-    Realtime,
-}
-
-impl ClockMode {
-    /// `lockstep` or `realtime`, as the command line and the log name it.
-    pub fn name(self) -> &'static str {
-        self.log_name().name()
-    }
-
-    /// The clock as the log records it.
-    pub fn log_name(self) -> ClockName {
-        match self {
-            ClockMode::Lockstep => ClockName::Lockstep,
-            ClockMode::Realtime => ClockName::Realtime,
-        }
-    }
-}
+pub use furrow_control::clock::ClockMode;
 
 fn now(clock: libc::clockid_t) -> u64 {
     let mut ts = libc::timespec {

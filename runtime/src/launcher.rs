@@ -98,7 +98,7 @@ fn cpu_summary(procs: &[Proc], wall_s: f64) -> CpuSummary {
         let t = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
         t(r.ru_utime) + t(r.ru_stime)
     };
-    cpu_s.insert("launcher".into(), me);
+    cpu_s.insert(CpuSummary::LAUNCHER.into(), me);
     CpuSummary {
         cpu_s,
         cpu_wall_s: wall_s,
@@ -207,7 +207,10 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         std::thread::sleep(Duration::from_millis(20));
         let now = monotonic_ns();
         while let Some(s) = status_rx.try_recv()? {
-            if let Some(p) = procs.iter_mut().find(|p| p.id as u32 == s.process) {
+            if let Some(p) = procs
+                .iter_mut()
+                .find(|p| Process::from_wire(s.process) == Some(p.id))
+            {
                 p.last_status_mono = now;
             }
         }
@@ -335,12 +338,8 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         )));
     }
     let summary_path = args.out.join("summary.json");
-    let mut summary = RunSummary::read(&summary_path).map_err(|e| {
-        Error::from(e).within(format!(
-            "the logger wrote no readable {}",
-            summary_path.display()
-        ))
-    })?;
+    let mut summary = RunSummary::read(&summary_path)
+        .map_err(|e| Error::from(e).within("the logger wrote no readable summary"))?;
     if clock == ClockMode::Realtime {
         let wall_s = monotonic_ns().saturating_sub(started_mono) as f64 * 1e-9;
         summary.cpu = Some(cpu_summary(&procs, wall_s));

@@ -26,4 +26,4 @@ pub mod recycling_alloc;
 pub mod sim;
 pub mod wakeup;
 
-pub use error::Error;
+pub use error::{Error, Result};

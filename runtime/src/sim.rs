@@ -5,11 +5,11 @@
 use std::io::{Seek, Write};
 use std::path::PathBuf;
 
+use furrow_control::clock::ClockMode;
 use furrow_control::geometry::Twist;
 use furrow_control::node::{ControllerNode, EstimatorNode, ReferenceNode};
 use furrow_control::Scenario;
 use furrow_hw_io::sim_hardware::SimHardware;
-use furrow_log::recorder::ClockName;
 use furrow_log::summary::RunSummary;
 use furrow_log::{LogWriter, Recorder, Step};
 
@@ -53,7 +53,7 @@ pub fn simulate<W: Write + Seek>(
     let mut estimator = EstimatorNode::new(cfg, origin)?;
     let mut reference = ReferenceNode::new(scenario, origin)?;
     let mut controller = ControllerNode::new(scenario, f64::INFINITY);
-    let mut rec = Recorder::start(scenario, log, origin, ClockName::Lockstep)?;
+    let mut rec = Recorder::start(scenario, log, origin, ClockMode::Lockstep)?;
     let result = (|| -> Result<()> {
         for _ in 0..cfg.steps() {
             let s = hw.sample();

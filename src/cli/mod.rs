@@ -10,22 +10,13 @@ pub mod sim;
 use furrow_control::config::ControllerKind;
 use furrow_runtime::clock::ClockMode;
 
-/// `--clock`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Clock {
-    /// Simulated time; the plant waits for each period's command. Deterministic.
-    Lockstep,
-    /// Wall-clock periods with absolute deadlines.
-    Realtime,
-}
-
-impl From<Clock> for ClockMode {
-    fn from(c: Clock) -> Self {
-        match c {
-            Clock::Lockstep => ClockMode::Lockstep,
-            Clock::Realtime => ClockMode::Realtime,
-        }
-    }
+/// `--clock lockstep|realtime`.
+pub fn clock_arg() -> impl clap::builder::TypedValueParser<Value = ClockMode> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(ClockMode::ALL.map(ClockMode::name)).map(|s| {
+        // The parser admits only the names above.
+        ClockMode::from_name(&s).unwrap_or(ClockMode::Lockstep)
+    })
 }
 
 /// `--compare a,b,c`: the laws to run one after the other on the same scenario.

@@ -3,7 +3,6 @@
 
 use std::path::PathBuf;
 
-use furrow_control::msg::Process;
 use furrow_runtime::process::{self, NodeOptions};
 
 /// Arguments of every process command.
@@ -15,8 +14,8 @@ pub struct NodeArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Clock mode.
-    #[arg(long, value_enum, default_value = "lockstep")]
-    clock: super::Clock,
+    #[arg(long, value_parser = super::clock_arg(), default_value = "lockstep")]
+    clock: furrow_runtime::clock::ClockMode,
     /// iceoryx2 `global.prefix` (the launcher gives each run its own).
     #[arg(long)]
     prefix: Option<String>,
@@ -41,24 +40,19 @@ impl From<NodeArgs> for NodeOptions {
         NodeOptions {
             config: a.config,
             set: a.set,
-            clock: a.clock.into(),
+            clock: a.clock,
             prefix: a.prefix,
             origin_ns: a.origin_ns,
         }
     }
 }
 
-/// Runs one of the control processes (not the logger, which has an output directory).
-pub fn run(p: Process, a: NodeArgs) -> anyhow::Result<()> {
-    let opts = NodeOptions::from(a);
-    match p {
-        Process::HwIo => process::hw_io::run(&opts)?,
-        Process::Estimator => process::estimator::run(&opts)?,
-        Process::Reference => process::reference::run(&opts)?,
-        Process::Controller => process::controller::run(&opts)?,
-        Process::Logger => anyhow::bail!("the logger is started with `furrow logger`"),
-    }
-    Ok(())
+/// A control process's loop (the logger's takes an output directory too).
+pub type Loop = fn(&NodeOptions) -> furrow_runtime::Result<()>;
+
+/// Runs one of the control processes.
+pub fn run(process: Loop, a: NodeArgs) -> anyhow::Result<()> {
+    Ok(process(&NodeOptions::from(a))?)
 }
 
 /// Runs the logger.

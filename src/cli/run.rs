@@ -14,8 +14,8 @@ pub struct RunArgs {
     out: PathBuf,
     /// Clock mode (default: lockstep on the simulated hardware, realtime with
     /// `hw.kind = "serial"`, which only runs in real time).
-    #[arg(long, value_enum)]
-    clock: Option<super::Clock>,
+    #[arg(long, value_parser = super::clock_arg())]
+    clock: Option<furrow_runtime::clock::ClockMode>,
     /// Override a config field (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
@@ -48,7 +48,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         let opts = RunOptions {
             config: a.config.clone(),
             out,
-            clock: a.clock.map(Into::into),
+            clock: a.clock,
             set,
             prefix: a.prefix.clone(),
         };

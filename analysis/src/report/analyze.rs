@@ -120,15 +120,7 @@ pub fn analyze(
     let cfg = &run.config;
     let settle_s = opts.settle_s.unwrap_or(cfg.metrics.settle_s);
     let dt = cfg.sim.control_period_s;
-    let info = RunInfo {
-        robot: cfg.robot.name.clone(),
-        controller: cfg.controller.kind.name().to_string(),
-        reference: cfg.reference.kind.name().to_string(),
-        timing: cfg.reference.timing.name().to_string(),
-        error_source: source.name().to_string(),
-        duration_s: aligned.len() as f64 * dt,
-        settle_s,
-    };
+    let info = RunInfo::of(cfg, source.name(), aligned.len() as f64 * dt, settle_s);
     let samples: Vec<Sample> = (0..aligned.len())
         .map(|i| Sample {
             t: aligned.t[i],

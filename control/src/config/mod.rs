@@ -68,8 +68,9 @@ pub struct Config {
 }
 
 /// Reads `path`, applies `overrides` (`key.path=value`, the value parsed as TOML, else taken
-/// as a string), deserialises and validates. Polyline waypoint files are read relative to the
-/// config file and inlined.
+/// as a string), deserialises and has every section validate itself. Polyline waypoint files
+/// are read relative to the config file and inlined. The path and the law are checked when
+/// they are built: use [`crate::Scenario::load`] for a scenario ready to run.
 ///
 /// ```
 /// let e = furrow_control::config::from_str("[robot]", "x.toml", std::path::Path::new("."), &[])

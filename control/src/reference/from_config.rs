@@ -139,23 +139,15 @@ mod tests {
             .err()
             .unwrap()
             .to_string();
-        assert!(e.to_string().contains("reference.radius_m"), "{e}");
+        assert!(e.contains("reference.radius_m"), "{e}");
         let mut c = cfg(ReferenceKind::Circle);
         c.radius_m = Some(-1.0);
         let e = build_path(&c).err().unwrap().to_string();
-        assert!(
-            e.to_string()
-                .starts_with("reference: circle radius must be"),
-            "{e}"
-        );
+        assert!(e.starts_with("reference: circle radius must be"), "{e}");
         let mut w = cfg(ReferenceKind::Polyline);
         w.waypoints = Some(vec![[0.0, 0.0], [0.0, 0.0]]);
         let e = build_path(&w).err().unwrap().to_string();
-        assert!(
-            e.to_string()
-                .contains("reference.waypoints: waypoint 2 repeats"),
-            "{e}"
-        );
+        assert!(e.contains("reference.waypoints: waypoint 2 repeats"), "{e}");
         let mut l = cfg(ReferenceKind::Line);
         (l.a_m, l.b_m) = (Some([0.0, 0.0]), Some([1.0, 0.0]));
         l.speed_mps = f64::NAN;
@@ -163,6 +155,6 @@ mod tests {
             .err()
             .unwrap()
             .to_string();
-        assert!(e.to_string().contains("speed"), "{e}");
+        assert!(e.contains("speed"), "{e}");
     }
 }

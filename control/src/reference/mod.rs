@@ -40,7 +40,8 @@ pub use sine::sine;
 
 /// A planar path parametrised by arc length `s` (m).
 ///
-/// Object safe and `Send + Sync`, so a process holds one `Box<dyn Path>` chosen by its config.
+/// Object safe and `Send + Sync`, so a scenario builds one `Arc<dyn Path>` from its config and
+/// every node shares it.
 /// Implementations never panic; `at` and `project` do not allocate.
 ///
 /// ```

@@ -78,12 +78,7 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).map_err(Error::os(format!("cannot create {}", out.display())))?;
     let log = LogWriter::create(&out.join("run.mcap"), cfg.log.compress)?;
     logged_tx.update_connections()?;
-    let mut rec = Recorder::start(
-        &node.scenario,
-        Some(log),
-        node.origin_ns,
-        opts.clock.log_name(),
-    )?;
+    let mut rec = Recorder::start(&node.scenario, Some(log), node.origin_ns, opts.clock)?;
     node.set_state(state::RUNNING)?;
     let (mut p_truth, mut p_pose, mut p_ref, mut p_err, mut p_wheels, mut p_gps) =
         (None, None, None, None, None, None);
@@ -95,7 +90,9 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     let result = (|| -> Result<()> {
         while recorded < steps {
             while let Some(s) = status_rx.try_recv()? {
-                if s.process == Process::HwIo as u32 && s.state == state::STOPPING {
+                if Process::from_wire(s.process) == Some(Process::HwIo)
+                    && s.state == state::STOPPING
+                {
                     hw_done = true;
                 }
                 rec.status(&s)?;
@@ -177,7 +174,8 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
             }
             // Woken by hw-io's final status (STOPPING), which follows its last record.
             if let Some(s) = status_rx.wait(Duration::from_millis(20))? {
-                hw_done |= s.process == Process::HwIo as u32 && s.state == state::STOPPING;
+                hw_done |= Process::from_wire(s.process) == Some(Process::HwIo)
+                    && s.state == state::STOPPING;
                 rec.status(&s)?;
             }
         }
