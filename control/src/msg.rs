@@ -278,7 +278,6 @@ mod tests {
 /// ```
 /// use furrow_control::msg::Process;
 /// assert_eq!(Process::from_wire(Process::Controller as u32), Some(Process::Controller));
-/// assert_eq!(Process::from_name("hw-io"), Some(Process::HwIo));
 /// assert_eq!(Process::HwIo.config_key(), "hw_io");
 /// assert_eq!(Process::from_wire(9), None);
 /// ```
@@ -324,11 +323,6 @@ impl Process {
     /// The process of a `StatusMsg::process` value.
     pub fn from_wire(v: u32) -> Option<Self> {
         Self::ALL.into_iter().find(|p| *p as u32 == v)
-    }
-
-    /// The process of a command name.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|p| p.name() == name)
     }
 }
 

@@ -26,7 +26,8 @@ pub trait Hardware {
     /// no devices to report on.
     fn simulated(&self) -> bool;
 
-    /// Samples the sensors at the start of the current period, `now_ns` on the run's clock.
+    /// Samples the sensors at the start of the current period; every message is published at
+    /// `now_ns`, the run's clock (valid at its own measurement time).
     fn sense(&mut self, now_ns: u64) -> Sensed;
 
     /// Applies the period's command (after the command watchdog) and ends the period.

@@ -1,8 +1,8 @@
 //! The simulated hardware of the hw-io process: plant and sensors behind the same messages a
 //! real robot's drivers produce, on the simulated clock.
 //!
-//! Each control period `k` at `origin + k·dt`: [`SimHardware::sample`] samples the encoders and
-//! the GPS and reports the true pose; [`SimHardware::step`] applies the period's command and
+//! Each control period `k` at `origin + k·dt`: [`Hardware::sense`] samples the encoders and
+//! the GPS and reports the true pose; [`Hardware::actuate`] applies the period's command and
 //! advances the plant by `dt`. `furrow sim` and `furrow hw-io` both drive it, so their messages
 //! are identical.
 
@@ -75,9 +75,9 @@ impl SimHardware {
         &self.plant
     }
 
-    /// Samples the sensors at the start of the current period, stamped on the simulated
-    /// clock.
-    pub fn sample(&mut self) -> Sensed {
+    /// Samples the sensors at the start of the current period: valid on the simulated clock,
+    /// published at `publish_ns` (the run's clock: the same instant in lockstep).
+    fn sample(&mut self, publish_ns: u64) -> Sensed {
         let ns = self.now_ns();
         let t = seconds(ns, self.origin_ns);
         let truth_pose = self.plant.pose();
@@ -87,7 +87,7 @@ impl SimHardware {
             let m = WheelsMsg {
                 seq: self.seq_wheels,
                 valid_ns: stamp(w.t),
-                publish_ns: ns,
+                publish_ns,
                 left_mps: w.left_speed_mps,
                 right_mps: w.right_speed_mps,
                 left_ticks: w.left_ticks,
@@ -102,7 +102,7 @@ impl SimHardware {
                 let m = GpsFixMsg {
                     seq: self.seq_gps,
                     valid_ns: stamp(f.valid_t),
-                    publish_ns: ns,
+                    publish_ns,
                     east: f.east,
                     north: f.north,
                     latitude_deg: lat,
@@ -133,7 +133,7 @@ impl SimHardware {
         let truth = PoseMsg {
             seq: self.k,
             valid_ns: ns,
-            publish_ns: ns,
+            publish_ns,
             x: truth_pose.x,
             y: truth_pose.y,
             theta: truth_pose.theta,
@@ -148,12 +148,6 @@ impl SimHardware {
             gps,
         }
     }
-
-    /// Applies the period's command and advances to the next period.
-    pub fn step(&mut self, cmd: Twist) {
-        self.plant.step(cmd, self.dt);
-        self.k += 1;
-    }
 }
 
 impl Hardware for SimHardware {
@@ -161,13 +155,16 @@ impl Hardware for SimHardware {
         true
     }
 
-    /// The sensors on the simulated clock; a real-time caller restamps `publish_ns`.
-    fn sense(&mut self, _now_ns: u64) -> Sensed {
-        self.sample()
+    /// The sensors of the current period, valid on the simulated clock and published at
+    /// `now_ns`.
+    fn sense(&mut self, now_ns: u64) -> Sensed {
+        self.sample(now_ns)
     }
 
-    /// The plant takes the watchdog's output as it is: the ramp is the stop.
+    /// Applies the period's command and advances the plant to the next period; the command
+    /// watchdog's ramp is the stop.
     fn actuate(&mut self, cmd: Twist, _stopped: bool) {
-        self.step(cmd)
+        self.plant.step(cmd, self.dt);
+        self.k += 1;
     }
 }

@@ -10,6 +10,7 @@ use furrow_control::geometry::Twist;
 use furrow_control::node::{ControllerNode, EstimatorNode, ReferenceNode};
 use furrow_control::Scenario;
 use furrow_hw_io::sim_hardware::SimHardware;
+use furrow_hw_io::Hardware;
 use furrow_log::summary::RunSummary;
 use furrow_log::{LogWriter, Recorder, Step};
 
@@ -56,14 +57,18 @@ pub fn simulate<W: Write + Seek>(
     let mut rec = Recorder::start(scenario, log, origin, ClockMode::Lockstep)?;
     let result = (|| -> Result<()> {
         for _ in 0..cfg.steps() {
-            let s = hw.sample();
+            let s = hw.sense(hw.now_ns());
             if let Some(w) = &s.wheels {
                 estimator.on_wheels(w);
             }
             if let Some(g) = &s.gps {
                 estimator.on_gps(g);
             }
-            let truth = s.truth.unwrap_or_default();
+            let Some(truth) = s.truth else {
+                return Err(Error::Run(
+                    "the simulated hardware reported no true pose".into(),
+                ));
+            };
             let pose = estimator.pose(&truth);
             let r = reference.step(&pose);
             let (error, command) = controller.step(&pose, &r, pose.publish_ns);
@@ -76,10 +81,13 @@ pub fn simulate<W: Write + Seek>(
                 error,
                 command,
             })?;
-            hw.step(Twist {
-                v: command.v,
-                omega: command.omega,
-            });
+            hw.actuate(
+                Twist {
+                    v: command.v,
+                    omega: command.omega,
+                },
+                false,
+            );
         }
         Ok(())
     })();

@@ -231,19 +231,7 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
         }
         let valid_ns = node.origin_ns + k * dt_ns;
         let now = node.now(valid_ns);
-        let mut s = hw.sense(now);
-        if realtime {
-            for p in [
-                s.truth.as_mut().map(|t| &mut t.publish_ns),
-                s.wheels.as_mut().map(|w| &mut w.publish_ns),
-                s.gps.as_mut().map(|g| &mut g.publish_ns),
-            ]
-            .into_iter()
-            .flatten()
-            {
-                *p = now;
-            }
-        }
+        let s = hw.sense(now);
         if let Some(w) = &s.wheels {
             ports.wheels.send(w)?;
         }
