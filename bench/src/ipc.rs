@@ -5,7 +5,7 @@
 //! rotating which goes first, so machine drift (frequency scaling, other load, a noisy
 //! neighbour VM) hits all alike; every round starts with a warm-up that is not recorded.
 //!
-//! Sockets carry the pose as 100 little-endian bytes (what a user of a socket would have to
+//! Sockets carry the pose as 124 little-endian bytes (what a user of a socket would have to
 //! serialise); iceoryx2 carries the `#[repr(C)]` struct itself.
 
 use crate::error::{bail, Context, Result};
@@ -183,7 +183,7 @@ pub struct PeerOptions {
     pub local: Option<String>,
 }
 
-const WIRE: usize = 100;
+const WIRE: usize = 124;
 
 fn encode(p: &PoseMsg) -> [u8; WIRE] {
     let mut b = [0u8; WIRE];
@@ -198,6 +198,9 @@ fn encode(p: &PoseMsg) -> [u8; WIRE] {
         p.var_y,
         p.var_theta,
         p.fix_age_s,
+        p.slip_left,
+        p.slip_right,
+        p.side_slip_rad,
     ];
     for (i, w) in words.iter().enumerate() {
         b[i * 8..i * 8 + 8].copy_from_slice(&w.to_le_bytes());
@@ -205,7 +208,7 @@ fn encode(p: &PoseMsg) -> [u8; WIRE] {
     for (i, f) in floats.iter().enumerate() {
         b[24 + i * 8..32 + i * 8].copy_from_slice(&f.to_le_bytes());
     }
-    b[96..100].copy_from_slice(&p.source.to_le_bytes());
+    b[120..124].copy_from_slice(&p.source.to_le_bytes());
     b
 }
 
@@ -225,7 +228,10 @@ fn decode(b: &[u8; WIRE]) -> PoseMsg {
         var_y: f(72),
         var_theta: f(80),
         fix_age_s: f(88),
-        source: u32::from_le_bytes(b[96..100].try_into().unwrap_or([0; 4])),
+        slip_left: f(96),
+        slip_right: f(104),
+        side_slip_rad: f(112),
+        source: u32::from_le_bytes(b[120..124].try_into().unwrap_or([0; 4])),
     }
 }
 

@@ -85,10 +85,16 @@ pub struct PoseMsg {
     pub fix_age_s: f64,
     /// One of [`pose_source`].
     pub source: u32,
+    /// Estimated longitudinal slip of each wheel, `s` in `v_ground = (1 − s)·v_wheel`; 0 when
+    /// the estimator does not estimate it (and for truth).
+    pub slip_left: f64,
+    pub slip_right: f64,
+    /// Estimated side-slip angle `β` (rad): the velocity points along `θ + β`.
+    pub side_slip_rad: f64,
 }
 stamped!(
     PoseMsg,
-    [x, y, theta, v, omega, var_x, var_y, var_theta, fix_age_s]
+    [x, y, theta, v, omega, var_x, var_y, var_theta, fix_age_s, slip_left, slip_right, side_slip_rad]
 );
 
 /// The reference robot's state (`/reference`), eq. (3).
@@ -160,8 +166,12 @@ pub struct WheelsMsg {
     /// Cumulative encoder ticks.
     pub left_ticks: i64,
     pub right_ticks: i64,
+    /// Yaw rate from the gyro (rad/s, counter-clockwise), sampled with the encoders; meaningful
+    /// only when `has_gyro`.
+    pub gyro_radps: f64,
+    pub has_gyro: bool,
 }
-stamped!(WheelsMsg, [left_mps, right_mps]);
+stamped!(WheelsMsg, [left_mps, right_mps, gyro_radps]);
 
 /// NMEA GGA fix quality codes, in [`GpsFixMsg::quality`].
 pub mod fix_quality {
@@ -382,6 +392,12 @@ pub mod status_flags {
     pub const MOTOR_PORT_DOWN: u32 = 64;
     /// hw-io: no NMEA fix for longer than 1 s although the port is open.
     pub const GPS_SILENT: u32 = 128;
+    /// Estimator: a run of fixes failed the gate and the filter re-anchored on the fixes
+    /// (covariance inflated); set for `gps_timeout_s` after the re-anchoring.
+    pub const REANCHORED: u32 = 256;
+    /// Controller: the wheel limits bind and the speed along the path is reduced (path
+    /// timing) or the schedule is given up before the path (time timing).
+    pub const SPEED_LIMITED: u32 = 512;
 }
 
 /// The period marker of real hardware (`/tick`): hw-io publishes it after the period's sensor

@@ -304,6 +304,7 @@ impl SerialHardware {
                     right_mps: r,
                     left_ticks: ticks(f.left_angle_rad),
                     right_ticks: ticks(f.right_angle_rad),
+                    ..Default::default()
                 };
                 self.seq_wheels += 1;
                 Some(m)

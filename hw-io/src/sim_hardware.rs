@@ -92,6 +92,7 @@ impl SimHardware {
                 right_mps: w.right_speed_mps,
                 left_ticks: w.left_ticks,
                 right_ticks: w.right_ticks,
+                ..Default::default()
             };
             self.seq_wheels += 1;
             m

@@ -216,6 +216,7 @@ impl EstimatorNode {
             var_theta,
             fix_age_s: self.fix_age_s(valid_ns),
             source,
+            ..Default::default()
         }
     }
 }
