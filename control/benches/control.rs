@@ -59,6 +59,8 @@ fn controllers(c: &mut Criterion) {
         path_s: s,
         cross_track: furrow_control::reference::cross_track(&path, pose.x, pose.y, s),
         dt: 0.01,
+        track_width: 0.6,
+        slip: Default::default(),
     };
     let sat = Switching::Saturation { phi: 1.0 };
     let mut g = c.benchmark_group("controller step");

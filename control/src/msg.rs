@@ -83,14 +83,14 @@ pub struct PoseMsg {
     pub var_theta: f64,
     /// Seconds since the estimator last accepted a GPS fix (dead reckoning since); 0 for truth.
     pub fix_age_s: f64,
-    /// One of [`pose_source`].
-    pub source: u32,
     /// Estimated longitudinal slip of each wheel, `s` in `v_ground = (1 − s)·v_wheel`; 0 when
     /// the estimator does not estimate it (and for truth).
     pub slip_left: f64,
     pub slip_right: f64,
     /// Estimated side-slip angle `β` (rad): the velocity points along `θ + β`.
     pub side_slip_rad: f64,
+    /// One of [`pose_source`].
+    pub source: u32,
 }
 stamped!(
     PoseMsg,
@@ -263,7 +263,7 @@ mod tests {
     fn messages_are_fixed_size_plain_data() {
         // Three u64 header words plus payload, no hidden pointers: sizes are what the fields add
         // up to (with C alignment padding at the end for the u32/bool tails).
-        assert_eq!(std::mem::size_of::<PoseMsg>(), 3 * 8 + 9 * 8 + 8);
+        assert_eq!(std::mem::size_of::<PoseMsg>(), 3 * 8 + 12 * 8 + 8);
         assert_eq!(std::mem::size_of::<CommandMsg>(), 3 * 8 + 6 * 8 + 8);
         assert_eq!(std::mem::size_of::<TrackingErrorMsg>(), 3 * 8 + 6 * 8);
     }

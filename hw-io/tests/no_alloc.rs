@@ -46,6 +46,7 @@ fn control_loop_iterations_do_not_allocate() {
         for kind in [
             ControllerKind::Xue2018,
             ControllerKind::Smc,
+            ControllerKind::SmcAdaptive,
             ControllerKind::Kanayama,
             ControllerKind::PurePursuit,
             ControllerKind::Stanley,
@@ -104,6 +105,8 @@ fn control_loop_iterations_do_not_allocate() {
                         path_s: s,
                         cross_track: cross_track(path, pose.x, pose.y, s),
                         dt,
+                        track_width: limits.track_width,
+                        slip: Default::default(),
                     };
                     let req = ctl.step(&input);
                     let (cmd, _) = limits.apply(req, prev, dt);

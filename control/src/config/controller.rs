@@ -10,6 +10,7 @@ use crate::error::{positive, Error};
 pub enum ControllerKind {
     Xue2018,
     Smc,
+    SmcAdaptive,
     Kanayama,
     PurePursuit,
     Stanley,
@@ -17,9 +18,10 @@ pub enum ControllerKind {
 
 impl ControllerKind {
     /// Every law, in the order the docs list them.
-    pub const ALL: [ControllerKind; 5] = [
+    pub const ALL: [ControllerKind; 6] = [
         ControllerKind::Xue2018,
         ControllerKind::Smc,
+        ControllerKind::SmcAdaptive,
         ControllerKind::Kanayama,
         ControllerKind::PurePursuit,
         ControllerKind::Stanley,
@@ -41,6 +43,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Xue2018 => "xue2018",
             ControllerKind::Smc => "smc",
+            ControllerKind::SmcAdaptive => "smc_adaptive",
             ControllerKind::Kanayama => "kanayama",
             ControllerKind::PurePursuit => "pure_pursuit",
             ControllerKind::Stanley => "stanley",
@@ -92,7 +95,7 @@ impl ControllerConfig {
     pub fn default_switching(kind: ControllerKind) -> Option<SwitchingKind> {
         match kind {
             ControllerKind::Xue2018 => Some(SwitchingKind::Sign),
-            ControllerKind::Smc => Some(SwitchingKind::Sat),
+            ControllerKind::Smc | ControllerKind::SmcAdaptive => Some(SwitchingKind::Sat),
             _ => None,
         }
     }
@@ -101,7 +104,7 @@ impl ControllerConfig {
     pub fn gains(&self) -> Vec<(&'static str, Option<f64>)> {
         match self.kind {
             ControllerKind::Xue2018 => vec![("k1", self.k1), ("k2", self.k2), ("k3", self.k3)],
-            ControllerKind::Smc => vec![
+            ControllerKind::Smc | ControllerKind::SmcAdaptive => vec![
                 ("k1", self.k1),
                 ("k2", self.k2),
                 ("k3", self.k3),

@@ -2,7 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check, Error};
+use crate::error::{check, non_negative, positive, Error};
+use crate::estimator::ekf::EkfParams;
 
 /// Which pose the controller gets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -38,6 +39,23 @@ pub struct EstimatorConfig {
     /// 1 m baseline in RTK.
     #[serde(default = "default_heading_sigma")]
     pub heading_sigma_rad: f64,
+    /// EKF: estimate each wheel's slip and the side-slip gain online.
+    #[serde(default = "super::yes")]
+    pub estimate_slip: bool,
+    /// EKF: how fast the slip may change (random walk density, 1/√s).
+    #[serde(default = "default_slip_walk")]
+    pub slip_random_walk_per_sqrt_s: f64,
+    /// EKF: fixes rejected by the gate for this long (s), agreeing with each other, re-anchor
+    /// the filter on them.
+    #[serde(default = "default_reanchor")]
+    pub reanchor_after_s: f64,
+}
+
+fn default_slip_walk() -> f64 {
+    EkfParams::with_track_width(1.0).slip_random_walk_per_sqrt_s
+}
+fn default_reanchor() -> f64 {
+    EkfParams::with_track_width(1.0).reanchor_after_s
 }
 
 fn default_heading_sigma() -> f64 {
@@ -93,6 +111,9 @@ impl Default for EstimatorConfig {
             heading_gain: default_heading_gain(),
             min_fix_quality: MinFixQuality::Gps,
             heading_sigma_rad: default_heading_sigma(),
+            estimate_slip: true,
+            slip_random_walk_per_sqrt_s: default_slip_walk(),
+            reanchor_after_s: default_reanchor(),
         }
     }
 }
@@ -118,6 +139,22 @@ impl EstimatorConfig {
             "in (0, 1) rad",
             self.heading_sigma_rad,
         )?;
+        non_negative(
+            "estimator.slip_random_walk_per_sqrt_s",
+            self.slip_random_walk_per_sqrt_s,
+        )?;
+        positive("estimator.reanchor_after_s", self.reanchor_after_s)?;
         Ok(())
+    }
+
+    /// The EKF's tuning for a robot of track width `track_width_m`: the defaults with this
+    /// section's choices.
+    pub fn ekf_params(&self, track_width_m: f64) -> EkfParams {
+        EkfParams {
+            estimate_slip: self.estimate_slip,
+            slip_random_walk_per_sqrt_s: self.slip_random_walk_per_sqrt_s,
+            reanchor_after_s: self.reanchor_after_s,
+            ..EkfParams::with_track_width(track_width_m)
+        }
     }
 }

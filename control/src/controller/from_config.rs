@@ -1,7 +1,7 @@
 //! The `[controller]` section of a scenario turned into a control law, with each law's default
 //! gains (the paper's for xue2018, Furrow's tuned ones for the others).
 
-use super::{AnyController, Kanayama, PurePursuit, Smc, Stanley, Switching, Xue2018};
+use super::{AnyController, Kanayama, PurePursuit, Smc, SmcAdaptive, Stanley, Switching, Xue2018};
 use crate::config::{ControllerConfig, ControllerKind, SwitchingKind};
 use crate::error::Error;
 
@@ -34,6 +34,14 @@ impl AnyController {
                 },
             }
         };
+        // smc_adaptive is smc with slip compensation: the same gains.
+        let smc = Smc {
+            k1: c.k1.unwrap_or(0.5),
+            k2: c.k2.unwrap_or(2.0),
+            k3: c.k3.unwrap_or(2.0),
+            c: c.c.unwrap_or(2.0),
+            switching: switching(0.1),
+        };
         Ok(match c.kind {
             // The paper's gains: k1 = 50, k2 = 1, k3 = 50.
             ControllerKind::Xue2018 => AnyController::Xue2018(Xue2018 {
@@ -42,13 +50,8 @@ impl AnyController {
                 k3: c.k3.unwrap_or(50.0),
                 switching: switching(0.05),
             }),
-            ControllerKind::Smc => AnyController::Smc(Smc {
-                k1: c.k1.unwrap_or(0.5),
-                k2: c.k2.unwrap_or(2.0),
-                k3: c.k3.unwrap_or(2.0),
-                c: c.c.unwrap_or(2.0),
-                switching: switching(0.1),
-            }),
+            ControllerKind::Smc => AnyController::Smc(smc),
+            ControllerKind::SmcAdaptive => AnyController::SmcAdaptive(SmcAdaptive { smc }),
             ControllerKind::Kanayama => AnyController::Kanayama(Kanayama {
                 kx: c.kx.unwrap_or(1.0),
                 ky: c.ky.unwrap_or(4.0),

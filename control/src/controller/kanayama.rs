@@ -88,6 +88,8 @@ mod tests {
             path_s: 0.0,
             cross_track: 0.0,
             dt: 0.01,
+            track_width: 0.5,
+            slip: Default::default(),
         };
         let t = c2.step(&input);
         assert!((t.v - (0.3f64.cos() + 0.1)).abs() < 1e-12);

@@ -9,6 +9,7 @@ mod from_config;
 pub mod kanayama;
 pub mod pure_pursuit;
 pub mod smc;
+pub mod smc_adaptive;
 pub mod stanley;
 pub mod switching;
 pub mod xue2018;
@@ -19,6 +20,7 @@ use crate::reference::Path;
 pub use kanayama::Kanayama;
 pub use pure_pursuit::PurePursuit;
 pub use smc::Smc;
+pub use smc_adaptive::SmcAdaptive;
 pub use stanley::Stanley;
 pub use switching::Switching;
 pub use xue2018::Xue2018;
@@ -40,6 +42,20 @@ pub struct ControlInput<'a> {
     pub cross_track: f64,
     /// Control period (s).
     pub dt: f64,
+    /// Track width `b` (m), for laws that map to wheel speeds themselves.
+    pub track_width: f64,
+    /// The estimator's slip; zero when it estimates none.
+    pub slip: SlipEstimate,
+}
+
+/// Slip as the estimator reports it (`PoseMsg::slip_left`, …).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SlipEstimate {
+    /// Longitudinal slip of each wheel: `v_ground = (1 − s)·v_wheel`.
+    pub left: f64,
+    pub right: f64,
+    /// Side-slip angle `β` (rad): the velocity points along `θ + β`.
+    pub side_slip_rad: f64,
 }
 
 /// A path-following control law.
@@ -53,6 +69,7 @@ pub trait Controller {
 pub enum AnyController {
     Xue2018(Xue2018),
     Smc(Smc),
+    SmcAdaptive(SmcAdaptive),
     Kanayama(Kanayama),
     PurePursuit(PurePursuit),
     Stanley(Stanley),
@@ -64,6 +81,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Xue2018(c) => c.step(input),
             AnyController::Smc(c) => c.step(input),
+            AnyController::SmcAdaptive(c) => c.step(input),
             AnyController::Kanayama(c) => c.step(input),
             AnyController::PurePursuit(c) => c.step(input),
             AnyController::Stanley(c) => c.step(input),
@@ -137,6 +155,8 @@ pub(crate) mod testutil {
                 path_s: s,
                 cross_track: cross_track(&path, pose.x, pose.y, s),
                 dt,
+                track_width: 0.5,
+                slip: SlipEstimate::default(),
             };
             let Twist { v, omega } = ctrl.step(&input);
             let th = pose.theta;

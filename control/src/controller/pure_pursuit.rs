@@ -77,6 +77,8 @@ mod tests {
             path_s: 0.0,
             cross_track: -0.5,
             dt: 0.01,
+            track_width: 0.5,
+            slip: Default::default(),
         };
         let t = pp.step(&input);
         assert!((t.v - 2.0).abs() < 1e-12);

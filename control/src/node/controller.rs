@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use crate::controller::{AnyController, ControlInput, Controller};
+use crate::controller::{AnyController, ControlInput, Controller, SlipEstimate};
 use crate::geometry::{Pose2, RefPoint, Twist};
 use crate::kinematics::{tracking_error, wheel_speeds, Limits};
 use crate::msg::{CommandMsg, PoseMsg, ReferenceMsg, Stamped, TrackingErrorMsg};
@@ -101,6 +101,12 @@ impl ControllerNode {
                 path_s,
                 cross_track: ct,
                 dt: self.dt,
+                track_width: self.limits.track_width,
+                slip: SlipEstimate {
+                    left: pose.slip_left,
+                    right: pose.slip_right,
+                    side_slip_rad: pose.side_slip_rad,
+                },
             };
             let q = self.law.step(&input);
             // A law that returns NaN (it should not) commands a stop, never NaN wheels.

@@ -46,7 +46,7 @@ impl EstimatorNode {
                 cfg.estimator.heading_gain,
             )),
             EstimatorKind::Ekf => Filter::Ekf(Box::new(Ekf::new(
-                EkfParams::with_track_width(b),
+                cfg.estimator.ekf_params(b),
                 start,
                 0.0,
             )?)),
@@ -81,7 +81,8 @@ impl EstimatorNode {
             Filter::Truth => {}
             Filter::GpsOdometry(f) => f.predict(t, w.left_mps, w.right_mps, period),
             Filter::Ekf(f) => {
-                let _ = f.predict(t, w.left_mps, w.right_mps, period);
+                let gyro = w.has_gyro.then_some(w.gyro_radps);
+                let _ = f.predict_with(t, w.left_mps, w.right_mps, gyro, period);
             }
         }
     }
@@ -135,20 +136,18 @@ impl EstimatorNode {
         }
     }
 
-    /// Health flags ([`crate::msg::status_flags`]) at `now_ns`: the EKF's GPS-loss and
-    /// covariance alarms; for GPS odometry, GPS loss after the EKF's default timeout without a
-    /// fix; always 0 for the truth.
+    /// Health flags ([`crate::msg::status_flags`]) at `now_ns`: the EKF's GPS-loss,
+    /// covariance and re-anchoring alarms; for GPS odometry, GPS loss after the EKF's default
+    /// timeout without a fix; always 0 for the truth.
     pub fn flags(&self, now_ns: u64) -> u32 {
-        use crate::msg::status_flags::{COVARIANCE_GROWING, GPS_LOST};
+        use crate::msg::status_flags::{COVARIANCE_GROWING, GPS_LOST, REANCHORED};
+        let bit = |on: bool, flag: u32| if on { flag } else { 0 };
         match &self.filter {
             Filter::Ekf(f) => {
                 let s = f.status(seconds(now_ns, self.origin_ns));
-                (if s.gps_lost { GPS_LOST } else { 0 })
-                    | (if s.covariance_growing {
-                        COVARIANCE_GROWING
-                    } else {
-                        0
-                    })
+                bit(s.gps_lost, GPS_LOST)
+                    | bit(s.covariance_growing, COVARIANCE_GROWING)
+                    | bit(s.reanchored, REANCHORED)
             }
             Filter::GpsOdometry(_) => {
                 if self.fix_age_s(now_ns) > self.gps_timeout_s {
@@ -202,6 +201,10 @@ impl EstimatorNode {
             }
             _ => (0.0, 0.0, 0.0),
         };
+        let slip = match &self.filter {
+            Filter::Ekf(f) => f.slip(),
+            _ => Default::default(),
+        };
         PoseMsg {
             seq,
             valid_ns,
@@ -216,7 +219,9 @@ impl EstimatorNode {
             var_theta,
             fix_age_s: self.fix_age_s(valid_ns),
             source,
-            ..Default::default()
+            slip_left: slip.left,
+            slip_right: slip.right,
+            side_slip_rad: slip.side_slip_rad,
         }
     }
 }

@@ -1,43 +1,67 @@
-//! Extended Kalman filter for the pose of a differential-drive robot: wheel odometry predicts,
-//! GPS positions (and optionally a heading) correct, late fixes are applied at their epoch.
+//! Extended Kalman filter for the pose of a differential-drive robot and the slip of its
+//! wheels: wheel odometry (and a gyro, if there is one) predicts, GPS positions (and optionally
+//! a heading) correct, late fixes are applied at their epoch, and a run of rejected fixes that
+//! agree with each other re-anchors the filter instead of losing the robot.
 //!
 //! # Model
 //!
-//! State `x = [x, y, θ]ᵀ` (local ENU metres, heading counter-clockwise from east), covariance
-//! `P`.
+//! State `x = [x, y, θ, s_l, s_r, k_β, b_g]ᵀ`: the pose (local ENU metres, heading
+//! counter-clockwise from east), the longitudinal slip of each wheel, the side-slip gain and the
+//! gyro bias; covariance `P`.
 //!
-//! **Prediction** from the measured wheel surface speeds `u = [v_l, v_r]ᵀ` held constant over
-//! `Δ` (eq. 2 of Xue, Dong & Yan 2018 with the wheel mapping `v_l = v − ω·b/2`,
-//! `v_r = v + ω·b/2`):
+//! **Prediction** from the measured wheel surface speeds `v_l, v_r` (and gyro rate `ω_g`) held
+//! constant over `Δ` (eq. 2 of Xue, Dong & Yan 2018 with the wheel mapping `v_l = v − ω·b/2`,
+//! `v_r = v + ω·b/2`, and the slip model of the plant: a wheel rolling at `v_i` moves the
+//! ground at `(1 − s_i)·v_i`, and the velocity points `β` off the heading in turns):
 //!
 //! ```text
-//! v = (v_l + v_r)/2,   ω = (v_r − v_l)/b,   φ = ω·Δ
-//! x' = x + v·Δ·f(θ, φ),   f = (sin(θ+φ) − sin θ)/φ      (→ cos θ as φ → 0)
-//! y' = y + v·Δ·g(θ, φ),   g = −(cos(θ+φ) − cos θ)/φ     (→ sin θ as φ → 0)
-//! θ' = wrap(θ + φ)
+//! v = ((1−s_l)·v_l + (1−s_r)·v_r)/2
+//! ω = ((1−s_r)·v_r − (1−s_l)·v_l)/b          (wheels)    or   ω = ω_g − b_g   (gyro)
+//! β = −k_β·|v|·ω                              (side slip grows with the lateral acceleration)
+//! φ = ω·Δ,  ψ = θ + β
+//! x' = x + v·Δ·f(ψ, φ),   f = (sin(ψ+φ) − sin ψ)/φ      (→ cos ψ as φ → 0)
+//! y' = y + v·Δ·g(ψ, φ),   g = −(cos(ψ+φ) − cos ψ)/φ     (→ sin ψ as φ → 0)
+//! θ' = wrap(θ + φ),   s_l, s_r, k_β, b_g: random walks
 //! ```
+//!
+//! Why the slip is in the state: on wet ground the wheels roll 5 % further than the robot
+//! moves, more than the wheel noise covers; a filter without it becomes over-confident, its
+//! gate rejects the fixes that would correct it, and the robot is lost. With `s_l, s_r` the
+//! fixes measure the slip (along-track drift gives their mean, heading drift their difference)
+//! and the prediction follows the ground. `k_β` is observable when the turn rate changes (on a
+//! straight `β = 0` anchors `θ`); in a steady turn the fixes see the course `θ + β`, which is
+//! what a path follower needs. `b_g` is observable when a gyro drives the heading.
 //!
 //! which is the exact arc for constant `(v, ω)`; for `|φ| < 10⁻³` `f`, `g` and their
 //! derivatives are evaluated from their Taylor series (truncation below 10⁻¹⁰ relative), which
 //! is the straight-line limit without the cancellation of the closed form.
 //!
-//! Jacobians, with `(Δx, Δy)` the displacement above:
+//! Jacobians ([`motion`]): with `(Δx, Δy)` the displacement and `M = ∂(Δx, Δy, Δθ)/∂(v, ω, β)`
+//! (`∂/∂β` of the displacement is its rotation `(−Δy, Δx)`, as `∂/∂θ`),
 //!
 //! ```text
-//! F = ∂x'/∂x = | 1  0  −Δy |      G = ∂x'/∂u = | Δ·f   v·Δ²·f_φ | · | 1/2   1/2 |
-//!              | 0  1   Δx |                   | Δ·g   v·Δ²·g_φ |   | −1/b  1/b |
-//!              | 0  0   1  |                   | 0     Δ        |
+//! F = I + [ ∂(Δx,Δy,Δθ)/∂x ; 0 ],   ∂(Δx,Δy,Δθ)/∂x = M·∂(v,ω,β)/∂x + e_θ-column (−Δy, Δx, 0)
+//! G = [ M·∂(v,ω,β)/∂u ; 0 ]
 //! ```
+//!
+//! with the chain rule through `β = −k_β·|v|·ω` (zero where the clamp at 0.5 rad binds). The
+//! hand derivation is checked against central differences in the tests.
 //!
 //! **Process noise.** Each wheel speed sample has an independent error of standard deviation
 //! `σ_i = wheel_speed_noise_mps + wheel_speed_noise_frac·|v_i|` (the sample's mean over its
-//! interval, so the noise is white from sample to sample), plus a heading random walk of
-//! density `q = heading_random_walk_rad_per_sqrt_s` that stands for what odometry does not
-//! model (slip in turns, unequal wheel radii):
+//! interval, so the noise is white from sample to sample), the gyro sample `σ_g`, plus random
+//! walks: the heading `q_θ` (what the model still misses), the slips (a common part `q_c`,
+//! which wet ground changes quickly, and a difference `q_d`, which becomes a yaw-rate error
+//! `Δs·v/b` and so walks slowly), the side-slip gain `q_k` and the gyro bias `q_b` (each per
+//! √s):
 //!
 //! ```text
-//! P' = F·P·Fᵀ + G·diag(σ_l², σ_r²)·Gᵀ + diag(0, 0, q²·Δ)
+//! Q_s = q_c²·[1 1; 1 1] + q_d²·[1 −1; −1 1]
+//! P' = F·P·Fᵀ + G·diag(σ_l², σ_r², σ_g²)·Gᵀ + blockdiag(0, 0, q_θ², Q_s, q_k², q_b²)·Δ
 //! ```
+//!
+//! With `estimate_slip = false` the slip states start and stay at 0 with zero variance, and the
+//! filter is exactly the pose-only filter `[x, y, θ]` (their rows and columns of `P` stay 0).
 //!
 //! **GPS position update** at the fix epoch `t_f`: `z = [east, north]ᵀ`, `R = σ²·I₂` with `σ`
 //! the fix's own 1-σ (GST) or a configured value, chosen by [`gps_sigma`] from the fix quality.
@@ -55,6 +79,26 @@
 //! 13.82 keeps 99.9 % of good fixes) and counted; otherwise `K = P·Hᵀ·S⁻¹`,
 //! `x ← x + K·ν`, and `P ← (I − K·H)·P·(I − K·H)ᵀ + K·R·Kᵀ` (Joseph form, which keeps `P`
 //! symmetric positive semi-definite in floating point).
+//!
+//! **Fading memory.** When the ground changes (a wet patch: slip ×3) the model lags behind
+//! the robot and the innovations grow before the slip states catch up; a gate on the old `P`
+//! would reject exactly the fixes that carry the change. So each fix's `d²` feeds a running
+//! mean `d̄²` (weight 0.3, each `d²` capped at 100), and a fix that fails the gate is tried
+//! again with `P` scaled by `f = clamp(d̄²/2, 1, 10)` (2 = the mean of χ² with 2 degrees of
+//! freedom) if its `d²` is at most 4 times the gate (twice the gate radius; beyond, it is a
+//! lost filter or a jumped receiver, left to re-anchoring): if it passes, it is applied with the scaled `P` (counted in
+//! [`EkfStatus::inflations`]); if not, nothing changes. A single outlier barely moves `d̄²`,
+//! and a receiver jump of metres stays outside even the scaled gate (σ × 3.2).
+//!
+//! **Re-anchoring.** A gate that only ever rejects cannot recover: once the estimate is off by
+//! more than its covariance admits, every good fix is rejected and the robot is lost. So when
+//! fixes have been rejected for `reanchor_after_s` without one accepted, and the last
+//! [`COHERENT_FIXES`] of them agree with each other (their innovations within `6σ + 5 cm` of
+//! one another: one receiver position, not scattered outliers), the filter re-anchors at the
+//! newest: the position variance becomes `|ν|² + σ²` per axis and uncorrelated, the heading and
+//! slip variances go back to at least their priors, and the fix is applied without the gate.
+//! Re-anchorings are counted ([`EkfStatus::reanchors`]) and replayed like any measurement when
+//! a later fix re-propagates through them.
 //!
 //! **Heading update** (dual-antenna HDT, or course over ground when moving): `h(x) = θ + ω_e·δ`,
 //! `H = [0 0 1]`, innovation `ν = wrap(z − h(x))`, gated with the same `gate_chi2` (in one
@@ -91,20 +135,23 @@
 
 mod arc;
 mod gps_quality;
+mod motion;
 mod outcome;
 mod params;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod slip_tests;
 
 pub use gps_quality::{gps_sigma, typical_gps_sigma_m};
-pub use outcome::{EkfStatus, UpdateOutcome};
+pub use outcome::{EkfStatus, Slip, UpdateOutcome};
 pub use params::EkfParams;
 
 use crate::angle::wrap;
 use crate::error::Error;
 use crate::geometry::{Pose2, Twist};
-use arc::arc;
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, RowVector3, Vector2, Vector3};
+use motion::{motion, twist, Cov, Input, State, BG, KB, N, NU, SL, SR, TH, X, Y};
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2};
 
 /// Capacity of the history: covers GPS latencies up to `HISTORY` prediction periods
 /// (5.1 s at 100 Hz).
@@ -113,6 +160,20 @@ pub const HISTORY: usize = 512;
 /// χ² quantile with 2 degrees of freedom for 99.9 %: `−2·ln(0.001)`.
 pub const CHI2_2DOF_999: f64 = 13.815_510_557_964_274;
 
+/// Rejected fixes that must agree with each other before the filter re-anchors on them.
+pub const COHERENT_FIXES: usize = 3;
+
+/// Weight of the newest fix in the running mean of `d²`: about the last 3 fixes.
+const NIS_AVG_WEIGHT: f64 = 0.3;
+/// One fix moves the running mean of `d²` by at most `NIS_AVG_WEIGHT` of this.
+const NIS_CAP: f64 = 100.0;
+/// Largest factor `P` is scaled by to explain a fix (σ × 3.2).
+const MAX_INFLATION: f64 = 10.0;
+/// Fixes whose `d²` exceeds the gate by more than this factor are not explained by scaling:
+/// an innovation of twice the gate radius and more is a lost filter or a jumped receiver, and
+/// the gain of a scaled `P` would pour it into the slip states.
+const MAX_INFLATED_NIS: f64 = 4.0;
+
 /// Clock tolerance when matching a fix epoch to a history entry (s).
 const T_EPS: f64 = 1e-9;
 /// Inputs beyond these are rejected as implausible rather than risking overflow.
@@ -120,19 +181,19 @@ const MAX_WHEEL_SPEED: f64 = 1e3;
 const MAX_DT: f64 = 10.0;
 const MAX_COORD: f64 = 1e8;
 const MAX_SIGMA: f64 = 1e6;
-
-#[derive(Debug, Clone, Copy, Default)]
-struct Input {
-    v_left: f64,
-    v_right: f64,
-    dt: f64,
-}
+/// Slip estimates are kept in this range: a wheel cannot move the ground backwards, and at
+/// slip 1 it does not move it at all.
+const MAX_SLIP: f64 = 0.9;
 
 #[derive(Debug, Clone, Copy)]
 struct GpsMeas {
     t: f64,
     z: Vector2<f64>,
     sigma: f64,
+    /// Applied as a re-anchoring (see the module documentation).
+    reanchor: bool,
+    /// `P` was scaled by this before the update (1 = not; see the module documentation).
+    inflate: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -148,8 +209,8 @@ struct HeadingMeas {
 struct Entry {
     t: f64,
     input: Input,
-    x: Vector3<f64>,
-    p: Matrix3<f64>,
+    x: State,
+    p: Cov,
     gps: Option<GpsMeas>,
     heading: Option<HeadingMeas>,
 }
@@ -159,35 +220,60 @@ impl Default for Entry {
         Entry {
             t: 0.0,
             input: Input::default(),
-            x: Vector3::zeros(),
-            p: Matrix3::zeros(),
+            x: State::zeros(),
+            p: Cov::zeros(),
             gps: None,
             heading: None,
         }
     }
 }
 
-fn body_speeds(input: &Input, b: f64) -> (f64, f64) {
-    (
-        0.5 * (input.v_left + input.v_right),
-        (input.v_right - input.v_left) / b,
-    )
-}
-
-fn symmetrize(p: &Matrix3<f64>) -> Matrix3<f64> {
+fn symmetrize(p: &Cov) -> Cov {
     (p + p.transpose()) * 0.5
 }
 
-fn all_finite(x: &Vector3<f64>, p: &Matrix3<f64>) -> bool {
+fn all_finite(x: &State, p: &Cov) -> bool {
     x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())
 }
 
-/// The pose EKF (see the module documentation for the equations).
+/// The current run of rejected fixes: when it started and the newest innovations.
+#[derive(Debug, Clone, Copy, Default)]
+struct RejectRun {
+    start_t: Option<f64>,
+    innovations: [Vector2<f64>; COHERENT_FIXES],
+    sigmas: [f64; COHERENT_FIXES],
+    len: usize,
+}
+
+impl RejectRun {
+    fn push(&mut self, t: f64, nu: Vector2<f64>, sigma: f64) {
+        self.start_t.get_or_insert(t);
+        self.innovations.rotate_right(1);
+        self.sigmas.rotate_right(1);
+        self.innovations[0] = nu;
+        self.sigmas[0] = sigma;
+        self.len = (self.len + 1).min(COHERENT_FIXES);
+    }
+
+    /// The last [`COHERENT_FIXES`] innovations lie within `6σ + 5 cm` of each other.
+    fn coherent(&self) -> bool {
+        if self.len < COHERENT_FIXES {
+            return false;
+        }
+        let sigma = self.sigmas.iter().fold(0.0f64, |a, &b| a.max(b));
+        let tol = 6.0 * sigma + 0.05;
+        (0..COHERENT_FIXES).all(|i| {
+            (i + 1..COHERENT_FIXES).all(|j| (self.innovations[i] - self.innovations[j]).norm() <= tol)
+        })
+    }
+}
+
+/// The pose-and-slip EKF (see the module documentation for the equations).
 #[derive(Debug, Clone)]
 pub struct Ekf {
     params: EkfParams,
-    x: Vector3<f64>,
-    p: Matrix3<f64>,
+    x: State,
+    p: Cov,
     t: f64,
     t0: f64,
     twist: Twist,
@@ -200,11 +286,18 @@ pub struct Ekf {
     dropped_fixes: u64,
     rejected_headings: u64,
     accepted_fixes: u64,
+    reanchors: u64,
+    last_reanchor_t: Option<f64>,
+    run: RejectRun,
+    /// Running mean of the fixes' `d²` (each capped at [`NIS_CAP`]).
+    nis_avg: f64,
+    inflations: u64,
 }
 
 impl Ekf {
-    /// A filter at `initial` with covariance `diag(σ_p², σ_p², σ_θ²)` from `params`, valid at
-    /// time `t0` (s, the clock of `predict` and of the fix epochs).
+    /// A filter at `initial` with covariance `diag(σ_p², σ_p², σ_θ², σ_s², σ_s², σ_k², σ_b²)`
+    /// from `params` (slip variances 0 without `estimate_slip`), valid at time `t0` (s, the
+    /// clock of `predict` and of the fix epochs).
     ///
     /// ```
     /// use furrow_control::estimator::ekf::{Ekf, EkfParams};
@@ -225,10 +318,11 @@ impl Ekf {
                 "estimator.ekf: the start time must be finite, got {t0}"
             )));
         }
-        let x = Vector3::new(initial.x, initial.y, wrap(initial.theta));
-        let sp = params.initial_std_m;
-        let sh = params.initial_heading_std_rad;
-        let p = Matrix3::from_diagonal(&Vector3::new(sp * sp, sp * sp, sh * sh));
+        let mut x = State::zeros();
+        x[X] = initial.x;
+        x[Y] = initial.y;
+        x[TH] = wrap(initial.theta);
+        let p = Cov::from_diagonal(&params.prior_variances());
         let mut history = Box::new([Entry::default(); HISTORY]);
         history[0] = Entry {
             t: t0,
@@ -251,6 +345,11 @@ impl Ekf {
             dropped_fixes: 0,
             rejected_headings: 0,
             accepted_fixes: 0,
+            reanchors: 0,
+            last_reanchor_t: None,
+            run: RejectRun::default(),
+            nis_avg: 2.0,
+            inflations: 0,
         })
     }
 
@@ -262,18 +361,33 @@ impl Ekf {
     /// The current estimate.
     pub fn pose(&self) -> Pose2 {
         Pose2 {
-            x: self.x[0],
-            y: self.x[1],
-            theta: self.x[2],
+            x: self.x[X],
+            y: self.x[Y],
+            theta: self.x[TH],
         }
     }
 
     /// The current covariance of `[x, y, θ]`.
     pub fn covariance(&self) -> Matrix3<f64> {
-        self.p
+        self.p.fixed_view::<3, 3>(0, 0).into_owned()
     }
 
-    /// Body speed and yaw rate of the last prediction's wheel speeds.
+    /// The slip estimate, with the side-slip angle of the last prediction's twist.
+    pub fn slip(&self) -> Slip {
+        let beta = (-self.x[KB] * self.twist.v.abs() * self.twist.omega)
+            .clamp(-motion::MAX_SIDE_SLIP_RAD, motion::MAX_SIDE_SLIP_RAD);
+        Slip {
+            left: self.x[SL],
+            right: self.x[SR],
+            side_slip_gain: self.x[KB],
+            side_slip_rad: beta,
+            gyro_bias_radps: self.x[BG],
+            left_std: self.p[(SL, SL)].max(0.0).sqrt(),
+            right_std: self.p[(SR, SR)].max(0.0).sqrt(),
+        }
+    }
+
+    /// Ground speed and yaw rate of the last prediction (slip applied).
     pub fn twist(&self) -> Twist {
         self.twist
     }
@@ -283,28 +397,25 @@ impl Ekf {
         self.t
     }
 
-    fn propagate(
-        &self,
-        x: &Vector3<f64>,
-        p: &Matrix3<f64>,
-        u: &Input,
-    ) -> (Vector3<f64>, Matrix3<f64>) {
+    fn propagate(&self, x: &State, p: &Cov, u: &Input) -> (State, Cov) {
         let b = self.params.track_width_m;
-        let (v, w) = body_speeds(u, b);
-        let a = arc(x[2], v, w, u.dt);
-        let xn = Vector3::new(x[0] + a.dx, x[1] + a.dy, wrap(x[2] + w * u.dt));
-        let f = Matrix3::new(1.0, 0.0, -a.dy, 0.0, 1.0, a.dx, 0.0, 0.0, 1.0);
-        let j = Matrix3x2::new(a.dx_dv, a.dx_dw, a.dy_dv, a.dy_dw, 0.0, u.dt);
-        let m = Matrix2::new(0.5, 0.5, -1.0 / b, 1.0 / b);
-        let g = j * m;
-        let sl =
-            self.params.wheel_speed_noise_mps + self.params.wheel_speed_noise_frac * u.v_left.abs();
-        let sr = self.params.wheel_speed_noise_mps
-            + self.params.wheel_speed_noise_frac * u.v_right.abs();
-        let wheel = Matrix2::new(sl * sl, 0.0, 0.0, sr * sr);
-        let q = self.params.heading_random_walk_rad_per_sqrt_s;
-        let mut pn = f * p * f.transpose() + g * wheel * g.transpose();
-        pn[(2, 2)] += q * q * u.dt;
+        let (d, js, ji) = motion(x, u, u.dt, b);
+        let mut xn = *x;
+        xn[X] += d[0];
+        xn[Y] += d[1];
+        xn[TH] = wrap(x[TH] + d[2]);
+        let mut f = Cov::identity();
+        let top = f.fixed_view::<3, N>(0, 0) + js;
+        f.fixed_view_mut::<3, N>(0, 0).copy_from(&top);
+        let mut g = SMatrix::<f64, N, NU>::zeros();
+        g.fixed_view_mut::<3, NU>(0, 0).copy_from(&ji);
+        let pr = &self.params;
+        let sl = pr.wheel_speed_noise_mps + pr.wheel_speed_noise_frac * u.v_left.abs();
+        let sr = pr.wheel_speed_noise_mps + pr.wheel_speed_noise_frac * u.v_right.abs();
+        let sg = if u.has_gyro { pr.gyro_noise_radps } else { 0.0 };
+        let qu = SVector::<f64, NU>::new(sl * sl, sr * sr, sg * sg);
+        let mut pn = f * p * f.transpose() + g * SMatrix::from_diagonal(&qu) * g.transpose();
+        pn += pr.random_walks(u.has_gyro) * u.dt;
         (xn, symmetrize(&pn))
     }
 
@@ -323,13 +434,35 @@ impl Ekf {
     /// assert!(ekf.predict(0.2, f64::NAN, 1.0, 0.1).is_err());
     /// ```
     pub fn predict(&mut self, t: f64, v_left: f64, v_right: f64, dt: f64) -> Result<(), Error> {
-        if !(t.is_finite() && v_left.is_finite() && v_right.is_finite() && dt.is_finite()) {
+        self.predict_with(t, v_left, v_right, None, dt)
+    }
+
+    /// As [`predict`](Self::predict), with the heading driven by a gyro's yaw rate
+    /// `gyro_radps` (rad/s, its bias estimated) when given, else by the wheels.
+    pub fn predict_with(
+        &mut self,
+        t: f64,
+        v_left: f64,
+        v_right: f64,
+        gyro_radps: Option<f64>,
+        dt: f64,
+    ) -> Result<(), Error> {
+        let gyro = gyro_radps.unwrap_or(0.0);
+        if !(t.is_finite()
+            && v_left.is_finite()
+            && v_right.is_finite()
+            && dt.is_finite()
+            && gyro.is_finite())
+        {
             return Err(Error::Rejected("ekf predict: non-finite argument"));
         }
         if !(0.0..=MAX_DT).contains(&dt) {
             return Err(Error::Rejected("ekf predict: dt must be in [0, 10] s"));
         }
-        if v_left.abs() > MAX_WHEEL_SPEED || v_right.abs() > MAX_WHEEL_SPEED {
+        if v_left.abs() > MAX_WHEEL_SPEED
+            || v_right.abs() > MAX_WHEEL_SPEED
+            || gyro.abs() > MAX_WHEEL_SPEED
+        {
             return Err(Error::Rejected("ekf predict: wheel speed above 1000 m/s"));
         }
         if t < self.t {
@@ -338,6 +471,8 @@ impl Ekf {
         let u = Input {
             v_left,
             v_right,
+            gyro,
+            has_gyro: gyro_radps.is_some(),
             dt,
         };
         let (x, p) = self.propagate(&self.x, &self.p, &u);
@@ -347,8 +482,11 @@ impl Ekf {
         self.x = x;
         self.p = p;
         self.t = t;
-        let (v, omega) = body_speeds(&u, self.params.track_width_m);
-        self.twist = Twist { v, omega };
+        let tw = twist(&self.x, &u, self.params.track_width_m);
+        self.twist = Twist {
+            v: tw.v,
+            omega: tw.w,
+        };
         self.newest = (self.newest + 1) % HISTORY;
         self.len = (self.len + 1).min(HISTORY);
         self.history[self.newest] = Entry {
@@ -396,89 +534,105 @@ impl Ekf {
         }
     }
 
-    /// Innovation, Jacobian and innovation covariance of a GPS fix against `(x, p)` of `e`.
-    fn gps_terms(
-        &self,
-        x: &Vector3<f64>,
-        p: &Matrix3<f64>,
-        e: &Entry,
-        m: &GpsMeas,
-    ) -> (Vector2<f64>, Matrix2x3<f64>, Matrix2<f64>, Matrix2<f64>) {
-        let (v, w) = body_speeds(&e.input, self.params.track_width_m);
-        let a = arc(x[2], v, w, m.t - e.t);
-        let nu = m.z - Vector2::new(x[0] + a.dx, x[1] + a.dy);
-        let h = Matrix2x3::new(1.0, 0.0, -a.dy, 0.0, 1.0, a.dx);
-        let r = Matrix2::identity() * (m.sigma * m.sigma);
-        let s = h * p * h.transpose() + r;
-        (nu, h, s, r)
+    /// The state bridged from entry `e`'s time to `t` (`δ = t − t_e`, within the entry's own
+    /// interval) with its wheel speeds, and the Jacobian of `(x, y, θ)` there.
+    fn bridge(&self, x: &State, e: &Entry, t: f64) -> (SVector<f64, 3>, SMatrix<f64, 3, N>) {
+        let (d, mut js, _) = motion(x, &e.input, t - e.t, self.params.track_width_m);
+        js[(0, X)] += 1.0;
+        js[(1, Y)] += 1.0;
+        js[(2, TH)] += 1.0;
+        (SVector::<f64, 3>::new(x[X] + d[0], x[Y] + d[1], x[TH] + d[2]), js)
     }
 
-    fn apply_gps(
-        &self,
-        x: &mut Vector3<f64>,
-        p: &mut Matrix3<f64>,
-        e: &Entry,
-        m: &GpsMeas,
-        gate: bool,
-    ) -> UpdateOutcome {
-        let (nu, h, s, r) = self.gps_terms(x, p, e, m);
+    /// Applies a correction `K = P·Hᵀ·S⁻¹` in Joseph form; `false` if it would be non-finite.
+    fn correct<const M: usize>(
+        x: &mut State,
+        p: &mut Cov,
+        nu: &SVector<f64, M>,
+        h: &SMatrix<f64, M, N>,
+        r: &SMatrix<f64, M, M>,
+        s_inv: &SMatrix<f64, M, M>,
+    ) -> bool {
+        let k = *p * h.transpose() * s_inv;
+        let ikh = Cov::identity() - k * h;
+        let mut xn = *x + k * nu;
+        let pn = symmetrize(&(ikh * *p * ikh.transpose() + k * r * k.transpose()));
+        if !all_finite(&xn, &pn) {
+            return false;
+        }
+        xn[TH] = wrap(xn[TH]);
+        xn[SL] = xn[SL].clamp(-MAX_SLIP, MAX_SLIP);
+        xn[SR] = xn[SR].clamp(-MAX_SLIP, MAX_SLIP);
+        *x = xn;
+        *p = pn;
+        true
+    }
+
+    /// Resets the position block to the fix's innovation and the heading and slip variances
+    /// to at least their priors (the re-anchoring of the module documentation).
+    fn reanchor_covariance(&self, p: &mut Cov, nu: &Vector2<f64>, sigma: f64) {
+        let prior = self.params.prior_variances();
+        let pos = nu.norm_squared() + sigma * sigma;
+        for i in [X, Y, TH, SL, SR, KB] {
+            let keep = if i == X || i == Y { pos } else { p[(i, i)].max(prior[i]) };
+            for j in 0..N {
+                p[(i, j)] = 0.0;
+                p[(j, i)] = 0.0;
+            }
+            p[(i, i)] = keep;
+        }
+    }
+
+    fn apply_gps(&self, x: &mut State, p: &mut Cov, e: &Entry, m: &GpsMeas, gate: bool) -> (UpdateOutcome, Vector2<f64>) {
+        let (z, j) = self.bridge(x, e, m.t);
+        let nu = m.z - Vector2::new(z[0], z[1]);
+        if m.reanchor {
+            self.reanchor_covariance(p, &nu, m.sigma);
+        }
+        if m.inflate > 1.0 {
+            *p *= m.inflate;
+        }
+        let h: SMatrix<f64, 2, N> = j.fixed_view::<2, N>(0, 0).into_owned();
+        let r = Matrix2::identity() * (m.sigma * m.sigma);
+        let s = h * *p * h.transpose() + r;
         let Some(s_inv) = s.try_inverse() else {
-            return UpdateOutcome::Invalid;
+            return (UpdateOutcome::Invalid, nu);
         };
         let nis = (nu.transpose() * s_inv * nu)[0];
         if !nis.is_finite() {
-            return UpdateOutcome::Invalid;
+            return (UpdateOutcome::Invalid, nu);
         }
-        if gate && nis > self.params.gate_chi2 {
-            return UpdateOutcome::Outlier { nis };
+        if gate && !m.reanchor && nis > self.params.gate_chi2 {
+            return (UpdateOutcome::Outlier { nis }, nu);
         }
-        let k = *p * h.transpose() * s_inv;
-        let ikh = Matrix3::identity() - k * h;
-        let xn = *x + k * nu;
-        let pn = symmetrize(&(ikh * *p * ikh.transpose() + k * r * k.transpose()));
-        if !all_finite(&xn, &pn) {
-            return UpdateOutcome::Invalid;
+        if !Self::correct(x, p, &nu, &h, &r, &s_inv) {
+            return (UpdateOutcome::Invalid, nu);
         }
-        *x = Vector3::new(xn[0], xn[1], wrap(xn[2]));
-        *p = pn;
-        UpdateOutcome::Accepted { nis }
+        (UpdateOutcome::Accepted { nis }, nu)
     }
 
-    fn apply_heading(
-        &self,
-        x: &mut Vector3<f64>,
-        p: &mut Matrix3<f64>,
-        e: &Entry,
-        m: &HeadingMeas,
-        gate: bool,
-    ) -> UpdateOutcome {
-        let (_, w) = body_speeds(&e.input, self.params.track_width_m);
-        let nu = wrap(m.z - (x[2] + w * (m.t - e.t)));
-        let h = RowVector3::new(0.0, 0.0, 1.0);
-        let r = m.sigma * m.sigma;
-        let s = p[(2, 2)] + r;
-        let nis = nu * nu / s;
+    fn apply_heading(&self, x: &mut State, p: &mut Cov, e: &Entry, m: &HeadingMeas, gate: bool) -> UpdateOutcome {
+        let (z, j) = self.bridge(x, e, m.t);
+        let nu = SVector::<f64, 1>::new(wrap(m.z - z[2]));
+        let h: SMatrix<f64, 1, N> = j.fixed_view::<1, N>(2, 0).into_owned();
+        let r = SMatrix::<f64, 1, 1>::new(m.sigma * m.sigma);
+        let s = (h * *p * h.transpose())[0] + r[0];
+        let nis = nu[0] * nu[0] / s;
         if !nis.is_finite() || s <= 0.0 {
             return UpdateOutcome::Invalid;
         }
         if gate && nis > self.params.gate_chi2 {
             return UpdateOutcome::Outlier { nis };
         }
-        let k = p.column(2) / s;
-        let ikh = Matrix3::identity() - k * h;
-        let xn = *x + k * nu;
-        let pn = symmetrize(&(ikh * *p * ikh.transpose() + k * k.transpose() * r));
-        if !all_finite(&xn, &pn) {
+        if !Self::correct(x, p, &nu, &h, &r, &SMatrix::<f64, 1, 1>::new(1.0 / s)) {
             return UpdateOutcome::Invalid;
         }
-        *x = Vector3::new(xn[0], xn[1], wrap(xn[2]));
-        *p = pn;
         UpdateOutcome::Accepted { nis }
     }
 
-    /// Applies the stored measurements of the entry of age `i`, to `(x, p)` = its prior, with
-    /// `new` (if any) gated in its place in the order GPS then heading.
-    fn apply_stored(&self, i: usize, x: &mut Vector3<f64>, p: &mut Matrix3<f64>) {
+    /// Applies the stored measurements of the entry of age `i` to `(x, p)` = its prior, in the
+    /// order GPS then heading.
+    fn apply_stored(&self, i: usize, x: &mut State, p: &mut Cov) {
         let e = self.history[self.idx(i)];
         if let Some(m) = &e.gps {
             self.apply_gps(x, p, &e, m, false);
@@ -489,7 +643,7 @@ impl Ekf {
     }
 
     /// Re-propagates from the entry of age `i` (whose posterior is `(x, p)`) to now.
-    fn repropagate(&mut self, i: usize, mut x: Vector3<f64>, mut p: Matrix3<f64>) {
+    fn repropagate(&mut self, i: usize, mut x: State, mut p: Cov) {
         for j in (0..i).rev() {
             let k = self.idx(j);
             let u = self.history[k].input;
@@ -506,6 +660,8 @@ impl Ekf {
 
     /// Corrects with a GPS position `(east, north)` (m, local frame) measured at the epoch
     /// `t_fix` (s, possibly in the past), with 1-σ `sigma_m` per axis (see [`gps_sigma`]).
+    /// A fix that fails the gate after a coherent run of rejections of `reanchor_after_s`
+    /// re-anchors the filter and is returned as [`UpdateOutcome::Reanchored`].
     ///
     /// ```
     /// use furrow_control::estimator::ekf::{Ekf, EkfParams, UpdateOutcome};
@@ -539,24 +695,56 @@ impl Ekf {
             self.dropped_fixes += 1;
             return UpdateOutcome::Duplicate;
         }
-        let m = GpsMeas {
+        let mut m = GpsMeas {
             t: t_fix,
             z: Vector2::new(east, north),
             sigma: sigma_m,
+            reanchor: false,
+            inflate: 1.0,
         };
         let (mut x, mut p) = (e.x, e.p);
-        let outcome = self.apply_gps(&mut x, &mut p, &e, &m, true);
-        match outcome {
-            UpdateOutcome::Accepted { .. } => {}
-            UpdateOutcome::Outlier { .. } => {
-                self.rejected_fixes += 1;
-                return outcome;
-            }
-            _ => {
-                self.dropped_fixes += 1;
-                return outcome;
+        let (mut outcome, nu) = self.apply_gps(&mut x, &mut p, &e, &m, true);
+        if let UpdateOutcome::Accepted { nis } | UpdateOutcome::Outlier { nis } = outcome {
+            self.nis_avg += NIS_AVG_WEIGHT * (nis.min(NIS_CAP) - self.nis_avg);
+        }
+        if matches!(outcome, UpdateOutcome::Outlier { nis } if nis <= MAX_INFLATED_NIS * self.params.gate_chi2) {
+            // Fading memory: innovations that have been too large on average mean the model
+            // has fallen behind the ground (a slip step); scale P until they are explained.
+            let f = (self.nis_avg / 2.0).clamp(1.0, MAX_INFLATION);
+            if f > 1.0 {
+                let inflated = GpsMeas { inflate: f, ..m };
+                let (mut xi, mut pi) = (e.x, e.p);
+                let (o, _) = self.apply_gps(&mut xi, &mut pi, &e, &inflated, true);
+                if o.is_accepted() {
+                    (m, x, p, outcome) = (inflated, xi, pi, o);
+                    self.inflations += 1;
+                }
             }
         }
+        if let UpdateOutcome::Outlier { .. } = outcome {
+            self.rejected_fixes += 1;
+            self.run.push(t_fix, nu, sigma_m);
+            let long = self
+                .run
+                .start_t
+                .is_some_and(|t0| t_fix - t0 >= self.params.reanchor_after_s);
+            if !(long && self.run.coherent()) {
+                return outcome;
+            }
+            m.reanchor = true;
+            let (o, _) = self.apply_gps(&mut x, &mut p, &e, &m, false);
+            if !o.is_accepted() {
+                self.dropped_fixes += 1;
+                return o;
+            }
+            self.reanchors += 1;
+            self.last_reanchor_t = Some(t_fix);
+            outcome = UpdateOutcome::Reanchored;
+        } else if !outcome.is_accepted() {
+            self.dropped_fixes += 1;
+            return outcome;
+        }
+        self.run = RejectRun::default();
         if let Some(h) = &e.heading {
             self.apply_heading(&mut x, &mut p, &e, h, false);
         }
@@ -648,6 +836,11 @@ impl Ekf {
             dropped_fixes: self.dropped_fixes,
             rejected_headings: self.rejected_headings,
             accepted_fixes: self.accepted_fixes,
+            reanchors: self.reanchors,
+            inflations: self.inflations,
+            reanchored: self
+                .last_reanchor_t
+                .is_some_and(|t| t_now - t <= self.params.gps_timeout_s),
         }
     }
 }

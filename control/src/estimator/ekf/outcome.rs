@@ -16,6 +16,9 @@ pub enum UpdateOutcome {
     Duplicate,
     /// A non-finite or implausible argument (σ ≤ 0, |coordinate| > 10⁸ m, …).
     Invalid,
+    /// Failed the gate after a coherent run of rejections and re-anchored the filter on it;
+    /// counted in [`EkfStatus::reanchors`] and [`EkfStatus::accepted_fixes`].
+    Reanchored,
 }
 
 impl UpdateOutcome {
@@ -24,10 +27,11 @@ impl UpdateOutcome {
     /// ```
     /// use furrow_control::estimator::ekf::UpdateOutcome;
     /// assert!(UpdateOutcome::Accepted { nis: 1.0 }.is_accepted());
+    /// assert!(UpdateOutcome::Reanchored.is_accepted());
     /// assert!(!UpdateOutcome::TooOld.is_accepted());
     /// ```
     pub fn is_accepted(&self) -> bool {
-        matches!(self, UpdateOutcome::Accepted { .. })
+        matches!(self, UpdateOutcome::Accepted { .. } | UpdateOutcome::Reanchored)
     }
 }
 
@@ -50,6 +54,29 @@ pub struct EkfStatus {
     pub dropped_fixes: u64,
     /// Heading measurements rejected by the gate.
     pub rejected_headings: u64,
-    /// GPS fixes applied.
+    /// GPS fixes applied (re-anchorings included).
     pub accepted_fixes: u64,
+    /// Times the filter re-anchored on a coherent run of rejected fixes.
+    pub reanchors: u64,
+    /// Fixes accepted only with the covariance scaled up (fading memory).
+    pub inflations: u64,
+    /// A re-anchoring happened within the last `gps_timeout_s`.
+    pub reanchored: bool,
+}
+
+/// The slip part of the state, for the pose message and slip-adaptive control.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Slip {
+    /// Longitudinal slip of each wheel: `v_ground = (1 − s)·v_wheel`.
+    pub left: f64,
+    pub right: f64,
+    /// Side-slip gain `k_β` (rad per m/s² of lateral acceleration).
+    pub side_slip_gain: f64,
+    /// Side-slip angle of the last prediction's twist, `β = −k_β·|v|·ω` (rad).
+    pub side_slip_rad: f64,
+    /// Gyro bias (rad/s); 0 without a gyro.
+    pub gyro_bias_radps: f64,
+    /// 1-σ of each slip estimate.
+    pub left_std: f64,
+    pub right_std: f64,
 }

@@ -1,11 +1,15 @@
 use super::*;
 use crate::rng::Rng;
 use proptest::prelude::*;
+use arc::arc;
+use nalgebra::Vector3;
 
 const B: f64 = 0.5;
 
+/// The pose-only filter: these tests check its equations against closed forms and
+/// model-matched simulations without slip; the slip states have their own tests.
 fn params() -> EkfParams {
-    EkfParams::with_track_width(B)
+    EkfParams::pose_only(B)
 }
 
 /// Wilson–Hilferty approximation of the χ² quantile with `k` degrees of freedom at the
@@ -35,60 +39,6 @@ fn ekf_predict_integrates_a_circle_exactly() {
         (tw.v - 1.0).abs() < 1e-12 && (tw.omega - 0.4).abs() < 1e-12,
         "{tw:?}"
     );
-}
-
-#[test]
-fn ekf_jacobians_match_finite_differences() {
-    // F and G are derived by hand; central differences of the motion model check them,
-    // on an arc (φ = 0.04) and in the series branch (φ = 2·10⁻⁴).
-    for &(vl, vr) in &[(0.9, 1.1), (1.0, 1.0001)] {
-        let (th, dt, h) = (0.7, 0.1, 1e-6);
-        let step = |th: f64, vl: f64, vr: f64| {
-            let u = Input {
-                v_left: vl,
-                v_right: vr,
-                dt,
-            };
-            let (v, w) = body_speeds(&u, B);
-            let a = arc(th, v, w, dt);
-            (a.dx, a.dy)
-        };
-        let (v, w) = body_speeds(
-            &Input {
-                v_left: vl,
-                v_right: vr,
-                dt,
-            },
-            B,
-        );
-        let a = arc(th, v, w, dt);
-        let (px, py) = step(th + h, vl, vr);
-        let (mx, my) = step(th - h, vl, vr);
-        assert!(((px - mx) / (2.0 * h) + a.dy).abs() < 1e-8);
-        assert!(((py - my) / (2.0 * h) - a.dx).abs() < 1e-8);
-        let g = Matrix3x2::new(a.dx_dv, a.dx_dw, a.dy_dv, a.dy_dw, 0.0, dt)
-            * Matrix2::new(0.5, 0.5, -1.0 / B, 1.0 / B);
-        let (px, py) = step(th, vl + h, vr);
-        let (mx, my) = step(th, vl - h, vr);
-        assert!(
-            ((px - mx) / (2.0 * h) - g[(0, 0)]).abs() < 1e-8,
-            "{vl} {vr}"
-        );
-        assert!(
-            ((py - my) / (2.0 * h) - g[(1, 0)]).abs() < 1e-8,
-            "{vl} {vr}"
-        );
-        let (px, py) = step(th, vl, vr + h);
-        let (mx, my) = step(th, vl, vr - h);
-        assert!(
-            ((px - mx) / (2.0 * h) - g[(0, 1)]).abs() < 1e-8,
-            "{vl} {vr}"
-        );
-        assert!(
-            ((py - my) / (2.0 * h) - g[(1, 1)]).abs() < 1e-8,
-            "{vl} {vr}"
-        );
-    }
 }
 
 #[test]
