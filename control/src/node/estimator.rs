@@ -269,6 +269,38 @@ mod tests {
         );
     }
 
+    #[test]
+    fn a_reanchoring_is_flagged_on_status() {
+        // Standing still at the start (7.1, 0) with RTK fixes there at 5 Hz for 2 s, then 3 m
+        // east of it (the base station moved): each of those fails the gate; after
+        // estimator.reanchor_after_s (3 s) of them the filter re-anchors on them, and /status
+        // carries REANCHORED for the EKF's 1 s GPS timeout after it.
+        use crate::msg::status_flags::REANCHORED;
+        let mut est = EstimatorNode::new(&field(&["estimator.kind=ekf"]), 0).unwrap();
+        let mut first = None;
+        for k in 0..700u64 {
+            let ns = k * 10_000_000;
+            est.on_wheels(&WheelsMsg {
+                seq: k,
+                valid_ns: ns,
+                publish_ns: ns,
+                ..Default::default()
+            });
+            if k % 20 == 0 {
+                let east = if k < 200 { 7.1 } else { 10.1 };
+                est.on_gps(&fix(ns, east, crate::msg::fix_quality::RTK_FIXED, 0.01));
+            }
+            if first.is_none() && est.flags(ns) & REANCHORED != 0 {
+                first = Some(k);
+            }
+        }
+        // The run starts with the fix at 2.0 s; the one at 5.0 s is 3 s later.
+        assert_eq!(first, Some(500));
+        let tick = crate::msg::TickMsg::default();
+        assert!((est.pose_for_tick(&tick).x - 10.1).abs() < 0.05);
+        assert_eq!(est.flags(6_100_000_000) & REANCHORED, 0);
+    }
+
     fn field(sets: &[&str]) -> Config {
         let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),

@@ -84,7 +84,7 @@
 //! the robot and the innovations grow before the slip states catch up; a gate on the old `P`
 //! would reject exactly the fixes that carry the change. So each fix's `d²` feeds a running
 //! mean `d̄²` (weight 0.3, each `d²` capped at 100), and a fix that fails the gate is tried
-//! again with `P` scaled by `f = clamp(d̄²/2, 1, 10)` (2 = the mean of χ² with 2 degrees of
+//! again with `P` scaled by `f = clamp(d̄²/2, 1, 10)`, `d̄²` of the fixes before it (2 = the mean of χ² with 2 degrees of
 //! freedom) if its `d²` is at most 4 times the gate (twice the gate radius; beyond, it is a
 //! lost filter or a jumped receiver, left to re-anchoring): if it passes, it is applied with the scaled `P` (counted in
 //! [`EkfStatus::inflations`]); if not, nothing changes. A single outlier barely moves `d̄²`,
@@ -704,12 +704,14 @@ impl Ekf {
         };
         let (mut x, mut p) = (e.x, e.p);
         let (mut outcome, nu) = self.apply_gps(&mut x, &mut p, &e, &m, true);
-        if let UpdateOutcome::Accepted { nis } | UpdateOutcome::Outlier { nis } = outcome {
-            self.nis_avg += NIS_AVG_WEIGHT * (nis.min(NIS_CAP) - self.nis_avg);
-        }
+        let raw_nis = match outcome {
+            UpdateOutcome::Accepted { nis } | UpdateOutcome::Outlier { nis } => Some(nis),
+            _ => None,
+        };
         if matches!(outcome, UpdateOutcome::Outlier { nis } if nis <= MAX_INFLATED_NIS * self.params.gate_chi2) {
             // Fading memory: innovations that have been too large on average mean the model
-            // has fallen behind the ground (a slip step); scale P until they are explained.
+            // has fallen behind the ground (a slip step); scale P until they are explained. The
+            // mean is of the fixes before this one: one large innovation alone is no trend.
             let f = (self.nis_avg / 2.0).clamp(1.0, MAX_INFLATION);
             if f > 1.0 {
                 let inflated = GpsMeas { inflate: f, ..m };
@@ -720,6 +722,9 @@ impl Ekf {
                     self.inflations += 1;
                 }
             }
+        }
+        if let Some(nis) = raw_nis {
+            self.nis_avg += NIS_AVG_WEIGHT * (nis.min(NIS_CAP) - self.nis_avg);
         }
         if let UpdateOutcome::Outlier { .. } = outcome {
             self.rejected_fixes += 1;
