@@ -11,6 +11,8 @@
 //! - [`node`]: each on-robot process's computation, message in, message out;
 //! - [`config`]: the TOML scenario as plain data that validates itself; [`scenario`]: a
 //!   validated config with its path, law and limits built once;
+//! - [`field_events`]: the scripted field conditions (`[[events]]`) in effect at a time and
+//!   place, for the simulator and its log;
 //! - [`rng`]: the seeded generator every simulated noise draws from; [`clock`]: which clock a
 //!   run is on.
 //!
@@ -29,6 +31,7 @@ pub mod config;
 pub mod controller;
 pub mod error;
 pub mod estimator;
+pub mod field_events;
 pub mod geodesy;
 pub mod geometry;
 pub mod kinematics;

@@ -227,6 +227,43 @@ stamped!(
     ]
 );
 
+/// The field conditions in effect (`/events`, simulator logs with `[[events]]` only): written
+/// by the recorder at the first period and whenever they change, from the same evaluation the
+/// simulator applies ([`crate::field_events`]).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
+#[cfg_attr(feature = "foxglove", derive(foxglove::Encode))]
+pub struct FieldEventMsg {
+    pub seq: u64,
+    /// The period from which these conditions hold.
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// Bit `i` set: entry `i` of `[[events]]` is active.
+    pub active_mask: u64,
+    /// One of [`fix_quality`]: what the receiver reports.
+    pub quality: u32,
+    /// Position noise σ per axis (m).
+    pub noise_sigma_m: f64,
+    /// σ stated in GST (m); 0: no GST.
+    pub gst_sigma_m: f64,
+    /// The receiver is silent.
+    pub outage: bool,
+    /// Receiver latency (s).
+    pub latency_s: f64,
+    /// Longitudinal slip ratio of each wheel.
+    pub slip_left: f64,
+    pub slip_right: f64,
+    /// Side-slip gain (rad per m/s² of lateral acceleration).
+    pub side_slip_gain_rad_per_mps2: f64,
+    /// Arc length of the true pose's projection on the path (m).
+    pub path_s: f64,
+}
+stamped!(
+    FieldEventMsg,
+    [noise_sigma_m, gst_sigma_m, latency_s, slip_left, slip_right, side_slip_gain_rad_per_mps2, path_s]
+);
+
 /// The tracking error (`/tracking_error`): eq. (5) against the reference robot, and the
 /// signed cross-track distance to the path.
 #[repr(C)]
@@ -510,6 +547,8 @@ pub mod topic {
     pub const TRACKING_ERROR: &str = "/tracking_error";
     pub const STATUS: &str = "/status";
     pub const LATENCY: &str = "/latency";
+    /// Simulator with `[[events]]` only: the field conditions ([`FieldEventMsg`](super::FieldEventMsg)).
+    pub const EVENTS: &str = "/events";
     /// Real hardware only: the period marker ([`TickMsg`](super::TickMsg)).
     pub const TICK: &str = "/tick";
     /// Real hardware only: device counters ([`DeviceStatusMsg`](super::DeviceStatusMsg)).

@@ -10,7 +10,9 @@
 
 mod controller;
 mod estimator;
+mod events;
 mod gps;
+mod gyro;
 mod hw;
 mod log;
 mod plant;
@@ -24,7 +26,9 @@ use std::path::Path;
 
 pub use controller::{ControllerConfig, ControllerKind, SwitchingKind};
 pub use estimator::{EstimatorConfig, EstimatorKind, MinFixQuality};
+pub use events::{EventConfig, GnssQuality, Trigger, MAX_EVENTS};
 pub use gps::GpsConfig;
+pub use gyro::GyroConfig;
 pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};
 pub use log::LogConfig;
 pub use plant::{EncoderConfig, Ground, PlantConfig};
@@ -34,6 +38,9 @@ pub use runtime::{RestartConfig, RestartPolicy, RtProcesses, RtSettings, Runtime
 pub use sim::{MetricsConfig, SimConfig, StartConfig, MAX_STEPS};
 
 use crate::error::Error;
+
+/// Most GPS fixes in flight (`latency_s × rate_hz`): the simulated receiver's delay line.
+pub const MAX_FIXES_IN_FLIGHT: f64 = 1024.0;
 
 /// The serde default of the flags that are on unless turned off.
 fn yes() -> bool {
@@ -65,6 +72,12 @@ pub struct Config {
     pub runtime: RuntimeConfig,
     #[serde(default)]
     pub hw: HwConfig,
+    /// Scripted field conditions of the simulator (`[[events]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<EventConfig>,
+    /// The simulated gyro; left out of the resolved config while all defaults.
+    #[serde(default, skip_serializing_if = "GyroConfig::is_default")]
+    pub gyro: GyroConfig,
 }
 
 /// Reads `path`, applies `overrides` (`key.path=value`, the value parsed as TOML, else taken
@@ -175,6 +188,13 @@ impl Config {
                  there is no ground truth; use \"gps_odometry\" or \"ekf\"",
             ));
         }
+        self.gyro.validate()?;
+        let (sl, sr, _) = self.plant.slip();
+        events::validate(
+            &self.events,
+            (sl, sr),
+            crate::config::MAX_FIXES_IN_FLIGHT / self.gps.rate_hz,
+        )?;
         self.runtime.validate_rt()
     }
 
