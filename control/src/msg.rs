@@ -300,9 +300,13 @@ mod tests {
     fn messages_are_fixed_size_plain_data() {
         // Three u64 header words plus payload, no hidden pointers: sizes are what the fields add
         // up to (with C alignment padding at the end for the u32/bool tails).
-        assert_eq!(std::mem::size_of::<PoseMsg>(), 3 * 8 + 9 * 8 + 8);
+        // PoseMsg: nine f64, the u32 source padded to 8, then the three slip estimates.
+        assert_eq!(std::mem::size_of::<PoseMsg>(), 3 * 8 + 9 * 8 + 8 + 3 * 8);
         assert_eq!(std::mem::size_of::<CommandMsg>(), 3 * 8 + 6 * 8 + 8);
         assert_eq!(std::mem::size_of::<TrackingErrorMsg>(), 3 * 8 + 6 * 8);
+        // FieldEventMsg: the mask, the u32 quality padded to 8, two f64, the bool padded to 8,
+        // five f64.
+        assert_eq!(std::mem::size_of::<FieldEventMsg>(), 3 * 8 + 8 + 8 + 2 * 8 + 8 + 5 * 8);
     }
 
     #[test]
