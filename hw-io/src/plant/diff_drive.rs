@@ -133,6 +133,26 @@ impl DiffDrivePlant {
         Ok(())
     }
 
+    /// Changes the slip ratios of the wheels and the side-slip gain (a scripted wet patch),
+    /// keeping the state; the ground factor still multiplies them. On error nothing changes.
+    pub fn set_slip(
+        &mut self,
+        slip_ratio_left: f64,
+        slip_ratio_right: f64,
+        side_slip_gain_rad_per_mps2: f64,
+    ) -> Result<(), Error> {
+        let params = PlantParams {
+            slip_ratio_left,
+            slip_ratio_right,
+            side_slip_gain_rad_per_mps2,
+            ..self.params
+        };
+        params.validate()?;
+        self.params = params;
+        self.derive();
+        Ok(())
+    }
+
     /// The parameters in use.
     pub fn params(&self) -> &PlantParams {
         &self.params

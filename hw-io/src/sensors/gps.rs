@@ -21,6 +21,16 @@
 //! Random numbers are drawn per epoch, in epoch order, always in the same order: `n_e`, `n_n`
 //! (even when σ = 0 or the epoch is in an outage, so that changing either does not shift the
 //! stream), then the outage up-time draws that epoch needs (none when λ or the duration is 0).
+//!
+//! Scripted conditions (`[[events]]`) change the receiver between ticks through the setters
+//! ([`set_quality`](GpsSensor::set_quality), [`set_noise_sigma`](GpsSensor::set_noise_sigma),
+//! [`set_reported_sigma`](GpsSensor::set_reported_sigma), [`set_outage`](GpsSensor::set_outage),
+//! [`set_latency`](GpsSensor::set_latency)); they apply to the epochs measured from the next
+//! tick on and draw nothing, so the random stream is the same whatever they do. A latency change
+//! applies to fixes measured after it: a fix in flight keeps the delivery time it was measured
+//! with. Fixes are delivered in epoch order: after a drop in latency a newer fix waits until
+//! every older one is due, and a tick that finds several due returns the newest (the older are
+//! counted as [`superseded`](GpsSensor::superseded), as with ticks slower than the fix rate).
 
 use super::epoch;
 use crate::error::Error;
@@ -32,7 +42,7 @@ pub const QUALITY_NONE: u8 = 0;
 /// NMEA GGA fix quality "RTK fixed".
 pub const QUALITY_RTK_FIXED: u8 = 4;
 /// Most fixes that may be in flight (`latency_s · rate_hz`); the delay line is allocated once.
-pub const MAX_FIXES_IN_FLIGHT: f64 = 1024.0;
+pub const MAX_FIXES_IN_FLIGHT: f64 = furrow_control::config::MAX_FIXES_IN_FLIGHT;
 /// Speed below which the course is undefined (m/s).
 pub const MIN_COURSE_SPEED_MPS: f64 = 1e-6;
 /// Up-time draws per epoch after which the outage process is restarted at the epoch: only a
@@ -130,7 +140,8 @@ pub struct GpsFix {
     pub north: f64,
     /// The receiver's stated 1-σ horizontal accuracy per axis (m).
     pub sigma_m: f64,
-    /// NMEA GGA quality: [`QUALITY_RTK_FIXED`] for every delivered fix.
+    /// NMEA GGA quality: [`QUALITY_RTK_FIXED`] unless set otherwise
+    /// ([`GpsSensor::set_quality`]); with [`QUALITY_NONE`] the position is not usable.
     pub quality: u8,
     /// Course over ground (rad, counter-clockwise from east like `Pose2::theta`, in
     /// `(−π, π]`; not NMEA's clockwise-from-north degrees). NaN when not moving or when the
@@ -140,10 +151,11 @@ pub struct GpsFix {
     pub speed_mps: f64,
 }
 
-/// A fix waiting in the delay line, with its epoch index.
+/// A fix waiting in the delay line, with its epoch index and the latency it was measured with.
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     k: i64,
+    latency_s: f64,
     fix: GpsFix,
 }
 
@@ -181,17 +193,38 @@ pub struct GpsSensor {
     injected: Option<(f64, f64)>,
     /// Fixes delivered in the same tick as a newer one and therefore never returned.
     superseded: u64,
+    /// Quality and stated σ of the fixes measured from now on.
+    quality: u8,
+    reported_sigma_m: f64,
+    /// Scripted outage: nothing is measured into the delay line.
+    silent: bool,
+    /// Largest latency the delay line was sized for (s).
+    max_latency_s: f64,
 }
 
 impl GpsSensor {
     /// A receiver with nothing measured yet; the first epoch is the first at or after the
     /// first tick's time.
     pub fn new(params: GpsParams) -> Result<Self, Error> {
+        Self::with_max_latency(params, params.latency_s)
+    }
+
+    /// As [`new`](Self::new), with the delay line sized for latencies up to `max_latency_s`
+    /// (for [`set_latency`](Self::set_latency)).
+    pub fn with_max_latency(params: GpsParams, max_latency_s: f64) -> Result<Self, Error> {
         params.validate()?;
-        // Epochs in flight at a tick: those in (t − latency, t], plus the one being delivered.
-        let cap = (params.latency_s * params.rate_hz).floor() as usize + 2;
+        let max_latency_s = max_latency_s.max(params.latency_s);
+        GpsParams {
+            latency_s: max_latency_s,
+            ..params
+        }
+        .validate()?;
+        // Epochs in flight at a tick: those in (t − latency, t], plus the one being delivered;
+        // in order, every fix in flight is newer than the oldest, which is not yet due.
+        let cap = (max_latency_s * params.rate_hz).floor() as usize + 2;
         let empty = Pending {
             k: 0,
+            latency_s: 0.0,
             fix: GpsFix {
                 valid_t: 0.0,
                 east: 0.0,
@@ -214,7 +247,50 @@ impl GpsSensor {
             outage_end: f64::NEG_INFINITY,
             injected: None,
             superseded: 0,
+            quality: QUALITY_RTK_FIXED,
+            reported_sigma_m: params.noise_sigma_m,
+            silent: false,
+            max_latency_s,
         })
+    }
+
+    /// The NMEA GGA quality of the fixes measured from the next tick on.
+    pub fn set_quality(&mut self, quality: u8) {
+        self.quality = quality;
+    }
+
+    /// The position noise σ per axis (m) of the epochs measured from the next tick on; the
+    /// stated σ is [`set_reported_sigma`](Self::set_reported_sigma)'s.
+    pub fn set_noise_sigma(&mut self, sigma_m: f64) -> Result<(), Error> {
+        non_negative("gps noise σ", sigma_m)?;
+        self.params.noise_sigma_m = sigma_m;
+        Ok(())
+    }
+
+    /// The σ the receiver states with each fix (GST; 0: none).
+    pub fn set_reported_sigma(&mut self, sigma_m: f64) -> Result<(), Error> {
+        non_negative("gps reported σ", sigma_m)?;
+        self.reported_sigma_m = sigma_m;
+        Ok(())
+    }
+
+    /// `true`: the receiver measures nothing (fixes in flight are still delivered).
+    pub fn set_outage(&mut self, silent: bool) {
+        self.silent = silent;
+    }
+
+    /// The latency of the fixes measured from the next tick on (s), at most the one the
+    /// delay line was sized for ([`with_max_latency`](Self::with_max_latency)).
+    pub fn set_latency(&mut self, latency_s: f64) -> Result<(), Error> {
+        non_negative("gps latency", latency_s)?;
+        if latency_s > self.max_latency_s {
+            return Err(Error::Param(format!(
+                "gps latency {latency_s} s is over the {} s the receiver was built for",
+                self.max_latency_s
+            )));
+        }
+        self.params.latency_s = latency_s;
+        Ok(())
     }
 
     /// The parameters in use.
@@ -278,7 +354,7 @@ impl GpsSensor {
         }
         self.next_k = Some(next_k.max(k_last.saturating_add(1)));
         self.last_tick = Some((t, true_pose));
-        self.deliver(k_due)
+        self.deliver(t)
     }
 
     /// Measures epoch `k` and puts the fix in the delay line unless it is in an outage.
@@ -310,17 +386,18 @@ impl GpsSensor {
         let n_n = rng.normal();
         let poisson = self.poisson_outage(e, rng);
         let injected = self.injected.is_some_and(|(a, b)| e >= a && e < b);
-        if poisson || injected {
+        if poisson || injected || self.silent {
             return;
         }
         self.push(Pending {
             k,
+            latency_s: self.params.latency_s,
             fix: GpsFix {
                 valid_t: e,
                 east: x + sigma * n_e,
                 north: y + sigma * n_n,
-                sigma_m: sigma,
-                quality: QUALITY_RTK_FIXED,
+                sigma_m: self.reported_sigma_m,
+                quality: self.quality,
                 course_rad,
                 speed_mps,
             },
@@ -366,10 +443,15 @@ impl GpsSensor {
         self.len += 1;
     }
 
-    /// Pops every fix with epoch `<= k_due` and returns the newest of them.
-    fn deliver(&mut self, k_due: i64) -> Option<GpsFix> {
+    /// Pops, oldest first, every fix due at `t` (its epoch at or before `t − its latency`)
+    /// up to the first that is not, and returns the newest of them.
+    fn deliver(&mut self, t: f64) -> Option<GpsFix> {
+        let rate = self.params.rate_hz;
         let mut out = None;
-        while self.len > 0 && self.queue[self.head].k <= k_due {
+        while self.len > 0 && {
+            let p = &self.queue[self.head];
+            p.k <= epoch::last_at_or_before(t - p.latency_s, rate)
+        } {
             if out.is_some() {
                 self.superseded = self.superseded.saturating_add(1);
             }

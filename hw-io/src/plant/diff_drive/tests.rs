@@ -409,3 +409,24 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn set_slip_keeps_the_state_and_scales_the_ground_speed() {
+    // Ideal plant (no lag): 1 m/s for 1 s, then 20 % slip on both wheels for 1 s covers
+    // 1 + (1 − 0.2)·1 = 1.8 m, v_ground = (1 − s)·r·ω_w.
+    let mut pl = plant(PlantParams::ideal(B, R), Pose2::default());
+    let cmd = Twist { v: 1.0, omega: 0.0 };
+    pl.step(cmd, 1.0);
+    let before = pl.pose();
+    pl.set_slip(0.2, 0.2, 0.0).unwrap();
+    assert_eq!(pl.pose(), before, "the state is kept");
+    pl.step(cmd, 1.0);
+    assert!((pl.pose().x - 1.8).abs() < 1e-12, "{:?}", pl.pose());
+    // Unequal slip turns the robot: ω = (v_gr − v_gl)/b with v_g = (1 − s)·v.
+    pl.set_slip(0.0, 0.1, 0.0).unwrap();
+    pl.step(cmd, 0.1);
+    assert!((pl.twist().omega - (0.9 - 1.0) / B).abs() < 1e-12, "{:?}", pl.twist());
+    // A ratio of 1 is refused and changes nothing.
+    assert!(pl.set_slip(1.0, 0.0, 0.0).is_err());
+    assert_eq!(pl.params().slip_ratio_right, 0.1);
+}

@@ -240,3 +240,87 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn scripted_conditions_do_not_shift_the_random_stream() {
+    // Same seed; B switches σ, quality, stated σ and an outage window on the way. Every fix B
+    // delivers must carry the same standard normal draw n = (east − x)/σ as A's fix of that
+    // epoch, and B's settings.
+    let p = GpsParams {
+        noise_sigma_m: 0.01,
+        ..GpsParams::ideal(5.0)
+    };
+    let (mut a, mut b) = (GpsSensor::new(p).unwrap(), GpsSensor::new(p).unwrap());
+    let (mut ra, mut rb) = (Rng::new(3), Rng::new(3));
+    let mut from_a = std::collections::BTreeMap::new();
+    let mut from_b = Vec::new();
+    for i in 0..=2000 {
+        let t = i as f64 * 0.01;
+        let (sigma, q, outage) = match t {
+            t if t < 5.0 => (0.01, QUALITY_RTK_FIXED, false),
+            t if t < 10.0 => (0.1, 5, false),
+            t if t < 12.0 => (0.1, 5, true),
+            _ => (0.5, 2, false),
+        };
+        b.set_noise_sigma(sigma).unwrap();
+        b.set_reported_sigma(2.0 * sigma).unwrap();
+        b.set_quality(q);
+        b.set_outage(outage);
+        if let Some(f) = a.tick(t, straight(t), &mut ra) {
+            from_a.insert((f.valid_t * 5.0).round() as i64, f);
+        }
+        if let Some(f) = b.tick(t, straight(t), &mut rb) {
+            from_b.push((sigma, q, outage, f));
+        }
+    }
+    assert_eq!(from_a.len(), 101);
+    // 10 epochs of [10, 12) are not measured.
+    assert_eq!(from_b.len(), 91);
+    for (sigma, q, outage, f) in from_b {
+        let fa = from_a[&((f.valid_t * 5.0).round() as i64)];
+        let x = straight(f.valid_t).x;
+        let (na, nb) = ((fa.east - x) / 0.01, (f.east - x) / sigma);
+        assert!((na - nb).abs() < 1e-6, "epoch {}: {na} vs {nb}", f.valid_t);
+        assert!(!outage);
+        assert_eq!((f.quality, f.sigma_m), (q, 2.0 * sigma));
+    }
+}
+
+#[test]
+fn a_latency_change_keeps_fixes_in_flight_and_the_epoch_order() {
+    // 5 Hz, ticks at 100 Hz. Latency 0.1 s; 0.5 s from the tick at 1.0 s; 0 from 2.0 s.
+    // Epochs up to 0.8 arrive 0.1 s late; 1.0 … 1.8 were measured with 0.5 s and arrive at
+    // 1.5 … 2.3; epoch 2.0 (latency 0) must wait behind them: at 2.3 epochs 1.8, 2.0 and 2.2 are
+    // all due and the newest is returned, the two older counted as superseded. From 2.4 every
+    // epoch arrives at once.
+    let p = GpsParams {
+        latency_s: 0.1,
+        ..GpsParams::ideal(5.0)
+    };
+    let mut gps = GpsSensor::with_max_latency(p, 0.5).unwrap();
+    let mut rng = Rng::new(1);
+    let mut got = Vec::new();
+    for i in 0..=300 {
+        let t = i as f64 * 0.01;
+        if i == 100 {
+            gps.set_latency(0.5).unwrap();
+        }
+        if i == 200 {
+            gps.set_latency(0.0).unwrap();
+        }
+        if let Some(f) = gps.tick(t, straight(t), &mut rng) {
+            got.push((t, f.valid_t));
+        }
+    }
+    let mut want: Vec<(f64, f64)> = (0..=4).map(|k| (0.2 * k as f64 + 0.1, 0.2 * k as f64)).collect();
+    want.extend([(1.5, 1.0), (1.7, 1.2), (1.9, 1.4), (2.1, 1.6), (2.3, 2.2)]);
+    want.extend((12..=15).map(|k| (0.2 * k as f64, 0.2 * k as f64)));
+    assert_eq!(got.len(), want.len(), "{got:?}");
+    for ((t, e), (wt, we)) in got.iter().zip(&want) {
+        assert!((t - wt).abs() < 1e-9 && (e - we).abs() < 1e-9, "{got:?}");
+    }
+    assert_eq!(gps.superseded(), 2);
+    // Beyond what the delay line was sized for: refused.
+    assert!(gps.set_latency(0.6).is_err());
+    assert_eq!(gps.params().latency_s, 0.0);
+}
