@@ -76,7 +76,7 @@ fn process_loop_never_reaches_the_system_heap() {
     let mut est = EstimatorNode::new(cfg, origin).unwrap();
     let mut refn = ReferenceNode::new(&scenario, origin).unwrap();
     let mut ctl = ControllerNode::new(&scenario, f64::INFINITY);
-    let mut hw = SimHardware::new(cfg, origin).unwrap();
+    let mut hw = SimHardware::new(&scenario, origin).unwrap();
     let mut watchdog = CommandWatchdog::new(
         cfg.runtime.command_timeout_s,
         cfg.robot.track_width_m,

@@ -45,6 +45,7 @@
 
 pub mod emulator;
 pub mod error;
+pub mod field;
 pub mod from_config;
 pub mod hardware;
 pub mod motor;

@@ -47,6 +47,7 @@ fn base_config(duration_s: f64) -> EmulatorConfig {
         quality: FixQuality::RtkFixed,
         faults: Faults::default(),
         duration_s: Some(duration_s),
+        field: None,
     }
 }
 

@@ -50,7 +50,7 @@ pub fn simulate<W: Write + Seek>(
 ) -> Result<furrow_log::summary::TrackingSummary> {
     let cfg = &scenario.config;
     let origin = cfg.sim.origin_ns();
-    let mut hw = SimHardware::new(cfg, origin)?;
+    let mut hw = SimHardware::new(scenario, origin)?;
     let mut estimator = EstimatorNode::new(cfg, origin)?;
     let mut reference = ReferenceNode::new(scenario, origin)?;
     let mut controller = ControllerNode::new(scenario, f64::INFINITY);

@@ -103,7 +103,7 @@ pub fn run(a: EmulateArgs) -> anyhow::Result<()> {
         sim_epoch: a.sim_epoch,
     };
     let scenario = Scenario::load(&opts.config, &opts.overrides)?;
-    let cfg = opts.build(&scenario.config)?;
+    let cfg = opts.build(&scenario)?;
     let dir = a.dir.unwrap_or_else(|| {
         std::env::temp_dir().join(format!("furrow-emulate-{}", std::process::id()))
     });

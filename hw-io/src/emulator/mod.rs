@@ -14,6 +14,12 @@
 //!   sentences, the motor port disappears (USB unplugged: the pty is closed and its symlink
 //!   removed) and comes back as a new pty behind the same symlink.
 //!
+//! - Scripted field conditions (`[[events]]`, [`ScriptedField`]) change the receiver and the
+//!   plant as in `furrow sim`: the GGA carries the event's quality (quality 0 with empty
+//!   position fields for `gnss = "none"`), GST its stated σ (none with `gst_sigma_m = 0`), and
+//!   an outage is silence. A [`Faults`] quality other than RTK fixed (`--fix`, `--fix-at`)
+//!   takes precedence over the events' quality and σ.
+//!
 //! Clients open `DIR/gps` and `DIR/motor` (symlinks to `/dev/pts/N`) with the same code that
 //! opens a real `/dev/serial/by-id/…` device.
 
@@ -28,10 +34,12 @@ use crate::nmea::FixQuality;
 use crate::plant::{DiffDrivePlant, PlantParams};
 use crate::sensors::gps::{GpsParams, GpsSensor};
 use crate::serial::LineSplitter;
-use furrow_control::config::Config;
+use furrow_control::field_events::{FieldEvents, PathProgress};
 use furrow_control::geodesy::LocalFrame;
 use furrow_control::geometry::{Pose2, Twist};
+use furrow_control::reference::Path as RefPath;
 use furrow_control::rng::Rng;
+use furrow_control::Scenario;
 use nmea_out::{write_epoch, Epoch, Sentences};
 use odrive_device::{DeviceCounters, OdriveDevice};
 use pty::PtyDevice;
@@ -88,6 +96,25 @@ impl Faults {
     }
 }
 
+/// The scenario's `[[events]]` and the path their arc-length triggers are measured on.
+#[derive(Clone)]
+pub struct ScriptedField {
+    pub events: FieldEvents,
+    pub path: Arc<dyn RefPath>,
+    /// Largest receiver latency of base and events (s).
+    pub max_latency_s: f64,
+}
+
+impl std::fmt::Debug for ScriptedField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ScriptedField")
+            .field("events", &self.events)
+            .field("path_length", &self.path.length())
+            .field("max_latency_s", &self.max_latency_s)
+            .finish()
+    }
+}
+
 /// Everything the emulator needs.
 #[derive(Debug, Clone)]
 pub struct EmulatorConfig {
@@ -120,15 +147,25 @@ pub struct EmulatorConfig {
     pub quality: FixQuality,
     /// Faults.
     pub faults: Faults,
+    /// The scenario's `[[events]]`; `None` when it has none.
+    pub field: Option<ScriptedField>,
     /// Stop after this long (s of simulated time); `None`: until stopped.
     pub duration_s: Option<f64>,
 }
 
 impl EmulatorConfig {
     /// From a scenario: robot, plant, `[gps]`, `[encoders]`, `sim.seed`, `sim.epoch_unix_s`,
-    /// `[start]`; ODrive wiring of [`OdriveConfig::new`]; RTK fixed; 100 Hz; no faults.
-    pub fn from_config(cfg: &Config) -> Self {
+    /// `[start]`, `[[events]]`; ODrive wiring of [`OdriveConfig::new`]; RTK fixed; 100 Hz; no
+    /// faults.
+    pub fn from_config(scenario: &Scenario) -> Self {
+        let cfg = &scenario.config;
+        let events = FieldEvents::of(scenario);
         EmulatorConfig {
+            field: (!events.is_empty()).then(|| ScriptedField {
+                events,
+                path: Arc::clone(&scenario.path),
+                max_latency_s: crate::field::max_gps_latency_s(cfg),
+            }),
             plant: crate::from_config::plant_params(cfg),
             start: cfg.start.pose(),
             gps: crate::from_config::gps_params(cfg),
@@ -308,7 +345,13 @@ pub fn run(
     };
 
     let mut plant = DiffDrivePlant::new(cfg.plant, cfg.start)?;
-    let mut gps = GpsSensor::new(cfg.gps)?;
+    let max_latency_s = cfg
+        .field
+        .as_ref()
+        .map_or(cfg.gps.latency_s, |f| f.max_latency_s);
+    let mut gps = GpsSensor::with_max_latency(cfg.gps, max_latency_s)?;
+    let mut progress = PathProgress::default();
+    let mut applied = cfg.field.as_ref().map(|f| f.events.base());
     let frame = LocalFrame::new(cfg.origin[0], cfg.origin[1], cfg.origin[2]);
     let mut rng = Rng::new(cfg.seed);
     // Degraded-mode noise and fault randomness from their own streams, so that faults do not
@@ -356,7 +399,7 @@ pub fn run(
     let mut summary = Summary::default();
     // Recent true poses, to interpolate the truth at an epoch delivered with latency.
     let mut history: VecDeque<(f64, Pose2)> = VecDeque::new();
-    let keep_s = cfg.gps.latency_s + 2.0 / cfg.gps.rate_hz + 2.0 * dt;
+    let keep_s = max_latency_s + 2.0 / cfg.gps.rate_hz + 2.0 * dt;
     history.push_back((0.0, cfg.start));
     let mut text = String::with_capacity(512);
     let epoch_unix_s = if cfg.utc_now {
@@ -423,6 +466,20 @@ pub fn run(
             s.t = t;
         }
         let pose = plant.pose();
+        if let (Some(f), Some(last)) = (cfg.field.as_ref(), applied.as_mut()) {
+            let s = if f.events.needs_path() {
+                progress.update(f.path.as_ref(), pose.x, pose.y)
+            } else {
+                0.0
+            };
+            let c = f.events.conditions(t, s);
+            if c != *last {
+                if let Err(e) = crate::field::apply(&c, &mut gps, &mut plant) {
+                    break Err(e);
+                }
+                *last = c;
+            }
+        }
         history.push_back((t, pose));
         while history.len() > 2 && history[1].0 < t - keep_s {
             history.pop_front();
@@ -442,15 +499,28 @@ pub fn run(
             if let Some(fix) = gps.tick(t, pose, &mut rng) {
                 let e = fix.valid_t;
                 let truth = interpolate(&history, e);
-                let quality = cfg.faults.quality_at(e, cfg.quality);
-                let sigma = mode_sigma_m(quality, fix.sigma_m);
-                let extra = (sigma * sigma - fix.sigma_m * fix.sigma_m).max(0.0).sqrt();
+                // A fault that degrades the fix adds the noise of its mode to the receiver's;
+                // otherwise the receiver's (scripted) quality and stated σ are sent.
+                let fault = cfg.faults.quality_at(e, cfg.quality);
+                let noise = gps.params().noise_sigma_m;
+                let (quality, sigma, gst, extra) = if fault != FixQuality::RtkFixed {
+                    let s = mode_sigma_m(fault, noise);
+                    (fault, s, true, (s * s - noise * noise).max(0.0).sqrt())
+                } else {
+                    (
+                        FixQuality::from_code(fix.quality).unwrap_or(FixQuality::Invalid),
+                        fix.sigma_m,
+                        fix.gst,
+                        0.0,
+                    )
+                };
                 let (ne, nn) = (rng_mode.normal(), rng_mode.normal());
                 let epoch = Epoch {
                     unix_s: epoch_unix_s + e,
                     east_m: fix.east + extra * ne,
                     north_m: fix.north + extra * nn,
                     sigma_m: sigma,
+                    gst,
                     quality,
                     course_rad: fix.course_rad,
                     speed_mps: fix.speed_mps,

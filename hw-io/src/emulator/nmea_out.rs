@@ -41,8 +41,10 @@ pub struct Epoch {
     pub east_m: f64,
     /// Measured north (m).
     pub north_m: f64,
-    /// Stated 1-σ horizontal accuracy per axis (m).
+    /// Stated 1-σ horizontal accuracy per axis (m), sent in GST.
     pub sigma_m: f64,
+    /// The receiver sends GST for this epoch (with `Sentences::gst`).
+    pub gst: bool,
     /// Fix quality; `Invalid` sends empty position fields.
     pub quality: FixQuality,
     /// Course over ground (rad, counter-clockwise from east; NaN if unknown).
@@ -125,7 +127,7 @@ pub fn write_epoch(e: &Epoch, frame: &LocalFrame, which: &Sentences, out: &mut S
             out,
         );
     }
-    if which.gst && valid {
+    if which.gst && e.gst && valid {
         write_gst(
             &Gst {
                 talker: which.talker,
@@ -175,6 +177,7 @@ mod tests {
             east_m: 7.1234,
             north_m: -3.4567,
             sigma_m: 0.01,
+            gst: true,
             quality: FixQuality::RtkFixed,
             course_rad: 1.0,
             speed_mps: 1.0,

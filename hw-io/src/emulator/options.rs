@@ -85,7 +85,7 @@ impl EmulateOptions {
     /// validated config of `self.config` with `self.overrides`.
     pub fn build(
         &self,
-        scenario: &furrow_control::config::Config,
+        scenario: &furrow_control::Scenario,
     ) -> Result<EmulatorConfig, Error> {
         let mut e = EmulatorConfig::from_config(scenario);
         e.step_hz = self.step_hz;

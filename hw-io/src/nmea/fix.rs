@@ -244,6 +244,7 @@ mod tests {
             east_m: 1.0 + i as f64,
             north_m: 2.0,
             sigma_m: 0.01 * (i + 1) as f64,
+            gst: true,
             quality,
             course_rad: 0.0,
             speed_mps: 5.0,

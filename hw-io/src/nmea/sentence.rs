@@ -80,6 +80,28 @@ impl FixQuality {
     pub fn code(self) -> u8 {
         self as u8
     }
+
+    /// The quality of NMEA digit `code` (0–8).
+    ///
+    /// ```
+    /// use furrow_hw_io::nmea::FixQuality;
+    /// assert_eq!(FixQuality::from_code(5), Some(FixQuality::RtkFloat));
+    /// assert_eq!(FixQuality::from_code(9), None);
+    /// ```
+    pub fn from_code(code: u8) -> Option<Self> {
+        Some(match code {
+            0 => FixQuality::Invalid,
+            1 => FixQuality::Gps,
+            2 => FixQuality::Dgps,
+            3 => FixQuality::Pps,
+            4 => FixQuality::RtkFixed,
+            5 => FixQuality::RtkFloat,
+            6 => FixQuality::DeadReckoning,
+            7 => FixQuality::Manual,
+            8 => FixQuality::Simulator,
+            _ => return None,
+        })
+    }
 }
 
 /// RMC status (field 2).
@@ -640,18 +662,7 @@ pub fn parse(line: &[u8]) -> Result<Sentence, Error> {
 
 fn parse_gga(talker: [u8; 2], f: &Fields) -> Result<Gga, Error> {
     let quality = f.letter(6, "fix quality 0-8", |c| {
-        Some(match c {
-            b'0' => FixQuality::Invalid,
-            b'1' => FixQuality::Gps,
-            b'2' => FixQuality::Dgps,
-            b'3' => FixQuality::Pps,
-            b'4' => FixQuality::RtkFixed,
-            b'5' => FixQuality::RtkFloat,
-            b'6' => FixQuality::DeadReckoning,
-            b'7' => FixQuality::Manual,
-            b'8' => FixQuality::Simulator,
-            _ => return None,
-        })
+        c.checked_sub(b'0').and_then(FixQuality::from_code)
     })?;
     let satellites = match f.u16(7)? {
         Some(n) if n <= u8::MAX as u16 => Some(n as u8),

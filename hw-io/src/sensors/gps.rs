@@ -138,8 +138,10 @@ pub struct GpsFix {
     pub east: f64,
     /// Measured north (m, the plant's `y`).
     pub north: f64,
-    /// The receiver's stated 1-σ horizontal accuracy per axis (m).
+    /// The receiver's stated 1-σ horizontal accuracy per axis (m); 0 without GST.
     pub sigma_m: f64,
+    /// The receiver states the σ (sends GST) with this fix.
+    pub gst: bool,
     /// NMEA GGA quality: [`QUALITY_RTK_FIXED`] unless set otherwise
     /// ([`GpsSensor::set_quality`]); with [`QUALITY_NONE`] the position is not usable.
     pub quality: u8,
@@ -195,7 +197,8 @@ pub struct GpsSensor {
     superseded: u64,
     /// Quality and stated σ of the fixes measured from now on.
     quality: u8,
-    reported_sigma_m: f64,
+    /// `None`: no GST.
+    reported_sigma_m: Option<f64>,
     /// Scripted outage: nothing is measured into the delay line.
     silent: bool,
     /// Largest latency the delay line was sized for (s).
@@ -230,6 +233,7 @@ impl GpsSensor {
                 east: 0.0,
                 north: 0.0,
                 sigma_m: 0.0,
+                gst: false,
                 quality: QUALITY_NONE,
                 course_rad: f64::NAN,
                 speed_mps: f64::NAN,
@@ -248,7 +252,7 @@ impl GpsSensor {
             injected: None,
             superseded: 0,
             quality: QUALITY_RTK_FIXED,
-            reported_sigma_m: params.noise_sigma_m,
+            reported_sigma_m: Some(params.noise_sigma_m),
             silent: false,
             max_latency_s,
         })
@@ -267,9 +271,12 @@ impl GpsSensor {
         Ok(())
     }
 
-    /// The σ the receiver states with each fix (GST; 0: none).
-    pub fn set_reported_sigma(&mut self, sigma_m: f64) -> Result<(), Error> {
-        non_negative("gps reported σ", sigma_m)?;
+    /// The σ the receiver states with each fix (GST); `None`: no GST. At the start it is
+    /// the noise σ (also when that is 0).
+    pub fn set_reported_sigma(&mut self, sigma_m: Option<f64>) -> Result<(), Error> {
+        if let Some(s) = sigma_m {
+            non_negative("gps reported σ", s)?;
+        }
         self.reported_sigma_m = sigma_m;
         Ok(())
     }
@@ -396,7 +403,8 @@ impl GpsSensor {
                 valid_t: e,
                 east: x + sigma * n_e,
                 north: y + sigma * n_n,
-                sigma_m: self.reported_sigma_m,
+                sigma_m: self.reported_sigma_m.unwrap_or(0.0),
+                gst: self.reported_sigma_m.is_some(),
                 quality: self.quality,
                 course_rad,
                 speed_mps,

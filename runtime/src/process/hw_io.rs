@@ -31,7 +31,7 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
     let cfg = &node.scenario.config;
     match cfg.hw.kind {
         HwKind::Sim => {
-            let hw = SimHardware::new(cfg, node.origin_ns)?;
+            let hw = SimHardware::new(&node.scenario, node.origin_ns)?;
             run_loop(node, hw)
         }
         HwKind::Serial => {

@@ -263,7 +263,7 @@ fn scripted_conditions_do_not_shift_the_random_stream() {
             _ => (0.5, 2, false),
         };
         b.set_noise_sigma(sigma).unwrap();
-        b.set_reported_sigma(2.0 * sigma).unwrap();
+        b.set_reported_sigma(Some(2.0 * sigma)).unwrap();
         b.set_quality(q);
         b.set_outage(outage);
         if let Some(f) = a.tick(t, straight(t), &mut ra) {
@@ -282,7 +282,7 @@ fn scripted_conditions_do_not_shift_the_random_stream() {
         let (na, nb) = ((fa.east - x) / 0.01, (f.east - x) / sigma);
         assert!((na - nb).abs() < 1e-6, "epoch {}: {na} vs {nb}", f.valid_t);
         assert!(!outage);
-        assert_eq!((f.quality, f.sigma_m), (q, 2.0 * sigma));
+        assert_eq!((f.quality, f.sigma_m, f.gst), (q, 2.0 * sigma, true));
     }
 }
 
