@@ -2,6 +2,12 @@
 //!
 //! `furrow sim` and the logger process both go through [`Recorder`], so the two logs and the
 //! two summaries are made by the same code from the same messages.
+//!
+//! With `[[events]]` on the simulator the log also has `/events` ([`FieldEventMsg`]): the
+//! recorder evaluates the same [`FieldEvents`] as the simulated hardware, from the true pose
+//! of each period (its projection on the path is the summary's), and writes a record at the
+//! first period and whenever the conditions change. Real hardware has no truth, and no
+//! scripted field: no `/events` there.
 
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -12,9 +18,10 @@ use furrow_control::config::HwKind;
 use furrow_control::geometry::Pose2;
 use furrow_control::kinematics::tracking_error;
 use furrow_control::msg::{
-    topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg,
+    topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg,
     TrackingErrorMsg, WheelsMsg,
 };
+use furrow_control::field_events::{FieldConditions, FieldEvents};
 use furrow_control::node::seconds;
 use furrow_control::reference::{cross_track, Path};
 use furrow_control::Scenario;
@@ -55,6 +62,16 @@ struct Channels {
     status: Option<Channel>,
     /// Real hardware only: device counters.
     devices: Option<Channel>,
+    /// Simulator with `[[events]]` only: the field conditions.
+    events: Option<EventChannel>,
+}
+
+/// The `/events` channel and the conditions last written.
+struct EventChannel {
+    channel: Channel,
+    events: FieldEvents,
+    last: Option<FieldConditions>,
+    seq: u64,
 }
 
 struct ViewChannels {
@@ -201,6 +218,16 @@ impl<W: Write + Seek> Recorder<W> {
                     } else {
                         Some(l.channel::<DeviceStatusMsg>(topic::DEVICES)?)
                     },
+                    events: if sim && !cfg.events.is_empty() {
+                        Some(EventChannel {
+                            channel: l.channel::<FieldEventMsg>(topic::EVENTS)?,
+                            events: FieldEvents::of(scenario),
+                            last: None,
+                            seq: 0,
+                        })
+                    } else {
+                        None
+                    },
                 };
                 if cfg.log.views {
                     use foxglove::schemas::{LocationFix, PoseInFrame, SceneUpdate};
@@ -241,6 +268,30 @@ impl<W: Write + Seek> Recorder<W> {
         let Some((l, ch)) = self.log.as_mut() else {
             return Ok(());
         };
+        if let (Some(e), Some(t)) = (ch.events.as_mut(), &s.truth) {
+            let path_s = self.summary.truth_s.unwrap_or(0.0);
+            let c = e.events.conditions(seconds(t.valid_ns, self.summary.origin_ns), path_s);
+            if e.last != Some(c) {
+                let m = FieldEventMsg {
+                    seq: e.seq,
+                    valid_ns: t.valid_ns,
+                    publish_ns: t.publish_ns,
+                    active_mask: c.active,
+                    quality: c.quality.code(),
+                    noise_sigma_m: c.noise_sigma_m,
+                    gst_sigma_m: c.gst_sigma_m,
+                    outage: c.outage,
+                    latency_s: c.latency_s,
+                    slip_left: c.slip_left,
+                    slip_right: c.slip_right,
+                    side_slip_gain_rad_per_mps2: c.side_slip_gain_rad_per_mps2,
+                    path_s,
+                };
+                l.write(&mut e.channel, t.publish_ns, t.publish_ns, &m)?;
+                e.seq += 1;
+                e.last = Some(c);
+            }
+        }
         if let Some(w) = &s.wheels {
             l.write(&mut ch.wheels, w.publish_ns, w.publish_ns, w)?;
         }
