@@ -3,6 +3,7 @@
 //!
 //! - [`read`]: MCAP → one `DataFrame` per channel, decoded from the schemas in the file;
 //! - [`run`]: the config stored in the log, the path rebuilt from it, the clock;
+//! - [`events`]: the scripted field events (`/events`) as time spans;
 //! - [`metrics`]: pose against path: cross-track, along-track, heading, position error;
 //! - [`fits`]: slip, kinematic calibration, error distribution (faer least squares);
 //! - [`report`]: one log analysed ([`report::analyze`]) and the report files; the run summary
@@ -16,6 +17,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod error;
+pub mod events;
 pub mod fits;
 pub mod frame;
 pub mod metrics;

@@ -1,6 +1,7 @@
 //! One log analysed: read, aligned, measured and fitted.
 
 use crate::error::Error;
+use crate::events::{event_spans, EventSpan};
 use crate::fits::{self, gps_intervals, Fits};
 use crate::metrics::align::{align, Aligned, PoseSource};
 use crate::metrics::{self, Tracking};
@@ -42,6 +43,8 @@ pub struct RunReport {
     pub tracking: Tracking,
     pub fits: Fits,
     pub intervals: Vec<gps_intervals::Interval>,
+    /// The scripted field events (`/events`), shaded in the time plots.
+    pub spans: Vec<EventSpan>,
     /// Warnings (truncation, skipped channels).
     pub warnings: Vec<String>,
 }
@@ -148,6 +151,10 @@ pub fn analyze(
         .map(|i| aligned.cross_track[i])
         .collect();
     let fits = fits::fit_all(&intervals, cfg.robot.track_width_m, &settled, dt);
+    let spans = event_spans(&log, &run).unwrap_or_else(|e| {
+        warnings.push(format!("field events not shown: {e}"));
+        Vec::new()
+    });
     Ok(RunReport {
         run_id: content_id(path)?,
         log,
@@ -158,6 +165,7 @@ pub fn analyze(
         tracking,
         fits,
         intervals,
+        spans,
         warnings,
     })
 }

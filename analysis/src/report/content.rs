@@ -2,7 +2,7 @@
 
 use super::analyze::RunReport;
 use super::doc::{num, opt, Block};
-use super::plots::{chart, histogram, series, Series, PALETTE};
+use super::plots::{chart, histogram, series, time_chart, Series, PALETTE};
 use crate::fits::lsq::LinearFit;
 use crate::fits::{lateral_slip, Outcome};
 use crate::frame::{f64s, u64s};
@@ -292,22 +292,20 @@ fn plots(r: &RunReport, out: &mut Vec<Block>) {
         &map,
         true,
     )));
-    out.push(Block::Svg(chart(
+    out.push(Block::Svg(time_chart(
         "Errors against the path",
-        "t (s)",
         "m",
         &[
             series("cross-track", &a.t, &a.cross_track, PALETTE[0], false),
             series("along-track", &a.t, &a.along_track, PALETTE[1], false),
         ],
-        false,
+        &r.spans,
     )));
-    out.push(Block::Svg(chart(
+    out.push(Block::Svg(time_chart(
         "Heading error against the path",
-        "t (s)",
         "rad",
         &[series("heading", &a.t, &a.heading_error, PALETTE[2], false)],
-        false,
+        &r.spans,
     )));
     let settled: Vec<f64> = (0..a.len())
         .filter(|&i| a.t[i] >= r.tracking.settle_s)
@@ -352,16 +350,15 @@ fn plots(r: &RunReport, out: &mut Vec<Block>) {
         .iter()
         .map(|&b| if b { 1.0 } else { 0.0 })
         .collect();
-    out.push(Block::Svg(chart(
+    out.push(Block::Svg(time_chart(
         "Applied commands and saturation",
-        "t (s)",
         "m/s, rad/s, saturated (0/1)",
         &[
             series("v", &a.t, &a.cmd_v, PALETTE[0], false),
             series("ω", &a.t, &a.cmd_omega, PALETTE[1], false),
             series("saturated", &a.t, &sat, PALETTE[3], false),
         ],
-        false,
+        &r.spans,
     )));
     if let Some(g) = r.log.channel(topic::GPS) {
         if let (Ok(t), Ok(q), Ok(sg)) = (
@@ -371,15 +368,14 @@ fn plots(r: &RunReport, out: &mut Vec<Block>) {
         ) {
             let tt: Vec<f64> = t.iter().map(|&ns| r.run.t(ns)).collect();
             let sg_cm: Vec<f64> = sg.iter().map(|v| v * 100.0).collect();
-            out.push(Block::Svg(chart(
+            out.push(Block::Svg(time_chart(
                 "GPS fix quality (4 = RTK fixed, 0 = none) and σ",
-                "t (s)",
                 "quality code, σ (cm)",
                 &[
                     series("quality", &tt, &q, PALETTE[2], false),
                     series("σ (cm)", &tt, &sg_cm, PALETTE[4], false),
                 ],
-                false,
+                &r.spans,
             )));
         }
     }
@@ -416,6 +412,15 @@ pub fn run_blocks(r: &RunReport, level: u8, with_plots: bool) -> Vec<Block> {
         ),
         format!("run id `{}` (FNV-1a 64 of the log's bytes); {} messages read", r.run_id, r.log.messages),
     ];
+    for sp in &r.spans {
+        facts.push(format!(
+            "field event {}: {} from {} s to {} s (shaded in the time plots)",
+            sp.index,
+            sp.label,
+            num(sp.start_s),
+            num(sp.end_s)
+        ));
+    }
     for w in &r.warnings {
         facts.push(format!("warning: {w}"));
     }

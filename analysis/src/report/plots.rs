@@ -4,6 +4,7 @@
 //! Long series are thinned to at most [`MAX_POINTS`] points by keeping, per bucket, the
 //! samples with the smallest and largest value, so the envelope of the error is kept.
 
+use crate::events::EventSpan;
 use plotters::prelude::*;
 
 /// Most points drawn per series.
@@ -91,6 +92,16 @@ fn range(series: &[Series], axis: usize) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// Fill colours of the event spans (drawn at [`SPAN_OPACITY`]), by event index.
+pub const SPAN_COLORS: [RGBColor; 4] = [
+    RGBColor(255, 160, 0),
+    RGBColor(0, 150, 200),
+    RGBColor(160, 80, 200),
+    RGBColor(90, 170, 60),
+];
+/// Opacity of an event span's shading.
+pub const SPAN_OPACITY: f64 = 0.18;
+
 /// An x-y chart of `series`; `equal_axes` gives both axes the same scale (maps).
 pub fn chart(
     title: &str,
@@ -98,6 +109,28 @@ pub fn chart(
     y_label: &str,
     series: &[Series],
     equal_axes: bool,
+) -> String {
+    draw(title, x_label, y_label, series, equal_axes, &[])
+}
+
+/// A chart of `series` against time (s) with the field events shaded as labelled spans
+/// (clipped to the plotted time range).
+pub fn time_chart(
+    title: &str,
+    y_label: &str,
+    series: &[Series],
+    spans: &[EventSpan],
+) -> String {
+    draw(title, "t (s)", y_label, series, false, spans)
+}
+
+fn draw(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    equal_axes: bool,
+    spans: &[EventSpan],
 ) -> String {
     let (w, h) = (760u32, if equal_axes { 560u32 } else { 300u32 });
     let (mut x0, mut x1) = range(series, 0);
@@ -127,6 +160,22 @@ pub fn chart(
             .y_desc(y_label)
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
+        for sp in spans {
+            let (a, b) = (sp.start_s.max(x0), sp.end_s.min(x1));
+            if !(b > a) {
+                continue;
+            }
+            let color = SPAN_COLORS[sp.index % SPAN_COLORS.len()];
+            ch.draw_series(std::iter::once(Rectangle::new(
+                [(a, y0), (b, y1)],
+                color.mix(SPAN_OPACITY).filled(),
+            )))?;
+            ch.draw_series(std::iter::once(Text::new(
+                sp.label.clone(),
+                (a, y1),
+                ("sans-serif", 11).into_font().color(&color),
+            )))?;
+        }
         for s in series {
             let color = s.color;
             if s.dots {
@@ -209,4 +258,54 @@ pub fn histogram(
         });
     }
     chart(title, x_label, &format!("density (1/{x_unit})"), &s, false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The `x` and `width` of the `<rect>` filled with `color`.
+    fn rect_of(svg: &str, color: RGBColor) -> (f64, f64) {
+        let fill = format!("fill=\"#{:02X}{:02X}{:02X}\"", color.0, color.1, color.2);
+        let tag = svg
+            .split("<rect")
+            .find(|t| t.split('>').next().is_some_and(|a| a.contains(&fill)))
+            .unwrap_or_else(|| panic!("no rect with {fill} in {svg}"));
+        let attr = |name: &str| -> f64 {
+            let at = tag.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
+            tag[at..].split('"').next().unwrap().parse().unwrap()
+        };
+        (attr("x"), attr("width"))
+    }
+
+    #[test]
+    fn an_event_span_is_shaded_over_its_time_range() {
+        // Data over t in [0, 100] s: the x axis spans [−5, 105] (5 % padding). A span wider
+        // than the axis is clipped to the plot area (left edge L, width W), so the 30–50 s
+        // span must start at L + 35/110·W and be 20/110·W wide (±1 px of rounding).
+        let t: Vec<f64> = (0..=100).map(|i| i as f64).collect();
+        let y: Vec<f64> = t.iter().map(|v| (v * 0.1).sin()).collect();
+        let span = |index: usize, a: f64, b: f64| EventSpan {
+            index,
+            label: format!("span {index}"),
+            start_s: a,
+            end_s: b,
+        };
+        let svg = time_chart(
+            "test",
+            "m",
+            &[series("y", &t, &y, PALETTE[0], false)],
+            &[span(0, 30.0, 50.0), span(1, -1e3, 1e3)],
+        );
+        let (x, w) = rect_of(&svg, SPAN_COLORS[0]);
+        let (left, width) = rect_of(&svg, SPAN_COLORS[1]);
+        assert!(width > 600.0, "plot area {width} px of a 760 px chart");
+        assert!((x - (left + 35.0 / 110.0 * width)).abs() <= 1.0, "x {x}, area {left} + {width}");
+        assert!((w - 20.0 / 110.0 * width).abs() <= 1.0, "width {w}");
+        let text: String = svg.split("<text").filter(|t| t.contains("span 0")).collect();
+        assert!(!text.is_empty(), "the label is drawn: {svg}");
+        // A span outside the plotted range draws nothing.
+        let none = time_chart("t", "m", &[series("y", &t, &y, PALETTE[0], false)], &[span(2, 200.0, 300.0)]);
+        assert!(!none.contains(&format!("#{:02X}", SPAN_COLORS[2].0)));
+    }
 }
