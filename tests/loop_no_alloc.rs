@@ -29,12 +29,17 @@ static GLOBAL: Recycling = Recycling;
 #[test]
 fn process_loop_never_reaches_the_system_heap() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
-    let text = std::fs::read_to_string(dir.join("field-circle-7m.toml")).unwrap();
+    // The field circle with the EKF, a scripted RTK-float window (30–50 s, inside the
+    // 100 s measured) and the gyro: field events and the gyro allocate nothing either.
+    let text = std::fs::read_to_string(dir.join("field-float.toml")).unwrap();
     let scenario = Scenario::from_str(
         &text,
-        "field-circle-7m.toml",
+        "field-float.toml",
         &dir,
-        &["estimator.kind=ekf".to_string()],
+        &[
+            "gyro.enabled=true".to_string(),
+            "gyro.noise_sigma_radps=0.01".to_string(),
+        ],
     )
     .unwrap();
     let cfg = &scenario.config;
