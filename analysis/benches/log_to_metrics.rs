@@ -128,6 +128,7 @@ fn hour_log() -> (PathBuf, u64) {
             right_mps: (v + 0.3 / r) / 0.95,
             left_ticks: k as i64 * 3,
             right_ticks: k as i64 * 4,
+            ..Default::default()
         };
         let em = TrackingErrorMsg {
             seq: k,
