@@ -47,7 +47,12 @@ fn a_time_window_of_rtk_float_is_logged_applied_and_shown() {
     let spans = event_spans(&log, &run).unwrap();
     assert_eq!(spans.len(), 1, "{spans:?}");
     assert_eq!(
-        (spans[0].index, spans[0].label.as_str(), spans[0].start_s, spans[0].end_s),
+        (
+            spans[0].index,
+            spans[0].label.as_str(),
+            spans[0].start_s,
+            spans[0].end_s
+        ),
         (0, "RTK float under the tree line", 30.0, 50.0)
     );
 
@@ -81,7 +86,10 @@ fn an_arc_length_range_follows_the_true_pose() {
     let first = |at: f64| run.t(tt[x.iter().position(|&v| v >= at).unwrap()]);
     let spans = event_spans(&log, &run).unwrap();
     assert_eq!(spans.len(), 1, "{spans:?}");
-    assert_eq!((spans[0].start_s, spans[0].end_s), (first(20.0), first(35.0)));
+    assert_eq!(
+        (spans[0].start_s, spans[0].end_s),
+        (first(20.0), first(35.0))
+    );
     // At 1 m/s, with the slow-down of the slip, the patch takes at least 15 s.
     assert!(spans[0].end_s - spans[0].start_s >= 15.0, "{spans:?}");
     let ev = log.channel(topic::EVENTS).unwrap();

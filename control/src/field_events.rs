@@ -129,9 +129,7 @@ impl FieldEvents {
                         to: to_m,
                     },
                 };
-                let noise = e
-                    .gnss_sigma_m
-                    .or(e.gnss.map(|q| q.default_sigma_m(fixed)));
+                let noise = e.gnss_sigma_m.or(e.gnss.map(|q| q.default_sigma_m(fixed)));
                 let set = Override {
                     quality: e.gnss,
                     noise_sigma_m: noise,

@@ -94,7 +94,20 @@ pub struct PoseMsg {
 }
 stamped!(
     PoseMsg,
-    [x, y, theta, v, omega, var_x, var_y, var_theta, fix_age_s, slip_left, slip_right, side_slip_rad]
+    [
+        x,
+        y,
+        theta,
+        v,
+        omega,
+        var_x,
+        var_y,
+        var_theta,
+        fix_age_s,
+        slip_left,
+        slip_right,
+        side_slip_rad
+    ]
 );
 
 /// The reference robot's state (`/reference`), eq. (3).
@@ -261,7 +274,15 @@ pub struct FieldEventMsg {
 }
 stamped!(
     FieldEventMsg,
-    [noise_sigma_m, gst_sigma_m, latency_s, slip_left, slip_right, side_slip_gain_rad_per_mps2, path_s]
+    [
+        noise_sigma_m,
+        gst_sigma_m,
+        latency_s,
+        slip_left,
+        slip_right,
+        side_slip_gain_rad_per_mps2,
+        path_s
+    ]
 );
 
 /// The tracking error (`/tracking_error`): eq. (5) against the reference robot, and the
@@ -306,7 +327,10 @@ mod tests {
         assert_eq!(std::mem::size_of::<TrackingErrorMsg>(), 3 * 8 + 6 * 8);
         // FieldEventMsg: the mask, the u32 quality padded to 8, two f64, the bool padded to 8,
         // five f64.
-        assert_eq!(std::mem::size_of::<FieldEventMsg>(), 3 * 8 + 8 + 8 + 2 * 8 + 8 + 5 * 8);
+        assert_eq!(
+            std::mem::size_of::<FieldEventMsg>(),
+            3 * 8 + 8 + 8 + 2 * 8 + 8 + 5 * 8
+        );
     }
 
     #[test]

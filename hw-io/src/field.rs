@@ -19,7 +19,11 @@ pub fn max_gps_latency_s(cfg: &Config) -> f64 {
 /// Sets the receiver's quality, noise, stated σ (0: no GST), outage and latency and the
 /// plant's slip to `c`. Draws nothing and keeps the plant's state. The values of a validated
 /// config are never refused.
-pub fn apply(c: &FieldConditions, gps: &mut GpsSensor, plant: &mut DiffDrivePlant) -> Result<(), Error> {
+pub fn apply(
+    c: &FieldConditions,
+    gps: &mut GpsSensor,
+    plant: &mut DiffDrivePlant,
+) -> Result<(), Error> {
     gps.set_quality(c.quality.code() as u8);
     gps.set_noise_sigma(c.noise_sigma_m)?;
     gps.set_reported_sigma((c.gst_sigma_m > 0.0).then_some(c.gst_sigma_m))?;

@@ -65,7 +65,10 @@ impl SimHardware {
         let events = FieldEvents::of(scenario);
         Ok(SimHardware {
             plant: DiffDrivePlant::new(plant_params(cfg), start)?,
-            gps: GpsSensor::with_max_latency(gps_params(cfg), crate::field::max_gps_latency_s(cfg))?,
+            gps: GpsSensor::with_max_latency(
+                gps_params(cfg),
+                crate::field::max_gps_latency_s(cfg),
+            )?,
             encoders: Encoders::new(encoder_params(cfg), cfg.robot.wheel_radius_m)?,
             rng: Rng::new(cfg.sim.seed),
             gyro: if cfg.gyro.enabled {
@@ -307,7 +310,14 @@ latency_s = 0.05
             assert_eq!(a.truth, b.truth, "period {k}");
             let (wa, wb) = (a.wheels.unwrap(), b.wheels.unwrap());
             assert!(!wa.has_gyro && wb.has_gyro);
-            assert_eq!(WheelsMsg { gyro_radps: 0.0, has_gyro: false, ..wb }, wa);
+            assert_eq!(
+                WheelsMsg {
+                    gyro_radps: 0.0,
+                    has_gyro: false,
+                    ..wb
+                },
+                wa
+            );
             if k > 0 {
                 // The true mean rate over the period, from consecutive true headings.
                 let (t0, t1) = (plain[k - 1].truth.unwrap(), a.truth.unwrap());
@@ -319,7 +329,10 @@ latency_s = 0.05
         let mean = err.iter().sum::<f64>() / m;
         let std = (err.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();
         assert!((mean - bias).abs() < 4.0 * sigma / m.sqrt(), "mean {mean}");
-        assert!((std - sigma).abs() < 4.0 * sigma / (2.0 * m).sqrt(), "std {std}");
+        assert!(
+            (std - sigma).abs() < 4.0 * sigma / (2.0 * m).sqrt(),
+            "std {std}"
+        );
     }
 
     #[test]
@@ -358,16 +371,27 @@ slip_scale = 3.0
             let e = epoch(f);
             // An epoch's conditions are those of the period that measured it (its own, at 5 Hz
             // on a 100 Hz clock).
-            let (q, s) = if (4.0..8.0).contains(&(e + 1e-9)) { (5, 0.2) } else { (4, 0.01) };
+            let (q, s) = if (4.0..8.0).contains(&(e + 1e-9)) {
+                (5, 0.2)
+            } else {
+                (4, 0.01)
+            };
             assert_eq!((f.quality, f.sigma_m), (q, s), "epoch {e}");
             // No position (10–12 s) and silence (14–16 s): nothing published.
-            assert!(!(10.0..12.0).contains(&(e + 1e-9)) && !(14.0..16.0).contains(&(e + 1e-9)), "epoch {e}");
+            assert!(
+                !(10.0..12.0).contains(&(e + 1e-9)) && !(14.0..16.0).contains(&(e + 1e-9)),
+                "epoch {e}"
+            );
         }
         // Epochs 0, 0.2, …, 19.8 s, the last delivered at 19.85 s: 100, less 10 + 10 withheld.
         assert_eq!(fixes.len(), 100 - 20);
         // The slip in effect while the true pose's projection (x on this row) is in [3, 5).
         for (p, s) in slips {
-            let want = if (3.0..5.0).contains(&p.x) { 0.15 } else { 0.05 };
+            let want = if (3.0..5.0).contains(&p.x) {
+                0.15
+            } else {
+                0.05
+            };
             assert!((s - want).abs() < 1e-15, "x {} slip {s}", p.x);
         }
     }

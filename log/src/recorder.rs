@@ -15,13 +15,13 @@ use std::sync::Arc;
 
 use furrow_control::clock::ClockMode;
 use furrow_control::config::HwKind;
+use furrow_control::field_events::{FieldConditions, FieldEvents};
 use furrow_control::geometry::Pose2;
 use furrow_control::kinematics::tracking_error;
 use furrow_control::msg::{
-    topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg, PoseMsg, ReferenceMsg, StatusMsg,
-    TrackingErrorMsg, WheelsMsg,
+    topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg, PoseMsg,
+    ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
 };
-use furrow_control::field_events::{FieldConditions, FieldEvents};
 use furrow_control::node::seconds;
 use furrow_control::reference::{cross_track, Path};
 use furrow_control::Scenario;
@@ -270,7 +270,9 @@ impl<W: Write + Seek> Recorder<W> {
         };
         if let (Some(e), Some(t)) = (ch.events.as_mut(), &s.truth) {
             let path_s = self.summary.truth_s.unwrap_or(0.0);
-            let c = e.events.conditions(seconds(t.valid_ns, self.summary.origin_ns), path_s);
+            let c = e
+                .events
+                .conditions(seconds(t.valid_ns, self.summary.origin_ns), path_s);
             if e.last != Some(c) {
                 let m = FieldEventMsg {
                     seq: e.seq,

@@ -115,12 +115,7 @@ pub fn chart(
 
 /// A chart of `series` against time (s) with the field events shaded as labelled spans
 /// (clipped to the plotted time range).
-pub fn time_chart(
-    title: &str,
-    y_label: &str,
-    series: &[Series],
-    spans: &[EventSpan],
-) -> String {
+pub fn time_chart(title: &str, y_label: &str, series: &[Series], spans: &[EventSpan]) -> String {
     draw(title, "t (s)", y_label, series, false, spans)
 }
 
@@ -300,12 +295,23 @@ mod tests {
         let (x, w) = rect_of(&svg, SPAN_COLORS[0]);
         let (left, width) = rect_of(&svg, SPAN_COLORS[1]);
         assert!(width > 600.0, "plot area {width} px of a 760 px chart");
-        assert!((x - (left + 35.0 / 110.0 * width)).abs() <= 1.0, "x {x}, area {left} + {width}");
+        assert!(
+            (x - (left + 35.0 / 110.0 * width)).abs() <= 1.0,
+            "x {x}, area {left} + {width}"
+        );
         assert!((w - 20.0 / 110.0 * width).abs() <= 1.0, "width {w}");
-        let text: String = svg.split("<text").filter(|t| t.contains("span 0")).collect();
+        let text: String = svg
+            .split("<text")
+            .filter(|t| t.contains("span 0"))
+            .collect();
         assert!(!text.is_empty(), "the label is drawn: {svg}");
         // A span outside the plotted range draws nothing.
-        let none = time_chart("t", "m", &[series("y", &t, &y, PALETTE[0], false)], &[span(2, 200.0, 300.0)]);
+        let none = time_chart(
+            "t",
+            "m",
+            &[series("y", &t, &y, PALETTE[0], false)],
+            &[span(2, 200.0, 300.0)],
+        );
         assert!(!none.contains(&format!("#{:02X}", SPAN_COLORS[2].0)));
     }
 }

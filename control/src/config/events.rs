@@ -185,7 +185,10 @@ impl EventConfig {
             check(
                 k * worst < 1.0,
                 &f("slip_scale"),
-                &format!("< {} (the scaled slip ratio {worst} × slip_scale must be < 1)", 1.0 / worst),
+                &format!(
+                    "< {} (the scaled slip ratio {worst} × slip_scale must be < 1)",
+                    1.0 / worst
+                ),
                 k,
             )?;
         }
@@ -198,7 +201,11 @@ impl EventConfig {
 
 /// Checks every entry and their number; `max_latency_s` bounds each `latency_s` (the
 /// receiver's delay line, `gps.latency_s` × `gps.rate_hz` ≤ 1024 fixes).
-pub fn validate(events: &[EventConfig], base_slip: (f64, f64), max_latency_s: f64) -> Result<(), Error> {
+pub fn validate(
+    events: &[EventConfig],
+    base_slip: (f64, f64),
+    max_latency_s: f64,
+) -> Result<(), Error> {
     if events.len() > MAX_EVENTS {
         return Err(Error::invalid(format!(
             "events: at most {MAX_EVENTS} entries, got {}; merge some",

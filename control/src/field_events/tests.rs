@@ -63,10 +63,19 @@ slip_scale = 3.0
     let b = ev.base();
     // [gps] and the wet preset of [plant] (PlantConfig::slip).
     assert_eq!(
-        (b.quality, b.noise_sigma_m, b.gst_sigma_m, b.outage, b.latency_s),
+        (
+            b.quality,
+            b.noise_sigma_m,
+            b.gst_sigma_m,
+            b.outage,
+            b.latency_s
+        ),
         (GnssQuality::RtkFixed, 0.01, 0.01, false, 0.05)
     );
-    assert_eq!((b.slip_left, b.slip_right, b.side_slip_gain_rad_per_mps2), (0.05, 0.05, 0.05));
+    assert_eq!(
+        (b.slip_left, b.slip_right, b.side_slip_gain_rad_per_mps2),
+        (0.05, 0.05, 0.05)
+    );
     assert_eq!(b.active, 0);
     // Outside [30, 50) s and [40, 55) m, on a grid that includes the windows' ends.
     for i in 0..=200 {
@@ -111,11 +120,20 @@ outage = true
 "#,
     );
     let c = ev.conditions(12.0, 0.0);
-    assert_eq!((c.quality, c.noise_sigma_m, c.gst_sigma_m), (GnssQuality::RtkFloat, 0.1, 0.1));
+    assert_eq!(
+        (c.quality, c.noise_sigma_m, c.gst_sigma_m),
+        (GnssQuality::RtkFloat, 0.1, 0.1)
+    );
     let c = ev.conditions(22.0, 0.0);
-    assert_eq!((c.quality, c.noise_sigma_m, c.gst_sigma_m), (GnssQuality::Dgps, 0.5, 0.0));
+    assert_eq!(
+        (c.quality, c.noise_sigma_m, c.gst_sigma_m),
+        (GnssQuality::Dgps, 0.5, 0.0)
+    );
     let c = ev.conditions(32.0, 0.0);
-    assert_eq!((c.noise_sigma_m, c.gst_sigma_m, c.latency_s), (3.0, 3.0, 0.2));
+    assert_eq!(
+        (c.noise_sigma_m, c.gst_sigma_m, c.latency_s),
+        (3.0, 3.0, 0.2)
+    );
     // RTK fixed's default is the base σ; the slip is untouched by GNSS events.
     let c = ev.conditions(42.0, 0.0);
     assert_eq!((c.noise_sigma_m, c.outage, c.slip_left), (0.01, true, 0.05));
@@ -144,7 +162,10 @@ gnss = "dgps"
     assert_eq!(ev.conditions(20.0, 0.0).active, 0b100);
     // [30, 40): entry 1 started after entry 2, so it alone is in effect — entry 2's dgps is not.
     let c = ev.conditions(35.0, 0.0);
-    assert_eq!((c.active, c.quality, c.latency_s), (0b010, GnssQuality::RtkFixed, 0.3));
+    assert_eq!(
+        (c.active, c.quality, c.latency_s),
+        (0b010, GnssQuality::RtkFixed, 0.3)
+    );
     // [40, 50): entry 2 again; after 50 nothing (entry 2 has an explicit duration).
     assert_eq!(ev.conditions(45.0, 0.0).quality, GnssQuality::Dgps);
     assert_eq!(ev.conditions(50.0, 0.0), ev.base());
@@ -175,12 +196,21 @@ slip_ratio_left = 0.2
 "#,
     );
     let c = ev.conditions(1.0, 10.0);
-    assert_eq!((c.slip_left, c.slip_right, c.quality), (0.4, 0.05, GnssQuality::RtkFloat));
+    assert_eq!(
+        (c.slip_left, c.slip_right, c.quality),
+        (0.4, 0.05, GnssQuality::RtkFloat)
+    );
     // Range 0 over the time event: 3 × the base 0.05 on both wheels, dgps; the time event's
     // side-slip gain stays (range 0 does not set it).
     let c = ev.conditions(1.0, 30.0);
-    assert!((c.slip_left - 0.15).abs() < 1e-15 && (c.slip_right - 0.15).abs() < 1e-15, "{c:?}");
-    assert_eq!((c.quality, c.side_slip_gain_rad_per_mps2, c.active), (GnssQuality::Dgps, 0.2, 0b011));
+    assert!(
+        (c.slip_left - 0.15).abs() < 1e-15 && (c.slip_right - 0.15).abs() < 1e-15,
+        "{c:?}"
+    );
+    assert_eq!(
+        (c.quality, c.side_slip_gain_rad_per_mps2, c.active),
+        (GnssQuality::Dgps, 0.2, 0b011)
+    );
     // Range 2 over range 0 on the left wheel only.
     let c = ev.conditions(1.0, 45.0);
     assert_eq!(c.slip_left, 0.2);
@@ -200,11 +230,14 @@ outage = true
 "#,
     );
     let lap = 14.0 * std::f64::consts::PI; // 43.98 m
-    // [40, lap) and [0, 50 − lap) on every lap, forwards and backwards.
+                                           // [40, lap) and [0, 50 − lap) on every lap, forwards and backwards.
     for n in -2..5 {
         let o = n as f64 * lap;
         assert!(ev.conditions(0.0, o + 41.0).outage, "lap {n}");
-        assert!(ev.conditions(0.0, o + 1.0).outage, "lap {n}, past the start");
+        assert!(
+            ev.conditions(0.0, o + 1.0).outage,
+            "lap {n}, past the start"
+        );
         assert!(!ev.conditions(0.0, o + 50.0 - lap + 0.01).outage, "lap {n}");
         assert!(!ev.conditions(0.0, o + 39.99).outage, "lap {n}");
     }
@@ -223,7 +256,9 @@ fn bad_events_name_the_field_the_range_and_the_fix() {
     assert!(error("[[events]]\nat_s = 1\nfrom_m = 5\nto_m = 6\n")
         .contains("events[0] needs exactly one trigger: at_s (with an optional duration_s) or from_m and to_m, got both"));
     assert!(error("[[events]]\ngnss = \"dgps\"\n").contains("got neither"));
-    assert!(error("[[events]]\nduration_s = 3\n").contains("events[0].duration_s needs events[0].at_s"));
+    assert!(
+        error("[[events]]\nduration_s = 3\n").contains("events[0].duration_s needs events[0].at_s")
+    );
     assert!(error("[[events]]\nfrom_m = 3\n").contains("events[0] needs both from_m and to_m"));
     assert_eq!(
         error("[[events]]\nat_s = -1\n"),
@@ -237,8 +272,10 @@ fn bad_events_name_the_field_the_range_and_the_fix() {
         error("[[events]]\nat_s = 1\nslip_ratio_right = 1.0\n"),
         "test.toml: events[0].slip_ratio_right must be in [0, 1), got 1"
     );
-    assert!(error("[[events]]\nat_s = 1\nslip_scale = 2\nslip_ratio_left = 0.1\n")
-        .contains("events[0] sets both slip_scale and slip_ratio_left/right: use one"));
+    assert!(
+        error("[[events]]\nat_s = 1\nslip_scale = 2\nslip_ratio_left = 0.1\n")
+            .contains("events[0] sets both slip_scale and slip_ratio_left/right: use one")
+    );
     // Wet ground: 0.05 × 20 = 1 is not a slip ratio.
     assert_eq!(
         error("[[events]]\nat_s = 1\nslip_scale = 20\n"),
@@ -257,9 +294,17 @@ fn bad_events_name_the_field_the_range_and_the_fix() {
 
 #[test]
 fn events_round_trip_through_the_resolved_config_and_none_leave_it_unchanged() {
-    let s = scenario(false, "[[events]]\nname = \"trees\"\nat_s = 3\ngnss = \"none\"\n").unwrap();
-    let again = crate::config::from_str(&s.config.to_toml(), "r", std::path::Path::new("."), &[]).unwrap();
+    let s = scenario(
+        false,
+        "[[events]]\nname = \"trees\"\nat_s = 3\ngnss = \"none\"\n",
+    )
+    .unwrap();
+    let again =
+        crate::config::from_str(&s.config.to_toml(), "r", std::path::Path::new("."), &[]).unwrap();
     assert_eq!(again, s.config);
     let plain = scenario(false, "").unwrap().config.to_toml();
-    assert!(!plain.contains("events") && !plain.contains("gyro"), "{plain}");
+    assert!(
+        !plain.contains("events") && !plain.contains("gyro"),
+        "{plain}"
+    );
 }

@@ -83,10 +83,7 @@ fn intervals(v: &[String], flag: &str) -> Result<Vec<(f64, f64)>, Error> {
 impl EmulateOptions {
     /// The emulator configuration, everything checked before start. `scenario` is the
     /// validated config of `self.config` with `self.overrides`.
-    pub fn build(
-        &self,
-        scenario: &furrow_control::Scenario,
-    ) -> Result<EmulatorConfig, Error> {
+    pub fn build(&self, scenario: &furrow_control::Scenario) -> Result<EmulatorConfig, Error> {
         let mut e = EmulatorConfig::from_config(scenario);
         e.step_hz = self.step_hz;
         e.duration_s = self.duration;

@@ -107,7 +107,10 @@ mod tests {
         let std = (e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
         let nf = n as f64;
         assert!((mean - bias).abs() < 4.0 * sigma / nf.sqrt(), "mean {mean}");
-        assert!((std - sigma).abs() < 4.0 * sigma / (2.0 * nf).sqrt(), "std {std}");
+        assert!(
+            (std - sigma).abs() < 4.0 * sigma / (2.0 * nf).sqrt(),
+            "std {std}"
+        );
     }
 
     #[test]
@@ -131,7 +134,10 @@ mod tests {
             .collect();
         let spread = (finals.iter().map(|b| b * b).sum::<f64>() / m as f64).sqrt();
         let want = q * t_end.sqrt();
-        assert!((spread / want - 1.0).abs() < 4.0 / (2.0 * m as f64).sqrt(), "{spread} vs {want}");
+        assert!(
+            (spread / want - 1.0).abs() < 4.0 / (2.0 * m as f64).sqrt(),
+            "{spread} vs {want}"
+        );
     }
 
     #[test]

@@ -425,7 +425,11 @@ fn set_slip_keeps_the_state_and_scales_the_ground_speed() {
     // Unequal slip turns the robot: ω = (v_gr − v_gl)/b with v_g = (1 − s)·v.
     pl.set_slip(0.0, 0.1, 0.0).unwrap();
     pl.step(cmd, 0.1);
-    assert!((pl.twist().omega - (0.9 - 1.0) / B).abs() < 1e-12, "{:?}", pl.twist());
+    assert!(
+        (pl.twist().omega - (0.9 - 1.0) / B).abs() < 1e-12,
+        "{:?}",
+        pl.twist()
+    );
     // A ratio of 1 is refused and changes nothing.
     assert!(pl.set_slip(1.0, 0.0, 0.0).is_err());
     assert_eq!(pl.params().slip_ratio_right, 0.1);

@@ -312,7 +312,9 @@ fn a_latency_change_keeps_fixes_in_flight_and_the_epoch_order() {
             got.push((t, f.valid_t));
         }
     }
-    let mut want: Vec<(f64, f64)> = (0..=4).map(|k| (0.2 * k as f64 + 0.1, 0.2 * k as f64)).collect();
+    let mut want: Vec<(f64, f64)> = (0..=4)
+        .map(|k| (0.2 * k as f64 + 0.1, 0.2 * k as f64))
+        .collect();
     want.extend([(1.5, 1.0), (1.7, 1.2), (1.9, 1.4), (2.1, 1.6), (2.3, 2.2)]);
     want.extend((12..=15).map(|k| (0.2 * k as f64, 0.2 * k as f64)));
     assert_eq!(got.len(), want.len(), "{got:?}");
