@@ -580,3 +580,70 @@ fn gps_port_unplugged_is_reopened_and_fixes_resume() {
     assert_eq!(late, 11, "{t:?}");
     assert!(!t.iter().any(|&x| (1.0 - 1e-6..2.0 - 1e-6).contains(&x)));
 }
+
+/// Scripted `[[events]]` on the wire: RTK fixed, then RTK float with no GST from 1 s, then no
+/// fix from 2 s (the last time event lasts to the end). The GGA carries the quality, GST is sent
+/// only while the stated σ is not 0 and there is a fix, and a no-fix GGA has no position.
+#[test]
+fn scripted_events_set_the_gga_quality_and_the_gst() {
+    let text = r#"
+[robot]
+name = "r"
+track_width_m = 0.6
+wheel_radius_m = 0.2
+[sim]
+duration_s = 3
+control_period_s = 0.01
+[controller]
+kind = "smc"
+[reference]
+kind = "line"
+timing = "path"
+speed_mps = 1.0
+a_m = [0.0, 0.0]
+b_m = [100.0, 0.0]
+[start]
+x_m = 0.0
+y_m = 0.0
+theta_deg = 0
+[gps]
+noise_sigma_m = 0.0
+[[events]]
+at_s = 1.0
+gnss = "rtk_float"
+gst_sigma_m = 0.0
+[[events]]
+at_s = 2.0
+gnss = "none"
+"#;
+    let scenario =
+        furrow_control::Scenario::from_str(text, "t.toml", std::path::Path::new("."), &[]).unwrap();
+    let mut cfg = base_config(3.0);
+    cfg.gps.rate_hz = 5.0;
+    cfg.field = EmulatorConfig::from_config(&scenario).field;
+    assert!(cfg.field.is_some());
+    let mut run = start(cfg, "events", true);
+    let mut gps = run.gps.take().unwrap();
+    let sentences = collect(&mut gps, &run.handle);
+    run.handle.join().unwrap().unwrap();
+    let g = ggas(&sentences);
+    let q: Vec<FixQuality> = g.iter().map(|g| g.quality.unwrap()).collect();
+    // Epochs 0.2…3.0 s: 0.2–0.8 fixed (4), 1.0–1.8 float (5), 2.0–3.0 none (6).
+    let expect: Vec<FixQuality> = [
+        (4, FixQuality::RtkFixed),
+        (5, FixQuality::RtkFloat),
+        (6, FixQuality::Invalid),
+    ]
+    .iter()
+    .flat_map(|&(n, q)| std::iter::repeat_n(q, n))
+    .collect();
+    assert_eq!(q, expect);
+    assert!(g
+        .iter()
+        .all(|g| g.lat_deg.is_none() == (g.quality == Some(FixQuality::Invalid))));
+    let gst = sentences
+        .iter()
+        .filter(|s| matches!(s, Sentence::Gst(_)))
+        .count();
+    assert_eq!(gst, 4, "GST only for the RTK fixed epochs");
+}
