@@ -48,6 +48,16 @@ pub fn simulate<W: Write + Seek>(
     scenario: &Scenario,
     log: Option<LogWriter<W>>,
 ) -> Result<furrow_log::summary::TrackingSummary> {
+    simulate_with(scenario, log, |_| {})
+}
+
+/// As [`simulate`], handing every period's messages to `observe` as they are logged (for
+/// tests and tools that judge a run period by period).
+pub fn simulate_with<W: Write + Seek>(
+    scenario: &Scenario,
+    log: Option<LogWriter<W>>,
+    mut observe: impl FnMut(&Step),
+) -> Result<furrow_log::summary::TrackingSummary> {
     let cfg = &scenario.config;
     let origin = cfg.sim.origin_ns();
     let mut hw = SimHardware::new(scenario, origin)?;
@@ -72,7 +82,7 @@ pub fn simulate<W: Write + Seek>(
             let pose = estimator.pose(&truth);
             let r = reference.step(&pose);
             let (error, command) = controller.step(&pose, &r, pose.publish_ns);
-            rec.step(&Step {
+            let step = Step {
                 wheels: s.wheels,
                 gps: s.gps,
                 truth: s.truth,
@@ -80,7 +90,9 @@ pub fn simulate<W: Write + Seek>(
                 reference: r,
                 error,
                 command,
-            })?;
+            };
+            rec.step(&step)?;
+            observe(&step);
             hw.actuate(
                 Twist {
                     v: command.v,
