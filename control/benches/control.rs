@@ -115,6 +115,7 @@ fn limits(c: &mut Criterion) {
         track_width: 0.6,
         max_wheel_speed: Some(2.0),
         max_wheel_accel: Some(2.0),
+        wheel_gain: [1.0, 1.0],
     };
     let prev = Twist {
         v: 1.0,
