@@ -122,6 +122,15 @@ pub struct ReferenceMsg {
 }
 stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature, robot_s]);
 
+impl ReferenceMsg {
+    /// Whether the reference runs below its `nominal` speed (m/s) while moving: slowed for
+    /// the wheel limits (`reference::SpeedLimit`). A reference stopped at the end of an open
+    /// path (`v = 0`) is not slowed.
+    pub fn is_slowed(&self, nominal: f64) -> bool {
+        self.v != 0.0 && self.v.abs() < nominal.abs()
+    }
+}
+
 /// The velocity command after actuator limits (`/command`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -149,6 +158,15 @@ stamped!(
     CommandMsg,
     [v, omega, v_left, v_right, v_requested, omega_requested]
 );
+
+impl CommandMsg {
+    /// Whether the limits kept the law's ω exactly and took speed from `v`: the along-track
+    /// command given up to keep the path (`kinematics::Priority::YawRate`, or a straight
+    /// command scaled).
+    pub fn speed_given_up(&self) -> bool {
+        self.saturated && self.omega == self.omega_requested && self.v.abs() < self.v_requested.abs()
+    }
+}
 
 /// Wheel encoder reading (`/wheels`).
 #[repr(C)]

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-use crate::error::{finite, positive, Error};
+use crate::error::{check, finite, positive, Error};
 
 /// Which path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -44,6 +44,12 @@ pub struct ReferenceConfig {
     /// Arc length where the reference starts (m).
     #[serde(default)]
     pub start_s_m: f64,
+    /// Fraction of the wheel speed and acceleration limits the reference leaves to the
+    /// controller's corrections where it is slowed for the limits: the reference speed on
+    /// curvature κ is at most `w_max·(1 − margin)/(1 + |κ|·b/2)` (docs/config.md). In
+    /// [0, 0.5]; 0.1 covers wet-ground slip (5 %) with as much again for corrections.
+    #[serde(default = "ReferenceConfig::default_correction_margin")]
+    pub correction_margin: f64,
     /// circle: centre, radius, angle of the start point, direction.
     pub center_m: Option<[f64; 2]>,
     pub radius_m: Option<f64>,
@@ -93,7 +99,18 @@ impl ReferenceConfig {
     pub fn validate(&self) -> Result<(), Error> {
         positive("reference.speed_mps", self.speed_mps)?;
         finite("reference.start_s_m", self.start_s_m)?;
+        check(
+            (0.0..=0.5).contains(&self.correction_margin),
+            "reference.correction_margin",
+            "in [0, 0.5] (the fraction of the wheel limits kept for corrections; default 0.1)",
+            self.correction_margin,
+        )?;
         Ok(())
+    }
+
+    /// `correction_margin` when the config leaves it out.
+    pub fn default_correction_margin() -> f64 {
+        0.1
     }
 
     /// Reads a polyline's waypoint file (relative to `base_dir`) into `waypoints`, so the

@@ -30,6 +30,12 @@ impl Controller for Kanayama {
             omega: input.reference.omega + v_r * (self.ky * e.y_e + self.ktheta * e.theta_e.sin()),
         }
     }
+
+    /// `Kx·x_e` is an along-track term: the limits keep ω and cut `v` (the law itself is
+    /// unchanged; see [`crate::kinematics::Limits::apply_keeping_yaw_rate`]).
+    fn limit_priority(&self) -> crate::kinematics::Priority {
+        crate::kinematics::Priority::YawRate
+    }
 }
 
 #[cfg(test)]

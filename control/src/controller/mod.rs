@@ -2,7 +2,8 @@
 //!
 //! Each controller is pure and allocation-free: `step` maps the current tracking situation to
 //! a velocity command, with no IPC, clock or I/O, so it is tested without any plumbing.
-//! Actuator limits are applied afterwards ([`crate::kinematics::Limits`]), the same for all.
+//! Actuator limits are applied afterwards ([`crate::kinematics::Limits`]); each law says which
+//! part of its command the limits give up first ([`Controller::limit_priority`]).
 //! [`AnyController::from_config`] builds the law a scenario's `[controller]` asks for.
 
 mod from_config;
@@ -14,6 +15,7 @@ pub mod switching;
 pub mod xue2018;
 
 use crate::geometry::{Pose2, RefPoint, TrackingError, Twist};
+use crate::kinematics::Priority;
 use crate::reference::Path;
 
 pub use kanayama::Kanayama;
@@ -46,6 +48,14 @@ pub struct ControlInput<'a> {
 pub trait Controller {
     /// One control period: the requested `(v, ω)` before actuator limits.
     fn step(&mut self, input: &ControlInput<'_>) -> Twist;
+
+    /// What the wheel limits keep when the command does not fit. A law with an along-track
+    /// term (`k·x_e` in `v`) answers [`Priority::YawRate`]: its `v` acts on `ẋ_e` alone, so
+    /// the schedule is given up before the path. A law that commands a curvature keeps the
+    /// default, [`Priority::Curvature`].
+    fn limit_priority(&self) -> Priority {
+        Priority::Curvature
+    }
 }
 
 /// The controllers of a config, dispatched without allocation or dynamic dispatch.
@@ -67,6 +77,17 @@ impl Controller for AnyController {
             AnyController::Kanayama(c) => c.step(input),
             AnyController::PurePursuit(c) => c.step(input),
             AnyController::Stanley(c) => c.step(input),
+        }
+    }
+
+    #[inline]
+    fn limit_priority(&self) -> Priority {
+        match self {
+            AnyController::Xue2018(c) => c.limit_priority(),
+            AnyController::Smc(c) => c.limit_priority(),
+            AnyController::Kanayama(c) => c.limit_priority(),
+            AnyController::PurePursuit(c) => c.limit_priority(),
+            AnyController::Stanley(c) => c.limit_priority(),
         }
     }
 }

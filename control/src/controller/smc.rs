@@ -83,6 +83,12 @@ impl Controller for Smc {
             input.reference.omega,
         )
     }
+
+    /// `k3·x_e` is an along-track term: the limits keep ω and cut `v` (the law itself is
+    /// unchanged; see [`crate::kinematics::Limits::apply_keeping_yaw_rate`]).
+    fn limit_priority(&self) -> crate::kinematics::Priority {
+        crate::kinematics::Priority::YawRate
+    }
 }
 
 #[cfg(test)]

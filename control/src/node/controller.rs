@@ -29,6 +29,13 @@ pub struct ControllerNode {
     pub dead_reckoning: bool,
     /// Inputs rejected for non-finite fields (a stop is commanded instead).
     pub rejected: u64,
+    /// The reference's nominal speed (m/s), against which a slowed reference is told.
+    nominal_speed: f64,
+    /// The last step ran on a reference slowed for the wheel limits, or the limits took
+    /// speed from the law's `v` to keep its ω (`status_flags::SPEED_LIMITED`).
+    pub speed_limited: bool,
+    /// Steps with [`Self::speed_limited`] set.
+    pub speed_limited_steps: u64,
 }
 
 impl ControllerNode {
@@ -48,6 +55,9 @@ impl ControllerNode {
             dead_reckoning_stops: 0,
             dead_reckoning: false,
             rejected: 0,
+            nominal_speed: cfg.reference.speed_mps,
+            speed_limited: false,
+            speed_limited_steps: 0,
         }
     }
 
@@ -110,7 +120,10 @@ impl ControllerNode {
                 Twist::default()
             }
         };
-        let (cmd, saturated) = self.limits.apply(requested, self.prev, self.dt);
+        // Laws with an along-track term keep ω and give up v (kinematics::Priority).
+        let (cmd, saturated) =
+            self.limits
+                .apply_with(self.law.limit_priority(), requested, self.prev, self.dt);
         self.prev = cmd;
         let (vl, vr) = wheel_speeds(cmd, self.limits.track_width);
         let err = TrackingErrorMsg {
@@ -136,6 +149,8 @@ impl ControllerNode {
             omega_requested: requested.omega,
             saturated,
         };
+        self.speed_limited = reference.is_slowed(self.nominal_speed) || cmd_msg.speed_given_up();
+        self.speed_limited_steps += u64::from(self.speed_limited);
         (err, cmd_msg)
     }
 }

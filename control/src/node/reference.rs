@@ -6,7 +6,7 @@ use std::sync::Arc;
 use crate::error::Error;
 use crate::geometry::Pose2;
 use crate::msg::{PoseMsg, ReferenceMsg};
-use crate::reference::{build_generator, ReferenceGenerator};
+use crate::reference::{build_limited_generator, ReferenceGenerator};
 use crate::scenario::Scenario;
 
 /// Reference generator of one run.
@@ -16,10 +16,15 @@ pub struct ReferenceNode {
 }
 
 impl ReferenceNode {
-    /// The scenario's reference on its path, with time counted from `origin_ns`.
+    /// The scenario's reference on its path, slowed where the robot's wheel limits bind,
+    /// with time counted from `origin_ns`.
     pub fn new(scenario: &Scenario, origin_ns: u64) -> Result<Self, Error> {
         Ok(ReferenceNode {
-            gen: build_generator(&scenario.config.reference, Arc::clone(&scenario.path))?,
+            gen: build_limited_generator(
+                &scenario.config.reference,
+                Arc::clone(&scenario.path),
+                scenario.limits,
+            )?,
             origin_ns,
         })
     }

@@ -6,9 +6,10 @@
 
 use std::sync::Arc;
 
-use super::{polyline, sine, Circle, Line, Path, ReferenceGenerator, Timing};
+use super::{polyline, sine, Circle, Line, Path, ReferenceGenerator, SpeedLimit, Timing};
 use crate::config::{Direction, ReferenceConfig, ReferenceKind, TimingKind};
 use crate::error::Error;
+use crate::kinematics::Limits;
 
 /// The path a `[reference]` section describes.
 pub fn build_path(r: &ReferenceConfig) -> Result<Arc<dyn Path>, Error> {
@@ -80,6 +81,19 @@ pub fn build_generator(
     ReferenceGenerator::try_new(path, timing, r.speed_mps, r.start_s_m)
         .map_err(|e| e.within("reference"))
 }
+
+/// As [`build_generator`], with the speed capped for a robot of `limits` with the section's
+/// `correction_margin` (the reference the reference node runs; see [`SpeedLimit`]).
+pub fn build_limited_generator(
+    r: &ReferenceConfig,
+    path: Arc<dyn Path>,
+    limits: Limits,
+) -> Result<ReferenceGenerator, Error> {
+    Ok(build_generator(r, path)?.with_speed_limit(SpeedLimit {
+        limits,
+        margin: r.correction_margin,
+    }))
+}
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -90,6 +104,7 @@ mod tests {
             timing: TimingKind::Time,
             speed_mps: 0.5,
             start_s_m: 0.0,
+            correction_margin: 0.1,
             center_m: None,
             radius_m: None,
             start_angle_deg: None,

@@ -14,8 +14,16 @@
 //!   controller only sees lateral and heading errors.
 //!
 //! An open path ends: when the reference reaches the end it stops there (`v_r = ω_r = 0`).
+//!
+//! With a [`SpeedLimit`] (the robot's wheel limits, [`ReferenceGenerator::with_speed_limit`])
+//! the speed is `v_r(s) = min(speed, v_cap(s), v_r,prev + a(s)·dt)`: slowed where the
+//! curvature and a correction margin would not fit the wheels (see [`super::speed_limit`]).
+//! In path timing that is the speed the reference asks of the robot at its projection; in
+//! time timing the schedule becomes `ṡ = v_r(s)`, i.e. `s(t) = s_start + speed·t − lag(t)`
+//! with `laġ = speed − v_r`, which is exactly the paper's schedule wherever the cap does
+//! not bind (`lag` stays 0).
 
-use super::Path;
+use super::{Path, SpeedLimit};
 use crate::error::Error;
 use crate::geometry::{Pose2, RefPoint};
 use std::sync::Arc;
@@ -48,6 +56,16 @@ pub struct ReferenceGenerator {
     /// The robot's last projection (unwrapped on closed paths), the next call's hint.
     robot_s: f64,
     tracked: bool,
+    /// The wheel limits the speed is capped by; `None`: always `speed`.
+    limit: Option<SpeedLimit>,
+    /// |v_r| of the last sample (∞ before the first: the reference starts at its cap).
+    v_last: f64,
+    /// Time of the last sample (NaN before the first).
+    t_last: f64,
+    /// Time timing: how far the capped schedule is behind `s_start + speed·t` (m, ≥ 0).
+    lag: f64,
+    /// Whether the last sample was slowed below `speed` by the limits.
+    slowed: bool,
 }
 
 impl std::fmt::Debug for ReferenceGenerator {
@@ -79,7 +97,33 @@ impl ReferenceGenerator {
             s_start: finite(s_start),
             robot_s: finite(s_start),
             tracked: false,
+            limit: None,
+            v_last: f64::INFINITY,
+            t_last: f64::NAN,
+            lag: 0.0,
+            slowed: false,
         }
+    }
+
+    /// The same generator with its speed capped so that the path's curvature and the
+    /// limit's correction margin fit the wheels (module doc).
+    pub fn with_speed_limit(self, limit: SpeedLimit) -> Self {
+        ReferenceGenerator {
+            limit: Some(limit),
+            ..self
+        }
+    }
+
+    /// Whether the last [`Self::sample`] ran below the nominal speed because of the wheel
+    /// limits.
+    pub fn slowed(&self) -> bool {
+        self.slowed
+    }
+
+    /// Time timing: how far the schedule is behind the nominal `s_start + speed·t` because
+    /// the limits slowed it (m); 0 in path timing.
+    pub fn lag(&self) -> f64 {
+        self.lag
     }
 
     /// As [`Self::new`], but refusing a non-finite `speed` or `s_start`.
@@ -123,9 +167,19 @@ impl ReferenceGenerator {
     /// finite inputs give finite outputs (a non-finite pose keeps the last projection).
     pub fn sample(&mut self, t: f64, robot: Pose2) -> RefPoint {
         self.track(robot);
+        // Forward steps only: a repeated or earlier time (a test's central difference) does
+        // not integrate the lag or ramp the speed.
+        let dt = if t > self.t_last { t - self.t_last } else { 0.0 };
+        if t.is_finite() && !(t <= self.t_last) {
+            self.t_last = t;
+        }
         let (s, moving) = match self.timing {
             Timing::Time => {
-                let s = self.s_start + self.speed * t;
+                if self.limit.is_some() && self.v_last.is_finite() && dt.is_finite() {
+                    // laġ = speed − v_r over the last period (0 while the cap does not bind).
+                    self.lag += (self.speed.abs() - self.v_last) * dt;
+                }
+                let s = self.s_start + self.speed * t - self.speed.signum() * self.lag;
                 // ±∞ from a huge t clamps to the largest finite s; NaN t restarts.
                 let s = if s.is_nan() {
                     self.s_start
@@ -137,7 +191,7 @@ impl ReferenceGenerator {
             Timing::Path => self.clamp_to_ends(self.robot_s),
         };
         let p = self.path.at(s);
-        let v = if moving { self.speed } else { 0.0 };
+        let v = if moving { self.limited_speed(s, dt) } else { 0.0 };
         RefPoint {
             pose: Pose2 {
                 x: p.x,
@@ -149,6 +203,27 @@ impl ReferenceGenerator {
             s,
             curvature: p.curvature,
         }
+    }
+
+    /// `v_r` at `s` under the speed limit, `dt` after the last sample (module doc); records
+    /// whether it was slowed.
+    fn limited_speed(&mut self, s: f64, dt: f64) -> f64 {
+        let nominal = self.speed.abs();
+        let v = match &self.limit {
+            None => nominal,
+            Some(l) => {
+                let path = self.path.as_ref();
+                let rise = l.accel(path, s) * dt;
+                nominal
+                    .min(l.cap(path, s, nominal, self.speed))
+                    .min(self.v_last + rise)
+            }
+        };
+        // NaN (an infinite dt times an infinite step) keeps the nominal speed.
+        let v = if v.is_nan() { nominal } else { v };
+        self.slowed = v < nominal;
+        self.v_last = v;
+        self.speed.signum() * v
     }
 
     /// Arc length of the robot's projection on the path, as of the last [`Self::sample`]

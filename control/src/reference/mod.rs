@@ -16,7 +16,8 @@
 //!   [`polyline`](mod@polyline) (a C² spline through CSV waypoints) are built on it;
 //! - [`projection`]: the safeguarded Newton projection shared by the numeric paths;
 //! - [`generator`]: the reference robot the control loop follows, on the clock or on the
-//!   robot's projection; [`from_config`] builds it from a scenario's `[reference]`.
+//!   robot's projection; [`from_config`] builds it from a scenario's `[reference]`;
+//! - [`speed_limit`]: the reference speed the wheel limits allow along the path.
 
 pub mod circle;
 pub mod from_config;
@@ -26,17 +27,19 @@ pub mod parametric;
 pub mod polyline;
 pub mod projection;
 pub mod sine;
+pub mod speed_limit;
 
 use crate::geometry::PathPoint;
 
 pub use circle::Circle;
-pub use from_config::{build_generator, build_path};
+pub use from_config::{build_generator, build_limited_generator, build_path};
 pub use generator::{ReferenceGenerator, Timing};
 pub use line::Line;
 pub use parametric::{Curve, CurvePoint, ParametricPath};
 pub use polyline::{parse_waypoints_csv, polyline, polyline_from_csv};
 pub use projection::project_numeric;
 pub use sine::sine;
+pub use speed_limit::SpeedLimit;
 
 /// A planar path parametrised by arc length `s` (m).
 ///

@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use furrow_control::msg::status_flags::{DEAD_RECKONING, POSE_STALE};
+use furrow_control::msg::status_flags::{DEAD_RECKONING, POSE_STALE, SPEED_LIMITED};
 use furrow_control::msg::{topic, CommandMsg, PoseMsg, Process, ReferenceMsg, TrackingErrorMsg};
 use furrow_control::node::ControllerNode;
 
@@ -79,7 +79,8 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
                 DEAD_RECKONING
             } else {
                 0
-            };
+            }
+            | if ctl.speed_limited { SPEED_LIMITED } else { 0 };
         node.set_flags(flags)?;
     }
 }
