@@ -73,6 +73,14 @@ pub struct SummaryRecorder {
     samples: Vec<Sample>,
     info: RunInfo,
     dt: f64,
+    /// The reference's nominal speed, against which a slowed reference is told.
+    nominal_speed: f64,
+    /// Periods on a reference slowed for the wheel limits.
+    slowed_steps: u64,
+    /// Periods whose command kept ω and gave up speed.
+    given_up_steps: u64,
+    /// The true pose's first projection.
+    first_s: Option<f64>,
 }
 
 impl SummaryRecorder {
@@ -94,6 +102,10 @@ impl SummaryRecorder {
                 cfg.metrics.settle_s,
             ),
             dt: cfg.sim.control_period_s,
+            nominal_speed: cfg.reference.speed_mps,
+            slowed_steps: 0,
+            given_up_steps: 0,
+            first_s: None,
         }
     }
 
@@ -123,12 +135,22 @@ impl SummaryRecorder {
             omega: cmd.omega,
             saturated: cmd.saturated,
         });
+        self.slowed_steps += u64::from(r.is_slowed(self.nominal_speed));
+        self.given_up_steps += u64::from(cmd.speed_given_up());
+        self.first_s.get_or_insert(ts);
     }
 
     /// The summary of the periods recorded.
     pub fn finish(mut self) -> TrackingSummary {
         self.info.duration_s = self.samples.len() as f64 * self.dt;
-        summarize(&self.info, &self.samples)
+        let mut s = summarize(&self.info, &self.samples);
+        s.command.reference_slowed_s = self.slowed_steps as f64 * self.dt;
+        s.command.speed_given_up_s = self.given_up_steps as f64 * self.dt;
+        s.path_progress_m = match (self.first_s, self.truth_s) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        };
+        s
     }
 }
 

@@ -48,6 +48,15 @@ pub struct CommandStats {
     pub max_abs_omega: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub saturated_fraction: f64,
+    /// Time the reference ran below its nominal speed because the wheel limits bind (s): path
+    /// timing, the speed reduced; time timing, the nominal schedule missed. NaN (null) where
+    /// unknown (a summary rebuilt from samples alone).
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub reference_slowed_s: f64,
+    /// Time the limits kept the law's ω and took the reduction from `v` (s): the along-track
+    /// command (the schedule) given up to keep the path.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub speed_given_up_s: f64,
 }
 
 /// The tracking part of `summary.json`: the true pose (in simulation) against the reference.
@@ -73,6 +82,10 @@ pub struct TrackingSummary {
     pub final_error: FinalError,
     /// Over all steps, the transient included.
     pub command: CommandStats,
+    /// How far the robot got along the path: the true pose's projection at the end minus at
+    /// the start, counting laps (m). NaN (null) where unknown.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub path_progress_m: f64,
 }
 
 /// Descriptive fields of a run, copied into the summary.
@@ -133,7 +146,11 @@ pub fn summarize(info: &RunInfo, samples: &[Sample]) -> TrackingSummary {
             max_abs_v: samples.iter().map(|s| s.v.abs()).fold(0.0, f64::max),
             max_abs_omega: samples.iter().map(|s| s.omega.abs()).fold(0.0, f64::max),
             saturated_fraction: samples.iter().filter(|s| s.saturated).count() as f64 / n,
+            // Not in the samples: the recorder fills them in (SummaryRecorder::finish).
+            reference_slowed_s: f64::NAN,
+            speed_given_up_s: f64::NAN,
         },
+        path_progress_m: f64::NAN,
     }
 }
 
@@ -250,11 +267,11 @@ impl RunSummary {
         Ok(serde_json::to_string_pretty(self)? + "\n")
     }
 
-    /// The four lines `furrow sim` prints about a run written to `out`.
+    /// The five lines `furrow sim` prints about a run written to `out`.
     pub fn describe(&self, out: &Path) -> String {
         let s = &self.tracking;
         format!(
-            "{} on {} ({} timing): {:.1} s, {} steps\n  after {:.1} s: cross-track |e| p95 {:.4} m, max {:.4} m; position error max {:.4} m; heading p95 {:.4} rad\n  final x_e {:+.4} m, y_e {:+.4} m, theta_e {:+.4} rad; commands saturated {:.1} % of the time\n  wrote {}/run.mcap and {}/summary.json",
+            "{} on {} ({} timing): {:.1} s, {} steps\n  after {:.1} s: cross-track |e| p95 {:.4} m, max {:.4} m; position error max {:.4} m; heading p95 {:.4} rad\n  final x_e {:+.4} m, y_e {:+.4} m, theta_e {:+.4} rad; commands saturated {:.1} % of the time\n  at the wheel limits: reference slowed {:.1} s, speed given up for the path {:.1} s; {:.1} m along the path\n  wrote {}/run.mcap and {}/summary.json",
             s.controller,
             s.reference,
             s.timing,
@@ -269,6 +286,9 @@ impl RunSummary {
             s.final_error.y_e,
             s.final_error.theta_e,
             100.0 * s.command.saturated_fraction,
+            s.command.reference_slowed_s,
+            s.command.speed_given_up_s,
+            s.path_progress_m,
             out.display(),
             out.display()
         )
@@ -279,12 +299,14 @@ impl RunSummary {
     pub fn line(&self, clock: &str, out: &Path) -> String {
         let s = &self.tracking;
         format!(
-            "{} on {} ({clock} clock): {} periods; cross-track p95 {:.4} m, max {:.4} m; wrote {}/run.mcap and summary.json",
+            "{} on {} ({clock} clock): {} periods; cross-track p95 {:.4} m, max {:.4} m; slowed {:.1} s, speed given up {:.1} s; wrote {}/run.mcap and summary.json",
             s.controller,
             s.reference,
             s.steps,
             s.cross_track_error_m.p95,
             s.cross_track_error_m.max,
+            s.command.reference_slowed_s,
+            s.command.speed_given_up_s,
             out.display()
         )
     }

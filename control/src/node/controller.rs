@@ -3,9 +3,10 @@
 
 use std::sync::Arc;
 
+use crate::config::TimingKind;
 use crate::controller::{AnyController, ControlInput, Controller};
 use crate::geometry::{Pose2, RefPoint, Twist};
-use crate::kinematics::{tracking_error, wheel_speeds, Limits};
+use crate::kinematics::{tracking_error, wheel_speeds, Limits, Priority};
 use crate::msg::{CommandMsg, PoseMsg, ReferenceMsg, Stamped, TrackingErrorMsg};
 use crate::reference::{cross_track, Path};
 use crate::scenario::Scenario;
@@ -31,6 +32,10 @@ pub struct ControllerNode {
     pub rejected: u64,
     /// The reference's nominal speed (m/s), against which a slowed reference is told.
     nominal_speed: f64,
+    /// What the limits keep: the law's choice in time timing; the curvature in path timing,
+    /// where there is no schedule to give up (`x_e ≈ 0`) and the reference is already slowed
+    /// to fit the wheels.
+    priority: Priority,
     /// The last step ran on a reference slowed for the wheel limits, or the limits took
     /// speed from the law's `v` to keep its ω (`status_flags::SPEED_LIMITED`).
     pub speed_limited: bool,
@@ -56,6 +61,10 @@ impl ControllerNode {
             dead_reckoning: false,
             rejected: 0,
             nominal_speed: cfg.reference.speed_mps,
+            priority: match cfg.reference.timing {
+                TimingKind::Time => scenario.law.limit_priority(),
+                TimingKind::Path => Priority::Curvature,
+            },
             speed_limited: false,
             speed_limited_steps: 0,
         }
@@ -120,10 +129,10 @@ impl ControllerNode {
                 Twist::default()
             }
         };
-        // Laws with an along-track term keep ω and give up v (kinematics::Priority).
-        let (cmd, saturated) =
-            self.limits
-                .apply_with(self.law.limit_priority(), requested, self.prev, self.dt);
+        // In time timing laws with an along-track term keep ω and give up v.
+        let (cmd, saturated) = self
+            .limits
+            .apply_with(self.priority, requested, self.prev, self.dt);
         self.prev = cmd;
         let (vl, vr) = wheel_speeds(cmd, self.limits.track_width);
         let err = TrackingErrorMsg {

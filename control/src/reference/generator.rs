@@ -169,7 +169,11 @@ impl ReferenceGenerator {
         self.track(robot);
         // Forward steps only: a repeated or earlier time (a test's central difference) does
         // not integrate the lag or ramp the speed.
-        let dt = if t > self.t_last { t - self.t_last } else { 0.0 };
+        let dt = if t > self.t_last {
+            t - self.t_last
+        } else {
+            0.0
+        };
         if t.is_finite() && !(t <= self.t_last) {
             self.t_last = t;
         }
@@ -191,7 +195,11 @@ impl ReferenceGenerator {
             Timing::Path => self.clamp_to_ends(self.robot_s),
         };
         let p = self.path.at(s);
-        let v = if moving { self.limited_speed(s, dt) } else { 0.0 };
+        let v = if moving {
+            self.limited_speed(s, dt)
+        } else {
+            0.0
+        };
         RefPoint {
             pose: Pose2 {
                 x: p.x,

@@ -129,7 +129,10 @@ mod tests {
         assert!(v_turn < 1.5, "the corner binds: {v_turn}");
         for d in [0.2, 0.5, 1.0] {
             let cap = sl.cap(&p, s_k - d, 3.0, 1.0);
-            assert!(cap <= (v_turn * v_turn + 2.0 * 1.8 * d).sqrt() + 1e-9, "d = {d}: {cap}");
+            assert!(
+                cap <= (v_turn * v_turn + 2.0 * 1.8 * d).sqrt() + 1e-9,
+                "d = {d}: {cap}"
+            );
         }
         let l = Line::new(0.0, 0.0, 100.0, 0.0).unwrap();
         assert!((sl.cap(&l, 10.0, 3.0, 1.0) - 1.8).abs() < 1e-12);
