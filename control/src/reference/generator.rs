@@ -473,6 +473,115 @@ mod tests {
         assert!((r.s - (3.0 * len + PI)).abs() < 1e-9, "{}", r.s);
     }
 
+    /// With the wheel limits on a 3 m circle (b = 0.6, 2 m/s, margin 0.1) a nominal 1.8 m/s
+    /// is capped at the closed form 1.8/(1 + 0.3/3) = 1.636 m/s, ω_r = v_r/3, in both
+    /// timings; in time timing the schedule is ṡ = v_r, so s(t) = 1.636·t (the lag grows as
+    /// (1.8 − 1.636)·t). A straight line is not slowed: s is bit for bit the paper's
+    /// s_start + speed·t.
+    #[test]
+    fn speed_limit_caps_a_circle_at_the_closed_form() {
+        use crate::kinematics::Limits;
+        let limit = SpeedLimit {
+            limits: Limits {
+                track_width: 0.6,
+                max_wheel_speed: Some(2.0),
+                max_wheel_accel: Some(2.0),
+                wheel_gain: [1.0, 1.0],
+            },
+            margin: 0.1,
+        };
+        let cap = 1.8 / 1.1;
+        let circle = || Arc::new(Circle::new(0.0, 0.0, 3.0, 0.0, true).unwrap());
+        for timing in [Timing::Time, Timing::Path] {
+            let mut g = ReferenceGenerator::new(circle(), timing, 1.8, 0.0).with_speed_limit(limit);
+            for k in 0..=1000 {
+                let t = 0.01 * k as f64;
+                let a = cap * t / 3.0;
+                let robot = Pose2 {
+                    x: 3.0 * a.cos(),
+                    y: 3.0 * a.sin(),
+                    theta: a + FRAC_PI_2,
+                };
+                let r = g.sample(t, robot);
+                assert!((r.v - cap).abs() < 1e-12, "{timing:?} t={t}: {}", r.v);
+                assert!((r.omega - cap / 3.0).abs() < 1e-12);
+                assert!(g.slowed());
+                if timing == Timing::Time {
+                    assert!((r.s - cap * t).abs() < 1e-9, "t={t}: s={}", r.s);
+                    assert!((g.lag() - (1.8 - cap) * t).abs() < 1e-9);
+                }
+            }
+        }
+        let line = Arc::new(Line::new(0.0, 0.0, 100.0, 0.0).unwrap());
+        let mut g = ReferenceGenerator::new(line, Timing::Time, 1.7, 0.5).with_speed_limit(limit);
+        for k in 0..500 {
+            let t = 0.01 * k as f64;
+            let r = g.sample(t, Pose2::default());
+            assert_eq!((r.s, r.v), (0.5 + 1.7 * t, 1.7));
+            assert!(!g.slowed());
+        }
+    }
+
+    /// After a tight bend the reference speeds up no faster than the wheels allow: on a
+    /// straight, a(0) = 2·0.9 = 1.8 m/s², so per 0.01 s period by at most 0.018 m/s.
+    #[test]
+    fn speed_limit_ramps_up_at_the_acceleration_limit() {
+        use crate::kinematics::Limits;
+        let limit = SpeedLimit {
+            limits: Limits {
+                track_width: 0.6,
+                max_wheel_speed: Some(2.0),
+                max_wheel_accel: Some(2.0),
+                wheel_gain: [1.0, 1.0],
+            },
+            margin: 0.1,
+        };
+        // A hairpin (radius ~1 m) then a straight, driven in path timing along the waypoints.
+        let p = crate::reference::polyline(
+            &[
+                (0.0, 0.0),
+                (10.0, 0.0),
+                (11.0, 1.0),
+                (10.0, 2.0),
+                (0.0, 2.0),
+            ],
+            false,
+        )
+        .unwrap();
+        let len = p.length();
+        let path: Arc<dyn Path> = Arc::new(p);
+        let mut g = ReferenceGenerator::new(Arc::clone(&path), Timing::Path, 1.8, 0.0)
+            .with_speed_limit(limit);
+        let (mut prev, mut slowest) = (f64::NAN, f64::INFINITY);
+        for k in 0..2000 {
+            let s = len * k as f64 / 2000.0;
+            let q = path.at(s);
+            let r = g.sample(
+                0.01 * k as f64,
+                Pose2 {
+                    x: q.x,
+                    y: q.y,
+                    theta: q.heading,
+                },
+            );
+            if prev.is_finite() {
+                assert!(r.v - prev <= 0.018 + 1e-12, "k={k}: {prev} -> {}", r.v);
+            }
+            let kappa_cap = limit
+                .limits
+                .max_speed_on_curvature(q.curvature, 0.1)
+                .unwrap();
+            assert!(
+                r.v <= kappa_cap + 1e-12,
+                "k={k}: {} above the cap {kappa_cap}",
+                r.v
+            );
+            slowest = slowest.min(r.v);
+            prev = r.v;
+        }
+        assert!(slowest < 1.6, "the hairpin slows the reference: {slowest}");
+    }
+
     /// Finite outputs for any finite input, including extreme times and poses.
     #[test]
     fn finite_for_finite_input() {

@@ -115,18 +115,30 @@ mod tests {
     /// a = 2·0.9 m/s² (straight wheels), and far from the bend it is the straight cap 1.8 m/s.
     #[test]
     fn brakes_before_a_bend() {
-        // Straight 20 m east, then a right angle north smoothed by the spline.
-        let p = polyline(&[(0.0, 0.0), (20.0, 0.0), (20.0, 20.0)], false).unwrap();
+        // Straight 10 m east into a hairpin of about 1 m radius, smoothed by the spline.
+        let p = polyline(
+            &[
+                (0.0, 0.0),
+                (10.0, 0.0),
+                (11.0, 1.0),
+                (10.0, 2.0),
+                (0.0, 2.0),
+            ],
+            false,
+        )
+        .unwrap();
         let sl = lim();
         // Tightest curvature of the spline near the corner.
-        let (s_k, k_max) = (0..4000)
+        let (s_k, k_max) = (0..2400)
             .map(|i| {
                 let s = 0.01 * i as f64;
                 (s, p.at(s).curvature.abs())
             })
             .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
         let v_turn = sl.limits.max_speed_on_curvature(k_max, 0.1).unwrap();
-        assert!(v_turn < 1.5, "the corner binds: {v_turn}");
+        // Below 1.4 m/s, so the braking parabola at 0.2 m (√(1.4² + 0.72) = 1.63) is under
+        // the straight cap 1.8 and the check below fails without the look-ahead.
+        assert!(v_turn < 1.4, "the hairpin binds: {v_turn}");
         for d in [0.2, 0.5, 1.0] {
             let cap = sl.cap(&p, s_k - d, 3.0, 1.0);
             assert!(
