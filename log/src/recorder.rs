@@ -144,12 +144,12 @@ impl SummaryRecorder {
     pub fn finish(mut self) -> TrackingSummary {
         self.info.duration_s = self.samples.len() as f64 * self.dt;
         let mut s = summarize(&self.info, &self.samples);
-        s.command.reference_slowed_s = self.slowed_steps as f64 * self.dt;
-        s.command.speed_given_up_s = self.given_up_steps as f64 * self.dt;
-        s.path_progress_m = match (self.first_s, self.truth_s) {
+        s.command.reference_slowed_s = Some(self.slowed_steps as f64 * self.dt);
+        s.command.speed_given_up_s = Some(self.given_up_steps as f64 * self.dt);
+        s.path_progress_m = Some(match (self.first_s, self.truth_s) {
             (Some(a), Some(b)) => b - a,
             _ => 0.0,
-        };
+        });
         s
     }
 }

@@ -49,14 +49,14 @@ pub struct CommandStats {
     #[serde(deserialize_with = "nan_if_null")]
     pub saturated_fraction: f64,
     /// Time the reference ran below its nominal speed because the wheel limits bind (s): path
-    /// timing, the speed reduced; time timing, the nominal schedule missed. NaN (null) where
-    /// unknown (a summary rebuilt from samples alone).
-    #[serde(default, deserialize_with = "nan_if_null")]
-    pub reference_slowed_s: f64,
+    /// timing, the speed reduced; time timing, the nominal schedule missed. `None` (left out)
+    /// where unknown: a summary rebuilt from samples alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_slowed_s: Option<f64>,
     /// Time the limits kept the law's ω and took the reduction from `v` (s): the along-track
-    /// command (the schedule) given up to keep the path.
-    #[serde(default, deserialize_with = "nan_if_null")]
-    pub speed_given_up_s: f64,
+    /// command (the schedule) given up to keep the path. `None` where unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_given_up_s: Option<f64>,
 }
 
 /// The tracking part of `summary.json`: the true pose (in simulation) against the reference.
@@ -83,9 +83,9 @@ pub struct TrackingSummary {
     /// Over all steps, the transient included.
     pub command: CommandStats,
     /// How far the robot got along the path: the true pose's projection at the end minus at
-    /// the start, counting laps (m). NaN (null) where unknown.
-    #[serde(default, deserialize_with = "nan_if_null")]
-    pub path_progress_m: f64,
+    /// the start, counting laps (m). `None` where unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path_progress_m: Option<f64>,
 }
 
 /// Descriptive fields of a run, copied into the summary.
@@ -147,10 +147,10 @@ pub fn summarize(info: &RunInfo, samples: &[Sample]) -> TrackingSummary {
             max_abs_omega: samples.iter().map(|s| s.omega.abs()).fold(0.0, f64::max),
             saturated_fraction: samples.iter().filter(|s| s.saturated).count() as f64 / n,
             // Not in the samples: the recorder fills them in (SummaryRecorder::finish).
-            reference_slowed_s: f64::NAN,
-            speed_given_up_s: f64::NAN,
+            reference_slowed_s: None,
+            speed_given_up_s: None,
         },
-        path_progress_m: f64::NAN,
+        path_progress_m: None,
     }
 }
 
@@ -286,9 +286,9 @@ impl RunSummary {
             s.final_error.y_e,
             s.final_error.theta_e,
             100.0 * s.command.saturated_fraction,
-            s.command.reference_slowed_s,
-            s.command.speed_given_up_s,
-            s.path_progress_m,
+            s.command.reference_slowed_s.unwrap_or(f64::NAN),
+            s.command.speed_given_up_s.unwrap_or(f64::NAN),
+            s.path_progress_m.unwrap_or(f64::NAN),
             out.display(),
             out.display()
         )
@@ -305,8 +305,8 @@ impl RunSummary {
             s.steps,
             s.cross_track_error_m.p95,
             s.cross_track_error_m.max,
-            s.command.reference_slowed_s,
-            s.command.speed_given_up_s,
+            s.command.reference_slowed_s.unwrap_or(f64::NAN),
+            s.command.speed_given_up_s.unwrap_or(f64::NAN),
             out.display()
         )
     }

@@ -143,3 +143,27 @@ impl ReferenceConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `correction_margin`: 0.1 when left out; outside [0, 0.5] an error that names the field
+    /// and its range (above 0.5 the reference would be slowed by more than half for nothing;
+    /// below 0 it would ask for more than the wheels).
+    #[test]
+    fn correction_margin_defaults_and_is_checked() {
+        let text = "kind = \"line\"\ntiming = \"path\"\nspeed_mps = 1.0\n";
+        let mut r: ReferenceConfig = toml::from_str(text).unwrap();
+        assert_eq!(r.correction_margin, 0.1);
+        assert!(r.validate().is_ok());
+        for bad in [-0.01, 0.6, f64::NAN] {
+            r.correction_margin = bad;
+            let e = r.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("reference.correction_margin") && e.contains("[0, 0.5]"),
+                "{e}"
+            );
+        }
+    }
+}
