@@ -121,7 +121,7 @@ fn compare_names_an_unknown_controller() {
         &[
             "--compare",
             "\"lqr\"",
-            "xue2018, smc, kanayama, pure_pursuit, stanley",
+            "xue2018, smc, smc_adaptive, kanayama, pure_pursuit, stanley",
         ],
     );
 }

@@ -200,7 +200,7 @@ fn encode(p: &PoseMsg) -> [u8; WIRE] {
         p.fix_age_s,
         p.slip_left,
         p.slip_right,
-        p.side_slip_rad,
+        p.side_slip_gain,
     ];
     for (i, w) in words.iter().enumerate() {
         b[i * 8..i * 8 + 8].copy_from_slice(&w.to_le_bytes());
@@ -230,7 +230,7 @@ fn decode(b: &[u8; WIRE]) -> PoseMsg {
         fix_age_s: f(88),
         slip_left: f(96),
         slip_right: f(104),
-        side_slip_rad: f(112),
+        side_slip_gain: f(112),
         source: u32::from_le_bytes(b[120..124].try_into().unwrap_or([0; 4])),
     }
 }

@@ -87,8 +87,10 @@ pub struct PoseMsg {
     /// the estimator does not estimate it (and for truth).
     pub slip_left: f64,
     pub slip_right: f64,
-    /// Estimated side-slip angle `β` (rad): the velocity points along `θ + β`.
-    pub side_slip_rad: f64,
+    /// Estimated side-slip gain `k_β` (rad per m/s² of lateral acceleration): in a turn the
+    /// velocity points `β = −k_β·|v|·ω` off the heading. Sent as the gain, not the angle, so a
+    /// controller can take `β` for the path's turn rather than for its own command.
+    pub side_slip_gain: f64,
     /// One of [`pose_source`].
     pub source: u32,
 }
@@ -106,7 +108,7 @@ stamped!(
         fix_age_s,
         slip_left,
         slip_right,
-        side_slip_rad
+        side_slip_gain
     ]
 );
 
@@ -135,6 +137,15 @@ pub struct ReferenceMsg {
 }
 stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature, robot_s]);
 
+impl ReferenceMsg {
+    /// Whether the reference runs below its `nominal` speed (m/s) while moving: slowed for
+    /// the wheel limits (`reference::SpeedLimit`). A reference stopped at the end of an open
+    /// path (`v = 0`) is not slowed.
+    pub fn is_slowed(&self, nominal: f64) -> bool {
+        self.v != 0.0 && self.v.abs() < nominal.abs()
+    }
+}
+
 /// The velocity command after actuator limits (`/command`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -162,6 +173,15 @@ stamped!(
     CommandMsg,
     [v, omega, v_left, v_right, v_requested, omega_requested]
 );
+
+impl CommandMsg {
+    /// Whether the limits kept the law's ω exactly and took speed from `v`: the along-track
+    /// command given up to keep the path (`kinematics::Priority::YawRate`, or a straight
+    /// command scaled).
+    pub fn speed_given_up(&self) -> bool {
+        self.saturated && self.omega == self.omega_requested && self.v.abs() < self.v_requested.abs()
+    }
+}
 
 /// Wheel encoder reading (`/wheels`).
 #[repr(C)]

@@ -15,10 +15,11 @@
 //!
 //! # Law
 //!
-//! With the estimator's `ŝ_l, ŝ_r, β̂` ([`SlipEstimate`](super::SlipEstimate)):
+//! With the estimator's `ŝ_l, ŝ_r, k̂_β` ([`SlipEstimate`](super::SlipEstimate)):
 //!
-//! 1. the tracking error (5) is taken with the course `ψ̂ = θ + β̂` in place of `θ`, so `θ_e`
-//!    is the angle between the reference heading and where the robot actually goes;
+//! 1. the side slip is taken for the path's turn, `β̂ = −k̂_β·|v_r|·ω_r`, and the tracking
+//!    error (5) with the course `ψ̂ = θ + β̂` in place of `θ`, so `θ_e` is the angle between
+//!    the reference heading and where the robot goes when it drives the reference's turn;
 //! 2. [`Smc::law`] gives the ground twist `(v*, ω*)` for that error;
 //! 3. the wheel surface speeds that produce it are `u_i = v*_i / (1 − ŝ_i)` with
 //!    `v*_l = v* − ω*·b/2`, `v*_r = v* + ω*·b/2`; the command is their twist.
@@ -36,6 +37,13 @@
 //! Systems, lemma 9.2) — where the plain [`Smc`] carries the whole slip as its perturbation.
 //! The slip estimates are clamped to `[−0.2, 0.5]`, so the mapping never divides by less than
 //! one half.
+//!
+//! `β̂` is the reference's and not the robot's own `−k̂_β·|v|·ω`: the latter would close an
+//! algebraic loop through the command (a larger ω turns the course, which changes ω), with
+//! gain `k_β·v·∂ω*/∂θ_e`, about 3 for smc's boundary layer at 1.6 m/s; the loop chatters
+//! against the wheel limits. Taken from the reference, `β̂` is a feed-forward of the path, so
+//! `β̇` is the path's, zero on arcs and lines; the residual `β − β̂` is proportional to the
+//! yaw-rate error and vanishes with it.
 
 use super::{ControlInput, Controller, Smc};
 use crate::geometry::{Pose2, Twist};
@@ -79,8 +87,10 @@ impl SmcAdaptive {
 impl Controller for SmcAdaptive {
     #[inline]
     fn step(&mut self, input: &ControlInput<'_>) -> Twist {
-        let beta = if input.slip.side_slip_rad.is_finite() {
-            input.slip.side_slip_rad.clamp(-MAX_SIDE_SLIP, MAX_SIDE_SLIP)
+        let r = &input.reference;
+        let beta = -input.slip.side_slip_gain * r.v.abs() * r.omega;
+        let beta = if beta.is_finite() {
+            beta.clamp(-MAX_SIDE_SLIP, MAX_SIDE_SLIP)
         } else {
             0.0
         };
@@ -98,6 +108,12 @@ impl Controller for SmcAdaptive {
         );
         Self::wheel_twist(ground, input.slip.left, input.slip.right, input.track_width)
     }
+
+    /// The along-track term of smc is kept, so is its priority. The command is already in
+    /// wheel speeds, so the limits bind it with gain 1.
+    fn limit_priority(&self) -> crate::kinematics::Priority {
+        self.smc.limit_priority()
+    }
 }
 
 #[cfg(test)]
@@ -105,7 +121,6 @@ mod tests {
     use super::*;
     use crate::controller::{SlipEstimate, Switching};
     use crate::geometry::RefPoint;
-    use crate::reference::cross_track;
     use proptest::prelude::*;
 
     fn smc() -> Smc {
@@ -133,48 +148,51 @@ mod tests {
         }
     }
 
-    /// Closed loop on a straight line with 15 % slip on one wheel and 5 % on the other and a
-    /// constant side slip of 0.05 rad: the slip model integrated exactly, the estimates exact.
-    /// The adaptive law removes the lateral error; plain smc, fed the same body heading, keeps
-    /// an offset (it steers the body, not the velocity, and its ω is off by the slip).
+    /// Closed loop on a 3 m circle at 1 m/s with 15 % slip on one wheel, 5 % on the other and
+    /// wet ground's side slip, `β = −k_β·|v|·ω` with `k_β = 0.05` rad/(m/s²) of the ground
+    /// twist: the slip model integrated exactly, the estimates exact. The adaptive law removes
+    /// the lateral error; plain smc, fed the same body heading, keeps an offset (it steers the
+    /// body, not the velocity, and its ω is off by the slip).
     #[test]
     fn removes_the_offset_that_slip_leaves_to_smc() {
-        let (sl, sr, beta, b, dt) = (0.15, 0.05, 0.05, 0.6, 0.01);
-        let slip = SlipEstimate {
-            left: sl,
-            right: sr,
-            side_slip_rad: beta,
-        };
-        let run = |adaptive: bool| {
+        let (b, dt) = (0.6, 0.01);
+        let (radius, speed) = (3.0, 1.0);
+        let circle = crate::reference::Circle::new(0.0, 0.0, radius, 0.0, true).unwrap();
+        let run = |adaptive: bool, sl: f64, sr: f64, k_beta: f64| {
+            let slip = SlipEstimate {
+                left: sl,
+                right: sr,
+                side_slip_gain: k_beta,
+            };
             let mut law = SmcAdaptive { smc: smc() };
             let mut plain = smc();
-            let path = super::super::testutil::XAxis;
             let mut pose = Pose2 {
-                x: 0.0,
-                y: 0.3,
-                theta: 0.0,
+                x: radius + 0.3,
+                y: 0.0,
+                theta: std::f64::consts::FRAC_PI_2,
             };
             let mut worst_late = 0.0f64;
             for k in 0..3000 {
                 let t = k as f64 * dt;
+                let a = speed * t / radius;
                 let reference = RefPoint {
                     pose: Pose2 {
-                        x: t,
-                        y: 0.0,
-                        theta: 0.0,
+                        x: radius * a.cos(),
+                        y: radius * a.sin(),
+                        theta: a + std::f64::consts::FRAC_PI_2,
                     },
-                    v: 1.0,
-                    omega: 0.0,
-                    s: t,
-                    curvature: 0.0,
+                    v: speed,
+                    omega: speed / radius,
+                    s: speed * t,
+                    curvature: 1.0 / radius,
                 };
                 let input = ControlInput {
                     pose,
                     reference,
                     error: tracking_error(pose, reference.pose),
-                    path: &path,
-                    path_s: pose.x,
-                    cross_track: cross_track(&path, pose.x, pose.y, pose.x),
+                    path: &circle,
+                    path_s: speed * t,
+                    cross_track: pose.x.hypot(pose.y) - radius,
                     dt,
                     track_width: b,
                     slip,
@@ -186,24 +204,27 @@ mod tests {
                 };
                 let (ul, ur) = wheel_speeds(u, b);
                 let g = twist_from_wheels((1.0 - sl) * ul, (1.0 - sr) * ur, b);
-                let psi = pose.theta + beta;
+                let psi = pose.theta - k_beta * g.v.abs() * g.omega;
                 pose.x += g.v * dt * psi.cos();
                 pose.y += g.v * dt * psi.sin();
                 pose.theta += g.omega * dt;
                 if k >= 2000 {
-                    worst_late = worst_late.max(pose.y.abs());
+                    worst_late = worst_late.max((pose.x.hypot(pose.y) - radius).abs());
                 }
             }
             worst_late
         };
-        let adaptive = run(true);
-        let plain = run(false);
+        let adaptive = run(true, 0.15, 0.05, 0.05);
+        let plain = run(false, 0.15, 0.05, 0.05);
+        let ideal = run(false, 0.0, 0.0, 0.0);
+        eprintln!("circle with slip: adaptive {adaptive} m, plain {plain} m; no slip {ideal} m");
         // With exact estimates the course obeys the slip-free error dynamics: the offset decays
-        // as for smc on ideal ground (0.3 m → below 1 mm within 20 s, as smc's own test).
-        assert!(adaptive < 1e-3, "adaptive {adaptive}");
-        // Plain smc settles where its surface balances the side slip alone at
-        // arctan(c·y_e) = β, y_e = tan(0.05)/2 = 2.5 cm; the yaw-rate error of the unequal
-        // slip, (s_l − s_r)·v/b = 0.17 rad/s, adds to it (5.1 cm measured).
-        assert!(plain > 0.025, "plain {plain}");
+        // as for smc on ideal ground, up to the transient of β − β̂ while the yaw rate differs
+        // from the path's (within 0.5 mm of the slip-free run after 20 s).
+        assert!(adaptive < ideal + 5e-4, "adaptive {adaptive}, slip-free {ideal}");
+        // Plain smc settles where its surface balances the side slip alone,
+        // arctan(c·y_e) = β = 0.05·1·(1/3) = 0.0167 rad, y_e = tan(0.0167)/2 = 8 mm; the
+        // yaw-rate error of the unequal slip, (s_l − s_r)·v/b = 0.17 rad/s, adds to it.
+        assert!(plain > 0.008, "plain {plain}");
     }
 }

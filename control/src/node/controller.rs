@@ -3,9 +3,10 @@
 
 use std::sync::Arc;
 
+use crate::config::TimingKind;
 use crate::controller::{AnyController, ControlInput, Controller, SlipEstimate};
 use crate::geometry::{Pose2, RefPoint, Twist};
-use crate::kinematics::{tracking_error, wheel_speeds, Limits};
+use crate::kinematics::{tracking_error, wheel_speeds, Limits, Priority};
 use crate::msg::{CommandMsg, PoseMsg, ReferenceMsg, Stamped, TrackingErrorMsg};
 use crate::reference::{cross_track, Path};
 use crate::scenario::Scenario;
@@ -29,6 +30,17 @@ pub struct ControllerNode {
     pub dead_reckoning: bool,
     /// Inputs rejected for non-finite fields (a stop is commanded instead).
     pub rejected: u64,
+    /// The reference's nominal speed (m/s), against which a slowed reference is told.
+    nominal_speed: f64,
+    /// What the limits keep: the law's choice in time timing; the curvature in path timing,
+    /// where there is no schedule to give up (`x_e ≈ 0`) and the reference is already slowed
+    /// to fit the wheels.
+    priority: Priority,
+    /// The last step ran on a reference slowed for the wheel limits, or the limits took
+    /// speed from the law's `v` to keep its ω (`status_flags::SPEED_LIMITED`).
+    pub speed_limited: bool,
+    /// Steps with [`Self::speed_limited`] set.
+    pub speed_limited_steps: u64,
 }
 
 impl ControllerNode {
@@ -48,6 +60,13 @@ impl ControllerNode {
             dead_reckoning_stops: 0,
             dead_reckoning: false,
             rejected: 0,
+            nominal_speed: cfg.reference.speed_mps,
+            priority: match cfg.reference.timing {
+                TimingKind::Time => scenario.law.limit_priority(),
+                TimingKind::Path => Priority::Curvature,
+            },
+            speed_limited: false,
+            speed_limited_steps: 0,
         }
     }
 
@@ -105,7 +124,7 @@ impl ControllerNode {
                 slip: SlipEstimate {
                     left: pose.slip_left,
                     right: pose.slip_right,
-                    side_slip_rad: pose.side_slip_rad,
+                    side_slip_gain: pose.side_slip_gain,
                 },
             };
             let q = self.law.step(&input);
@@ -116,7 +135,10 @@ impl ControllerNode {
                 Twist::default()
             }
         };
-        let (cmd, saturated) = self.limits.apply(requested, self.prev, self.dt);
+        // In time timing laws with an along-track term keep ω and give up v.
+        let (cmd, saturated) = self
+            .limits
+            .apply_with(self.priority, requested, self.prev, self.dt);
         self.prev = cmd;
         let (vl, vr) = wheel_speeds(cmd, self.limits.track_width);
         let err = TrackingErrorMsg {
@@ -142,6 +164,8 @@ impl ControllerNode {
             omega_requested: requested.omega,
             saturated,
         };
+        self.speed_limited = reference.is_slowed(self.nominal_speed) || cmd_msg.speed_given_up();
+        self.speed_limited_steps += u64::from(self.speed_limited);
         (err, cmd_msg)
     }
 }

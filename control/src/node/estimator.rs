@@ -221,7 +221,7 @@ impl EstimatorNode {
             source,
             slip_left: slip.left,
             slip_right: slip.right,
-            side_slip_rad: slip.side_slip_rad,
+            side_slip_gain: slip.side_slip_gain,
         }
     }
 }

@@ -14,8 +14,16 @@
 //!   controller only sees lateral and heading errors.
 //!
 //! An open path ends: when the reference reaches the end it stops there (`v_r = ω_r = 0`).
+//!
+//! With a [`SpeedLimit`] (the robot's wheel limits, [`ReferenceGenerator::with_speed_limit`])
+//! the speed is `v_r(s) = min(speed, v_cap(s), v_r,prev + a(s)·dt)`: slowed where the
+//! curvature and a correction margin would not fit the wheels (see [`super::speed_limit`]).
+//! In path timing that is the speed the reference asks of the robot at its projection; in
+//! time timing the schedule becomes `ṡ = v_r(s)`, i.e. `s(t) = s_start + speed·t − lag(t)`
+//! with `laġ = speed − v_r`, which is exactly the paper's schedule wherever the cap does
+//! not bind (`lag` stays 0).
 
-use super::Path;
+use super::{Path, SpeedLimit};
 use crate::error::Error;
 use crate::geometry::{Pose2, RefPoint};
 use std::sync::Arc;
@@ -48,6 +56,16 @@ pub struct ReferenceGenerator {
     /// The robot's last projection (unwrapped on closed paths), the next call's hint.
     robot_s: f64,
     tracked: bool,
+    /// The wheel limits the speed is capped by; `None`: always `speed`.
+    limit: Option<SpeedLimit>,
+    /// |v_r| of the last sample (∞ before the first: the reference starts at its cap).
+    v_last: f64,
+    /// Time of the last sample (NaN before the first).
+    t_last: f64,
+    /// Time timing: how far the capped schedule is behind `s_start + speed·t` (m, ≥ 0).
+    lag: f64,
+    /// Whether the last sample was slowed below `speed` by the limits.
+    slowed: bool,
 }
 
 impl std::fmt::Debug for ReferenceGenerator {
@@ -79,7 +97,37 @@ impl ReferenceGenerator {
             s_start: finite(s_start),
             robot_s: finite(s_start),
             tracked: false,
+            limit: None,
+            v_last: f64::INFINITY,
+            t_last: f64::NAN,
+            lag: 0.0,
+            slowed: false,
         }
+    }
+
+    /// The same generator with its speed capped so that the path's curvature and the
+    /// limit's correction margin fit the wheels (module doc). The robot starts at rest, so
+    /// the reference ramps up from 0 at the acceleration the wheels can give: a schedule that
+    /// starts at full speed puts the robot behind by `v²/(2a)` before it has moved, which a
+    /// law with an along-track term then chases at the limits.
+    pub fn with_speed_limit(self, limit: SpeedLimit) -> Self {
+        ReferenceGenerator {
+            limit: Some(limit),
+            v_last: 0.0,
+            ..self
+        }
+    }
+
+    /// Whether the last [`Self::sample`] ran below the nominal speed because of the wheel
+    /// limits.
+    pub fn slowed(&self) -> bool {
+        self.slowed
+    }
+
+    /// Time timing: how far the schedule is behind the nominal `s_start + speed·t` because
+    /// the limits slowed it (m); 0 in path timing.
+    pub fn lag(&self) -> f64 {
+        self.lag
     }
 
     /// As [`Self::new`], but refusing a non-finite `speed` or `s_start`.
@@ -123,9 +171,23 @@ impl ReferenceGenerator {
     /// finite inputs give finite outputs (a non-finite pose keeps the last projection).
     pub fn sample(&mut self, t: f64, robot: Pose2) -> RefPoint {
         self.track(robot);
+        // Forward steps only: a repeated or earlier time (a test's central difference) does
+        // not integrate the lag or ramp the speed.
+        let dt = if t > self.t_last {
+            t - self.t_last
+        } else {
+            0.0
+        };
+        if t.is_finite() && !(t <= self.t_last) {
+            self.t_last = t;
+        }
         let (s, moving) = match self.timing {
             Timing::Time => {
-                let s = self.s_start + self.speed * t;
+                if self.limit.is_some() && self.v_last.is_finite() && dt.is_finite() {
+                    // laġ = speed − v_r over the last period (0 while the cap does not bind).
+                    self.lag += (self.speed.abs() - self.v_last) * dt;
+                }
+                let s = self.s_start + self.speed * t - self.speed.signum() * self.lag;
                 // ±∞ from a huge t clamps to the largest finite s; NaN t restarts.
                 let s = if s.is_nan() {
                     self.s_start
@@ -137,7 +199,11 @@ impl ReferenceGenerator {
             Timing::Path => self.clamp_to_ends(self.robot_s),
         };
         let p = self.path.at(s);
-        let v = if moving { self.speed } else { 0.0 };
+        let v = if moving {
+            self.limited_speed(s, dt)
+        } else {
+            0.0
+        };
         RefPoint {
             pose: Pose2 {
                 x: p.x,
@@ -149,6 +215,27 @@ impl ReferenceGenerator {
             s,
             curvature: p.curvature,
         }
+    }
+
+    /// `v_r` at `s` under the speed limit, `dt` after the last sample (module doc); records
+    /// whether it was slowed.
+    fn limited_speed(&mut self, s: f64, dt: f64) -> f64 {
+        let nominal = self.speed.abs();
+        let v = match &self.limit {
+            None => nominal,
+            Some(l) => {
+                let path = self.path.as_ref();
+                let rise = l.accel(path, s) * dt;
+                nominal
+                    .min(l.cap(path, s, nominal, self.speed))
+                    .min(self.v_last + rise)
+            }
+        };
+        // NaN (an infinite dt times an infinite step) keeps the nominal speed.
+        let v = if v.is_nan() { nominal } else { v };
+        self.slowed = v < nominal;
+        self.v_last = v;
+        self.speed.signum() * v
     }
 
     /// Arc length of the robot's projection on the path, as of the last [`Self::sample`]
@@ -388,6 +475,115 @@ mod tests {
             },
         );
         assert!((r.s - (3.0 * len + PI)).abs() < 1e-9, "{}", r.s);
+    }
+
+    /// With the wheel limits on a 3 m circle (b = 0.6, 2 m/s, margin 0.1) a nominal 1.8 m/s
+    /// is capped at the closed form 1.8/(1 + 0.3/3) = 1.636 m/s, ω_r = v_r/3, in both
+    /// timings; in time timing the schedule is ṡ = v_r, so s(t) = 1.636·t (the lag grows as
+    /// (1.8 − 1.636)·t). A straight line is not slowed: s is bit for bit the paper's
+    /// s_start + speed·t.
+    #[test]
+    fn speed_limit_caps_a_circle_at_the_closed_form() {
+        use crate::kinematics::Limits;
+        let limit = SpeedLimit {
+            limits: Limits {
+                track_width: 0.6,
+                max_wheel_speed: Some(2.0),
+                max_wheel_accel: Some(2.0),
+                wheel_gain: [1.0, 1.0],
+            },
+            margin: 0.1,
+        };
+        let cap = 1.8 / 1.1;
+        let circle = || Arc::new(Circle::new(0.0, 0.0, 3.0, 0.0, true).unwrap());
+        for timing in [Timing::Time, Timing::Path] {
+            let mut g = ReferenceGenerator::new(circle(), timing, 1.8, 0.0).with_speed_limit(limit);
+            for k in 0..=1000 {
+                let t = 0.01 * k as f64;
+                let a = cap * t / 3.0;
+                let robot = Pose2 {
+                    x: 3.0 * a.cos(),
+                    y: 3.0 * a.sin(),
+                    theta: a + FRAC_PI_2,
+                };
+                let r = g.sample(t, robot);
+                assert!((r.v - cap).abs() < 1e-12, "{timing:?} t={t}: {}", r.v);
+                assert!((r.omega - cap / 3.0).abs() < 1e-12);
+                assert!(g.slowed());
+                if timing == Timing::Time {
+                    assert!((r.s - cap * t).abs() < 1e-9, "t={t}: s={}", r.s);
+                    assert!((g.lag() - (1.8 - cap) * t).abs() < 1e-9);
+                }
+            }
+        }
+        let line = Arc::new(Line::new(0.0, 0.0, 100.0, 0.0).unwrap());
+        let mut g = ReferenceGenerator::new(line, Timing::Time, 1.7, 0.5).with_speed_limit(limit);
+        for k in 0..500 {
+            let t = 0.01 * k as f64;
+            let r = g.sample(t, Pose2::default());
+            assert_eq!((r.s, r.v), (0.5 + 1.7 * t, 1.7));
+            assert!(!g.slowed());
+        }
+    }
+
+    /// After a tight bend the reference speeds up no faster than the wheels allow: on a
+    /// straight, a(0) = 2·0.9 = 1.8 m/s², so per 0.01 s period by at most 0.018 m/s.
+    #[test]
+    fn speed_limit_ramps_up_at_the_acceleration_limit() {
+        use crate::kinematics::Limits;
+        let limit = SpeedLimit {
+            limits: Limits {
+                track_width: 0.6,
+                max_wheel_speed: Some(2.0),
+                max_wheel_accel: Some(2.0),
+                wheel_gain: [1.0, 1.0],
+            },
+            margin: 0.1,
+        };
+        // A hairpin (radius ~1 m) then a straight, driven in path timing along the waypoints.
+        let p = crate::reference::polyline(
+            &[
+                (0.0, 0.0),
+                (10.0, 0.0),
+                (11.0, 1.0),
+                (10.0, 2.0),
+                (0.0, 2.0),
+            ],
+            false,
+        )
+        .unwrap();
+        let len = p.length();
+        let path: Arc<dyn Path> = Arc::new(p);
+        let mut g = ReferenceGenerator::new(Arc::clone(&path), Timing::Path, 1.8, 0.0)
+            .with_speed_limit(limit);
+        let (mut prev, mut slowest) = (f64::NAN, f64::INFINITY);
+        for k in 0..2000 {
+            let s = len * k as f64 / 2000.0;
+            let q = path.at(s);
+            let r = g.sample(
+                0.01 * k as f64,
+                Pose2 {
+                    x: q.x,
+                    y: q.y,
+                    theta: q.heading,
+                },
+            );
+            if prev.is_finite() {
+                assert!(r.v - prev <= 0.018 + 1e-12, "k={k}: {prev} -> {}", r.v);
+            }
+            let kappa_cap = limit
+                .limits
+                .max_speed_on_curvature(q.curvature, 0.1)
+                .unwrap();
+            assert!(
+                r.v <= kappa_cap + 1e-12,
+                "k={k}: {} above the cap {kappa_cap}",
+                r.v
+            );
+            slowest = slowest.min(r.v);
+            prev = r.v;
+        }
+        assert!(slowest < 1.6, "the hairpin slows the reference: {slowest}");
     }
 
     /// Finite outputs for any finite input, including extreme times and poses.

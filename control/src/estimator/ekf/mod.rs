@@ -84,11 +84,19 @@
 //! the robot and the innovations grow before the slip states catch up; a gate on the old `P`
 //! would reject exactly the fixes that carry the change. So each fix's `d²` feeds a running
 //! mean `d̄²` (weight 0.3, each `d²` capped at 100), and a fix that fails the gate is tried
-//! again with `P` scaled by `f = clamp(d̄²/2, 1, 10)`, `d̄²` of the fixes before it (2 = the mean of χ² with 2 degrees of
-//! freedom) if its `d²` is at most 4 times the gate (twice the gate radius; beyond, it is a
+//! again, when `d̄²` of the fixes before it exceeds 2 (the mean of χ² with 2 degrees of
+//! freedom: a trend), with `P` scaled by `f = clamp(max(d̄²/2, 2·d²/gate), 1, 10)` (enough to
+//! bring this fix well inside the gate, since a step of slip grows each innovation faster than
+//! the mean follows) if its `d²` is at most 4 times the gate (twice the gate radius; beyond, it is a
 //! lost filter or a jumped receiver, left to re-anchoring): if it passes, it is applied with the scaled `P` (counted in
 //! [`EkfStatus::inflations`]); if not, nothing changes. A single outlier barely moves `d̄²`,
 //! and a receiver jump of metres stays outside even the scaled gate (σ × 3.2).
+//!
+//! **Which fixes teach the slip.** Fixes with `σ` above `slip_learning_max_sigma_m` (5 cm:
+//! coarser than RTK-fixed) correct the pose with the slip's uncertainty in their gain, but not
+//! the slip states (their rows of `K` are zero, a Schmidt consider update; the Joseph form keeps
+//! `P` right for that gain): a float solution's error wanders, and learnt as slip it would send
+//! odometry off between fixes.
 //!
 //! **Re-anchoring.** A gate that only ever rejects cannot recover: once the estimate is off by
 //! more than its covariance admits, every good fix is rejected and the robot is lost. So when
@@ -545,6 +553,9 @@ impl Ekf {
     }
 
     /// Applies a correction `K = P·Hᵀ·S⁻¹` in Joseph form; `false` if it would be non-finite.
+    /// With `consider_slip` the slip rows of `K` are zero (a Schmidt consider update: the
+    /// slip's uncertainty widens the gain of the pose, its estimate is kept); the Joseph form
+    /// keeps `P` right for that gain.
     fn correct<const M: usize>(
         x: &mut State,
         p: &mut Cov,
@@ -552,8 +563,14 @@ impl Ekf {
         h: &SMatrix<f64, M, N>,
         r: &SMatrix<f64, M, M>,
         s_inv: &SMatrix<f64, M, M>,
+        consider_slip: bool,
     ) -> bool {
-        let k = *p * h.transpose() * s_inv;
+        let mut k = *p * h.transpose() * s_inv;
+        if consider_slip {
+            for i in [SL, SR, KB] {
+                k.row_mut(i).fill(0.0);
+            }
+        }
         let ikh = Cov::identity() - k * h;
         let mut xn = *x + k * nu;
         let pn = symmetrize(&(ikh * *p * ikh.transpose() + k * r * k.transpose()));
@@ -605,7 +622,11 @@ impl Ekf {
         if gate && !m.reanchor && nis > self.params.gate_chi2 {
             return (UpdateOutcome::Outlier { nis }, nu);
         }
-        if !Self::correct(x, p, &nu, &h, &r, &s_inv) {
+        // Fixes coarser than RTK correct the pose, not the slip: their errors wander (a float
+        // solution drifts by decimetres over minutes), and learnt as slip they would make
+        // odometry drive the pose off between fixes. A re-anchoring learns from any fix.
+        let consider = !m.reanchor && m.sigma > self.params.slip_learning_max_sigma_m;
+        if !Self::correct(x, p, &nu, &h, &r, &s_inv, consider) {
             return (UpdateOutcome::Invalid, nu);
         }
         (UpdateOutcome::Accepted { nis }, nu)
@@ -624,7 +645,7 @@ impl Ekf {
         if gate && nis > self.params.gate_chi2 {
             return UpdateOutcome::Outlier { nis };
         }
-        if !Self::correct(x, p, &nu, &h, &r, &SMatrix::<f64, 1, 1>::new(1.0 / s)) {
+        if !Self::correct(x, p, &nu, &h, &r, &SMatrix::<f64, 1, 1>::new(1.0 / s), false) {
             return UpdateOutcome::Invalid;
         }
         UpdateOutcome::Accepted { nis }
@@ -712,7 +733,12 @@ impl Ekf {
             // Fading memory: innovations that have been too large on average mean the model
             // has fallen behind the ground (a slip step); scale P until they are explained. The
             // mean is of the fixes before this one: one large innovation alone is no trend.
-            let f = (self.nis_avg / 2.0).clamp(1.0, MAX_INFLATION);
+            let trend = self.nis_avg / 2.0;
+            let f = if trend > 1.0 {
+                trend.max(2.0 * raw_nis.unwrap_or(0.0) / self.params.gate_chi2).clamp(1.0, MAX_INFLATION)
+            } else {
+                1.0
+            };
             if f > 1.0 {
                 let inflated = GpsMeas { inflate: f, ..m };
                 let (mut xi, mut pi) = (e.x, e.p);

@@ -51,6 +51,9 @@ pub struct EkfParams {
     pub gyro_bias_random_walk: f64,
     /// Fixes rejected for this long (s), agreeing with each other, re-anchor the filter.
     pub reanchor_after_s: f64,
+    /// Fixes with a 1-σ above this (m) correct the pose but not the slip states (a consider
+    /// update): RTK-fixed fixes (≈ 1–2 cm) teach the slip, float and coarser ones do not.
+    pub slip_learning_max_sigma_m: f64,
 }
 
 impl EkfParams {
@@ -65,8 +68,11 @@ impl EkfParams {
     /// The process noise is small because the slip states carry what used to be called wheel
     /// noise: encoder counts are exact up to a tick whose error does not accumulate, so what
     /// remains white is 2 mm/s + 0.2 % per sample and a heading walk of 0.0002 rad/√s. The
-    /// common slip walks 0.005/√s, which follows a step of 0.1 (wet ground tripling its slip)
-    /// within seconds of RTK fixes; the slip difference walks 2·10⁻⁵/√s because it is a yaw-rate
+    /// common slip walks 0.002/√s: a step of 0.1 (wet ground tripling its slip) is followed
+    /// within 10 m through the fading memory, which inflates the covariance on the trend of
+    /// innovations the step causes, and between steps the pose does not follow noisy fixes
+    /// (on the wet 7 m circle with 20 s of 10 cm RTK-float fixes, position error p95 6.0 cm at
+    /// 0.005/√s, 4.8 cm at 0.002/√s); the slip difference walks 2·10⁻⁵/√s because it is a yaw-rate
     /// error `2·Δs·v/b` that the fixes see only through the heading, and larger values let
     /// noisy (RTK-float) fixes turn the heading: with 10 cm fixes on the wet 7 m circle, 0.002
     /// gives a position error p95 of 11 cm, 2·10⁻⁵ one of 6 cm.
@@ -88,7 +94,7 @@ impl EkfParams {
             initial_heading_std_rad: 0.2,
             estimate_slip: true,
             initial_slip_std: 0.1,
-            slip_random_walk_per_sqrt_s: 0.005,
+            slip_random_walk_per_sqrt_s: 0.002,
             slip_difference_random_walk_per_sqrt_s: 0.00002,
             initial_side_slip_gain_std: 0.05,
             side_slip_gain_random_walk_per_sqrt_s: 0.0002,
@@ -96,6 +102,7 @@ impl EkfParams {
             initial_gyro_bias_std_radps: 0.01,
             gyro_bias_random_walk: 1e-4,
             reanchor_after_s: 3.0,
+            slip_learning_max_sigma_m: 0.05,
         }
     }
 
@@ -264,6 +271,11 @@ impl EkfParams {
             "reanchor_after_s",
             self.reanchor_after_s,
             "seconds of coherent rejected fixes before the filter re-anchors on them",
+        )?;
+        positive(
+            "slip_learning_max_sigma_m",
+            self.slip_learning_max_sigma_m,
+            "the largest fix 1-sigma (m) the slip is learnt from, e.g. 0.05",
         )?;
         Ok(())
     }
