@@ -71,11 +71,23 @@ const FLOAT_TO: f64 = 50.0;
 #[test]
 fn float_window_keeps_the_estimate_within_5cm() {
     let s = run(FLOAT, &[]);
-    let p95 = quantile(within(&s, FLOAT_FROM, FLOAT_TO).map(|s| s.estimate_error), 0.95);
-    let max = quantile(within(&s, FLOAT_FROM, FLOAT_TO).map(|s| s.estimate_error), 1.0);
+    let p95 = quantile(
+        within(&s, FLOAT_FROM, FLOAT_TO).map(|s| s.estimate_error),
+        0.95,
+    );
+    let max = quantile(
+        within(&s, FLOAT_FROM, FLOAT_TO).map(|s| s.estimate_error),
+        1.0,
+    );
     eprintln!("field-float window: estimate error p95 {p95:.4} m, max {max:.4} m");
-    assert!(p95 <= 0.05, "estimate error p95 {p95} m over the float window");
-    assert!(max <= 0.15, "estimate error max {max} m over the float window");
+    assert!(
+        p95 <= 0.05,
+        "estimate error p95 {p95} m over the float window"
+    );
+    assert!(
+        max <= 0.15,
+        "estimate error max {max} m over the float window"
+    );
 }
 
 /// Every law but the paper's literal one, on the float window: the best keeps the truth within
@@ -88,17 +100,29 @@ fn float_window_best_law_tracks_within_5cm() {
     for law in ["smc", "smc_adaptive", "kanayama"] {
         let k = format!("controller.kind={law}");
         let s = run(FLOAT, &[&k]);
-        let p95 = quantile(within(&s, FLOAT_FROM, FLOAT_TO).map(|s| s.cross_track), 0.95);
-        let worst = quantile(within(&s, 1.0, f64::INFINITY).map(|s| s.estimate_error), 1.0);
+        let p95 = quantile(
+            within(&s, FLOAT_FROM, FLOAT_TO).map(|s| s.cross_track),
+            0.95,
+        );
+        let worst = quantile(
+            within(&s, 1.0, f64::INFINITY).map(|s| s.estimate_error),
+            1.0,
+        );
         let end_speed = s.last().expect("samples").v;
         eprintln!(
             "field-float {law}: window cross-track p95 {p95:.4} m, estimate error max {worst:.4} m, final speed {end_speed:.3} m/s"
         );
         assert!(worst <= 0.3, "{law}: the pose was {worst} m off the truth");
-        assert!(end_speed > 0.5, "{law}: stopped ({end_speed} m/s at the end)");
+        assert!(
+            end_speed > 0.5,
+            "{law}: stopped ({end_speed} m/s at the end)"
+        );
         best = best.min(p95);
     }
-    assert!(best <= 0.05, "best cross-track p95 {best} m over the float window");
+    assert!(
+        best <= 0.05,
+        "best cross-track p95 {best} m over the float window"
+    );
 }
 
 const PATCH: &str = "configs/wet-patch.toml";
@@ -119,11 +143,16 @@ fn over_patch(s: &[Sample]) -> impl Iterator<Item = &Sample> {
 /// between fixes.
 #[test]
 fn wet_patch_adaptive_halves_the_cross_track() {
-    let plain = run(PATCH, &["controller.kind=smc", "estimator.estimate_slip=false"]);
+    let plain = run(
+        PATCH,
+        &["controller.kind=smc", "estimator.estimate_slip=false"],
+    );
     let adaptive = run(PATCH, &["controller.kind=smc_adaptive"]);
     let p_plain = quantile(over_patch(&plain).map(|s| s.cross_track), 0.95);
     let p_adaptive = quantile(over_patch(&adaptive).map(|s| s.cross_track), 0.95);
-    eprintln!("wet patch: smc without adaptation p95 {p_plain:.4} m, smc_adaptive {p_adaptive:.4} m");
+    eprintln!(
+        "wet patch: smc without adaptation p95 {p_plain:.4} m, smc_adaptive {p_adaptive:.4} m"
+    );
     assert!(
         p_adaptive <= 0.5 * p_plain,
         "smc_adaptive {p_adaptive} m against smc {p_plain} m"

@@ -27,11 +27,15 @@ fn report(logs: &[&Path], out: &Path, extra: &[&str]) -> std::process::Output {
     o
 }
 
+/// Figures the recorder counts while running, which a summary rebuilt from the logged samples
+/// leaves out (`log/src/summary.rs`: the nominal speed and the path are not in the samples).
+const SIM_ONLY: [&str; 3] = ["reference_slowed_s", "speed_given_up_s", "path_progress_m"];
+
 /// Every leaf of `sim` is in `rep` with the same value: strings equal, numbers within 1e-9.
 fn agree(sim: &Value, rep: &Value, at: &str, checked: &mut usize) {
     match sim {
         Value::Object(m) => {
-            for (k, v) in m {
+            for (k, v) in m.iter().filter(|(k, _)| !SIM_ONLY.contains(&k.as_str())) {
                 let r = rep
                     .get(k)
                     .unwrap_or_else(|| panic!("{at}/{k} missing in the report"));

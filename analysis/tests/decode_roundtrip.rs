@@ -37,7 +37,8 @@ proptest! {
         let l = schema::<PoseMsg>();
         let names: Vec<&str> = l.fields.iter().map(|f| f.name.as_str()).collect();
         prop_assert_eq!(names, ["seq", "valid_ns", "publish_ns", "x", "y", "theta", "v", "omega",
-            "var_x", "var_y", "var_theta", "fix_age_s", "source"]);
+            "var_x", "var_y", "var_theta", "fix_age_s", "slip_left", "slip_right",
+            "side_slip_gain", "source"]);
         let m = PoseMsg { seq, valid_ns: ns, publish_ns: ns / 2, x, theta, source, ..Default::default() };
         let mut t = Table::new(&l);
         decode_row(&l, &Lookup::new(&l), &mut t, 7, &encode(&m)).unwrap();

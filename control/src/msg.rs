@@ -179,7 +179,9 @@ impl CommandMsg {
     /// command given up to keep the path (`kinematics::Priority::YawRate`, or a straight
     /// command scaled).
     pub fn speed_given_up(&self) -> bool {
-        self.saturated && self.omega == self.omega_requested && self.v.abs() < self.v_requested.abs()
+        self.saturated
+            && self.omega == self.omega_requested
+            && self.v.abs() < self.v_requested.abs()
     }
 }
 

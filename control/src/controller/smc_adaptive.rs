@@ -221,7 +221,10 @@ mod tests {
         // With exact estimates the course obeys the slip-free error dynamics: the offset decays
         // as for smc on ideal ground, up to the transient of β − β̂ while the yaw rate differs
         // from the path's (within 0.5 mm of the slip-free run after 20 s).
-        assert!(adaptive < ideal + 5e-4, "adaptive {adaptive}, slip-free {ideal}");
+        assert!(
+            adaptive < ideal + 5e-4,
+            "adaptive {adaptive}, slip-free {ideal}"
+        );
         // Plain smc settles where its surface balances the side slip alone,
         // arctan(c·y_e) = β = 0.05·1·(1/3) = 0.0167 rad, y_e = tan(0.0167)/2 = 8 mm; the
         // yaw-rate error of the unequal slip, (s_l − s_r)·v/b = 0.17 rad/s, adds to it.

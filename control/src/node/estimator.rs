@@ -45,11 +45,9 @@ impl EstimatorNode {
                 cfg.estimator.position_gain,
                 cfg.estimator.heading_gain,
             )),
-            EstimatorKind::Ekf => Filter::Ekf(Box::new(Ekf::new(
-                cfg.estimator.ekf_params(b),
-                start,
-                0.0,
-            )?)),
+            EstimatorKind::Ekf => {
+                Filter::Ekf(Box::new(Ekf::new(cfg.estimator.ekf_params(b), start, 0.0)?))
+            }
         };
         Ok(EstimatorNode {
             filter,

@@ -477,11 +477,12 @@ mod tests {
         assert!((r.s - (3.0 * len + PI)).abs() < 1e-9, "{}", r.s);
     }
 
-    /// With the wheel limits on a 3 m circle (b = 0.6, 2 m/s, margin 0.1) a nominal 1.8 m/s
-    /// is capped at the closed form 1.8/(1 + 0.3/3) = 1.636 m/s, ω_r = v_r/3, in both
-    /// timings; in time timing the schedule is ṡ = v_r, so s(t) = 1.636·t (the lag grows as
-    /// (1.8 − 1.636)·t). A straight line is not slowed: s is bit for bit the paper's
-    /// s_start + speed·t.
+    /// With the wheel limits on a 3 m circle (b = 0.6, 2 m/s, 2 m/s², margin 0.1) a nominal
+    /// 1.8 m/s is capped at the closed form 1.8/(1 + 0.3/3) = 1.636 m/s, ω_r = v_r/3, in both
+    /// timings, reached from rest at a = 2·0.9/1.1 = 1.636 m/s², v_r = min(a·t, cap): after
+    /// 1 s. In time timing the schedule is ṡ = v_r: s(t) = cap·t − cap²/(2a) once at the cap,
+    /// up to one period's rectangle rule (the lag grows as (1.8 − v_r)·t). A straight line at
+    /// 1.7 m/s, below its cap, ramps at 1.8 m/s² for 0.944 s and then runs at 1.7.
     #[test]
     fn speed_limit_caps_a_circle_at_the_closed_form() {
         use crate::kinematics::Limits;
@@ -507,12 +508,22 @@ mod tests {
                     theta: a + FRAC_PI_2,
                 };
                 let r = g.sample(t, robot);
-                assert!((r.v - cap).abs() < 1e-12, "{timing:?} t={t}: {}", r.v);
-                assert!((r.omega - cap / 3.0).abs() < 1e-12);
+                let a = cap; // 2·0.9/1.1, numerically the cap here
+                let v = (a * t).min(cap);
+                assert!(
+                    (r.v - v).abs() < 1e-9,
+                    "{timing:?} t={t}: {} against {v}",
+                    r.v
+                );
+                assert!((r.omega - r.v / 3.0).abs() < 1e-12);
                 assert!(g.slowed());
-                if timing == Timing::Time {
-                    assert!((r.s - cap * t).abs() < 1e-9, "t={t}: s={}", r.s);
-                    assert!((g.lag() - (1.8 - cap) * t).abs() < 1e-9);
+                if timing == Timing::Time && t >= 1.0 {
+                    let s = cap * t - cap * cap / (2.0 * a);
+                    assert!(
+                        (r.s - s).abs() <= cap * 0.01,
+                        "t={t}: s={} against {s}",
+                        r.s
+                    );
                 }
             }
         }
@@ -521,8 +532,9 @@ mod tests {
         for k in 0..500 {
             let t = 0.01 * k as f64;
             let r = g.sample(t, Pose2::default());
-            assert_eq!((r.s, r.v), (0.5 + 1.7 * t, 1.7));
-            assert!(!g.slowed());
+            let v = (1.8 * t).min(1.7);
+            assert!((r.v - v).abs() < 1e-9, "line t={t}: {} against {v}", r.v);
+            assert_eq!(g.slowed(), v < 1.7, "t={t}");
         }
     }
 

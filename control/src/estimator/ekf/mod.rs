@@ -147,9 +147,9 @@ mod motion;
 mod outcome;
 mod params;
 #[cfg(test)]
-mod tests;
-#[cfg(test)]
 mod slip_tests;
+#[cfg(test)]
+mod tests;
 
 pub use gps_quality::{gps_sigma, typical_gps_sigma_m};
 pub use outcome::{EkfStatus, Slip, UpdateOutcome};
@@ -271,7 +271,8 @@ impl RejectRun {
         let sigma = self.sigmas.iter().fold(0.0f64, |a, &b| a.max(b));
         let tol = 6.0 * sigma + 0.05;
         (0..COHERENT_FIXES).all(|i| {
-            (i + 1..COHERENT_FIXES).all(|j| (self.innovations[i] - self.innovations[j]).norm() <= tol)
+            (i + 1..COHERENT_FIXES)
+                .all(|j| (self.innovations[i] - self.innovations[j]).norm() <= tol)
         })
     }
 }
@@ -549,7 +550,10 @@ impl Ekf {
         js[(0, X)] += 1.0;
         js[(1, Y)] += 1.0;
         js[(2, TH)] += 1.0;
-        (SVector::<f64, 3>::new(x[X] + d[0], x[Y] + d[1], x[TH] + d[2]), js)
+        (
+            SVector::<f64, 3>::new(x[X] + d[0], x[Y] + d[1], x[TH] + d[2]),
+            js,
+        )
     }
 
     /// Applies a correction `K = P·Hᵀ·S⁻¹` in Joseph form; `false` if it would be non-finite.
@@ -591,7 +595,11 @@ impl Ekf {
         let prior = self.params.prior_variances();
         let pos = nu.norm_squared() + sigma * sigma;
         for i in [X, Y, TH, SL, SR, KB] {
-            let keep = if i == X || i == Y { pos } else { p[(i, i)].max(prior[i]) };
+            let keep = if i == X || i == Y {
+                pos
+            } else {
+                p[(i, i)].max(prior[i])
+            };
             for j in 0..N {
                 p[(i, j)] = 0.0;
                 p[(j, i)] = 0.0;
@@ -600,7 +608,14 @@ impl Ekf {
         }
     }
 
-    fn apply_gps(&self, x: &mut State, p: &mut Cov, e: &Entry, m: &GpsMeas, gate: bool) -> (UpdateOutcome, Vector2<f64>) {
+    fn apply_gps(
+        &self,
+        x: &mut State,
+        p: &mut Cov,
+        e: &Entry,
+        m: &GpsMeas,
+        gate: bool,
+    ) -> (UpdateOutcome, Vector2<f64>) {
         let (z, j) = self.bridge(x, e, m.t);
         let nu = m.z - Vector2::new(z[0], z[1]);
         if m.reanchor {
@@ -632,7 +647,14 @@ impl Ekf {
         (UpdateOutcome::Accepted { nis }, nu)
     }
 
-    fn apply_heading(&self, x: &mut State, p: &mut Cov, e: &Entry, m: &HeadingMeas, gate: bool) -> UpdateOutcome {
+    fn apply_heading(
+        &self,
+        x: &mut State,
+        p: &mut Cov,
+        e: &Entry,
+        m: &HeadingMeas,
+        gate: bool,
+    ) -> UpdateOutcome {
         let (z, j) = self.bridge(x, e, m.t);
         let nu = SVector::<f64, 1>::new(wrap(m.z - z[2]));
         let h: SMatrix<f64, 1, N> = j.fixed_view::<1, N>(2, 0).into_owned();
@@ -645,7 +667,15 @@ impl Ekf {
         if gate && nis > self.params.gate_chi2 {
             return UpdateOutcome::Outlier { nis };
         }
-        if !Self::correct(x, p, &nu, &h, &r, &SMatrix::<f64, 1, 1>::new(1.0 / s), false) {
+        if !Self::correct(
+            x,
+            p,
+            &nu,
+            &h,
+            &r,
+            &SMatrix::<f64, 1, 1>::new(1.0 / s),
+            false,
+        ) {
             return UpdateOutcome::Invalid;
         }
         UpdateOutcome::Accepted { nis }
@@ -729,13 +759,16 @@ impl Ekf {
             UpdateOutcome::Accepted { nis } | UpdateOutcome::Outlier { nis } => Some(nis),
             _ => None,
         };
-        if matches!(outcome, UpdateOutcome::Outlier { nis } if nis <= MAX_INFLATED_NIS * self.params.gate_chi2) {
+        if matches!(outcome, UpdateOutcome::Outlier { nis } if nis <= MAX_INFLATED_NIS * self.params.gate_chi2)
+        {
             // Fading memory: innovations that have been too large on average mean the model
             // has fallen behind the ground (a slip step); scale P until they are explained. The
             // mean is of the fixes before this one: one large innovation alone is no trend.
             let trend = self.nis_avg / 2.0;
             let f = if trend > 1.0 {
-                trend.max(2.0 * raw_nis.unwrap_or(0.0) / self.params.gate_chi2).clamp(1.0, MAX_INFLATION)
+                trend
+                    .max(2.0 * raw_nis.unwrap_or(0.0) / self.params.gate_chi2)
+                    .clamp(1.0, MAX_INFLATION)
             } else {
                 1.0
             };

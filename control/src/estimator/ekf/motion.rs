@@ -149,7 +149,10 @@ mod tests {
                 m[j] -= h;
                 let d = (step(&p, &u) - step(&m, &u)) / (2.0 * h);
                 for r in 0..3 {
-                    assert!((d[r] - js[(r, j)]).abs() < 1e-7, "state {j} row {r}: {d} {js}");
+                    assert!(
+                        (d[r] - js[(r, j)]).abs() < 1e-7,
+                        "state {j} row {r}: {d} {js}"
+                    );
                 }
             }
             for j in 0..NU {

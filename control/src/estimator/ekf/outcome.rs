@@ -31,7 +31,10 @@ impl UpdateOutcome {
     /// assert!(!UpdateOutcome::TooOld.is_accepted());
     /// ```
     pub fn is_accepted(&self) -> bool {
-        matches!(self, UpdateOutcome::Accepted { .. } | UpdateOutcome::Reanchored)
+        matches!(
+            self,
+            UpdateOutcome::Accepted { .. } | UpdateOutcome::Reanchored
+        )
     }
 }
 

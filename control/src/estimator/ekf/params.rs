@@ -232,7 +232,11 @@ impl EkfParams {
             "1-sigma of the start heading, in radians",
         )?;
         for (name, v, what) in [
-            ("initial_slip_std", self.initial_slip_std, "1-sigma of the start slip, e.g. 0.1"),
+            (
+                "initial_slip_std",
+                self.initial_slip_std,
+                "1-sigma of the start slip, e.g. 0.1",
+            ),
             (
                 "slip_random_walk_per_sqrt_s",
                 self.slip_random_walk_per_sqrt_s,
@@ -253,7 +257,11 @@ impl EkfParams {
                 self.side_slip_gain_random_walk_per_sqrt_s,
                 "side-slip gain random walk density",
             ),
-            ("gyro_noise_radps", self.gyro_noise_radps, "1-sigma of a gyro sample, in rad/s"),
+            (
+                "gyro_noise_radps",
+                self.gyro_noise_radps,
+                "1-sigma of a gyro sample, in rad/s",
+            ),
             (
                 "initial_gyro_bias_std_radps",
                 self.initial_gyro_bias_std_radps,

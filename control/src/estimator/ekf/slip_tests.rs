@@ -80,9 +80,14 @@ fn drive(
 fn slip_is_estimated_on_wet_ground() {
     // 5 % slip, RTK fixes: after 20 s the slip estimate is within 0.005 of the truth and
     // within 3 of its own σ, and the position error stays below 3 fix σ after the start.
-    let (ekf, _, worst) = drive(40.0, |_| 0.05, 0.01, |_| (0.0, 0.0), 5.0, |_, o, _, _| {
-        assert!(o.is_accepted(), "{o:?}")
-    });
+    let (ekf, _, worst) = drive(
+        40.0,
+        |_| 0.05,
+        0.01,
+        |_| (0.0, 0.0),
+        5.0,
+        |_, o, _, _| assert!(o.is_accepted(), "{o:?}"),
+    );
     let s = ekf.slip();
     for (est, std) in [(s.left, s.left_std), (s.right, s.right_std)] {
         assert!((est - 0.05).abs() < 0.005, "{s:?}");
@@ -109,7 +114,10 @@ fn a_tripled_slip_is_followed() {
         },
     );
     let s = at_20.unwrap();
-    assert!((s.left - 0.15).abs() < 0.03 && (s.right - 0.15).abs() < 0.03, "{s:?}");
+    assert!(
+        (s.left - 0.15).abs() < 0.03 && (s.right - 0.15).abs() < 0.03,
+        "{s:?}"
+    );
     assert!(worst < 0.10, "{worst}");
     assert_eq!(ekf.status(25.0).reanchors, 0);
 }
@@ -153,7 +161,16 @@ fn a_lost_filter_reanchors_and_recovers() {
         initial_heading_std_rad: 0.01,
         ..EkfParams::with_track_width(B)
     };
-    let mut ekf = Ekf::new(p, Pose2 { x: 2.0, y: 0.0, theta: 0.0 }, 0.0).unwrap();
+    let mut ekf = Ekf::new(
+        p,
+        Pose2 {
+            x: 2.0,
+            y: 0.0,
+            theta: 0.0,
+        },
+        0.0,
+    )
+    .unwrap();
     let mut truth = Truth {
         x: 0.0,
         y: 0.0,
@@ -204,7 +221,10 @@ fn scattered_outliers_never_reanchor() {
         0.01,
         |t| {
             if (4.0..8.0).contains(&t) {
-                let (r, a) = (2.0 + rng.normal().clamp(-1.0, 1.0), std::f64::consts::TAU * rng.uniform());
+                let (r, a) = (
+                    2.0 + rng.normal().clamp(-1.0, 1.0),
+                    std::f64::consts::TAU * rng.uniform(),
+                );
                 (r * a.cos(), r * a.sin())
             } else {
                 (0.0, 0.0)

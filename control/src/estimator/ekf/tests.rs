@@ -1,8 +1,8 @@
 use super::*;
 use crate::rng::Rng;
-use proptest::prelude::*;
 use arc::arc;
 use nalgebra::Vector3;
+use proptest::prelude::*;
 
 const B: f64 = 0.5;
 
