@@ -127,18 +127,33 @@ impl ControllerConfig {
         }
     }
 
-    /// Checks the gains of the chosen law (and φ when it switches with a boundary layer);
-    /// gains of other laws may stay in the table unchecked, as they are unused.
+    /// Every gain in the table, by field name, whichever law reads it.
+    fn all_gains(&self) -> [(&'static str, Option<f64>); 13] {
+        [
+            ("k1", self.k1),
+            ("k2", self.k2),
+            ("k3", self.k3),
+            ("phi", self.phi),
+            ("c", self.c),
+            ("kx", self.kx),
+            ("ky", self.ky),
+            ("ktheta", self.ktheta),
+            ("lookahead_min_m", self.lookahead_min_m),
+            ("lookahead_time_s", self.lookahead_time_s),
+            ("k", self.k),
+            ("k_soft", self.k_soft),
+            ("k_yaw", self.k_yaw),
+        ]
+    }
+
+    /// Checks every gain in the table, the chosen law's and the others': a gain kept for
+    /// `--set controller.kind=…` must be one that law can run with, found now rather than when
+    /// the law is switched to in the field.
     pub fn validate(&self) -> Result<(), Error> {
-        for (field, v) in self.gains() {
+        for (field, v) in self.all_gains() {
             if let Some(v) = v {
                 positive(&format!("controller.{field}"), v)?;
             }
-        }
-        let sat = Self::default_switching(self.kind)
-            .is_some_and(|d| self.switching.unwrap_or(d) == SwitchingKind::Sat);
-        if let (true, Some(phi)) = (sat, self.phi) {
-            positive("controller.phi", phi)?;
         }
         Ok(())
     }

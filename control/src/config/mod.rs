@@ -181,6 +181,14 @@ impl Config {
         }
         self.metrics.validate()?;
         self.runtime.validate(self.sim.control_period_s)?;
+        if self.gps.enabled && self.runtime.max_dead_reckoning_s <= 1.0 / self.gps.rate_hz {
+            return Err(Error::invalid(format!(
+                "runtime.max_dead_reckoning_s must exceed the GPS period 1/gps.rate_hz ({} s), \
+                 got {}: the robot would stop between every two fixes",
+                1.0 / self.gps.rate_hz,
+                self.runtime.max_dead_reckoning_s
+            )));
+        }
         self.hw.validate(self.sim.control_period_s)?;
         if self.hw.kind == HwKind::Serial && self.estimator.kind == EstimatorKind::Truth {
             return Err(Error::invalid(
@@ -289,6 +297,40 @@ theta_deg = 90
         assert!(
             e.to_string()
                 .starts_with("/nonexistent/x.toml: cannot read"),
+            "{e}"
+        );
+    }
+
+    /// The gaps a config could slip through, each refused with the field, the rule and why.
+    #[test]
+    fn joined_rules_are_checked() {
+        // A gain of a law not selected (MINIMAL selects xue2018).
+        let e = parse(&["controller.kx=-1"]).unwrap_err().to_string();
+        assert_eq!(e, "test.toml: controller.kx must be > 0, got -1");
+        let e = parse(&["controller.phi=0"]).unwrap_err().to_string();
+        assert_eq!(e, "test.toml: controller.phi must be > 0, got 0");
+        // Timeouts against the control period (0.01 s in MINIMAL).
+        let e = parse(&["runtime.pose_timeout_s=0.02"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("runtime.pose_timeout_s must be > 2 control periods (0.02 s; sim.control_period_s = 0.01), got 0.02"),
+            "{e}"
+        );
+        let e = parse(&["runtime.command_timeout_s=0.015"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("runtime.command_timeout_s must be > 2 control periods"),
+            "{e}"
+        );
+        assert!(parse(&["runtime.command_timeout_s=0.021"]).is_ok());
+        // Dead reckoning against the GPS period (5 Hz by default).
+        let e = parse(&["runtime.max_dead_reckoning_s=0.2"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("runtime.max_dead_reckoning_s must exceed the GPS period 1/gps.rate_hz (0.2 s), got 0.2"),
             "{e}"
         );
     }

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check, positive, Error};
+use crate::error::{check, Error};
 use crate::msg::Process;
 
 /// What the launcher does when a process dies.
@@ -127,8 +127,22 @@ impl RuntimeConfig {
     /// Checks the timeouts, the spin window (against the control period) and every process's
     /// real-time settings.
     pub fn validate(&self, control_period_s: f64) -> Result<(), Error> {
-        positive("runtime.command_timeout_s", self.command_timeout_s)?;
-        positive("runtime.pose_timeout_s", self.pose_timeout_s)?;
+        // A message due every period arrives up to a period late on a loaded machine; a timeout
+        // within two periods would stop the wheels on one late wake-up.
+        for (field, v) in [
+            ("runtime.command_timeout_s", self.command_timeout_s),
+            ("runtime.pose_timeout_s", self.pose_timeout_s),
+        ] {
+            check(
+                v.is_finite() && v > 2.0 * control_period_s,
+                field,
+                &format!(
+                    "> 2 control periods ({} s; sim.control_period_s = {control_period_s})",
+                    2.0 * control_period_s
+                ),
+                v,
+            )?;
+        }
         check(
             self.max_dead_reckoning_s > 0.0,
             "runtime.max_dead_reckoning_s",

@@ -112,6 +112,7 @@ pub fn write_epoch(e: &Epoch, frame: &LocalFrame, which: &Sentences, out: &mut S
             date: Some(date),
             magnetic_variation_deg: None,
             mode,
+            irregular: false,
         },
         out,
     );

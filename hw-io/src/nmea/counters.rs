@@ -7,6 +7,9 @@ use super::sentence::{Error, Sentence};
 pub struct Counters {
     /// Sentences of a known type (GGA, RMC, VTG, HDT, GST) parsed without error.
     pub accepted: u64,
+    /// Parsed and used, with a field left out that the standard requires (see
+    /// [`super::Rmc::irregular`]).
+    pub irregular: u64,
     /// Checksummed correctly but of a type not parsed here ([`Sentence::Other`]).
     pub unknown: u64,
     /// `*hh` present but wrong, or not two hex digits ([`Error::BadChecksum`],
@@ -28,6 +31,7 @@ impl Counters {
     pub fn record(&mut self, item: &Result<Sentence, Error>) {
         let c = match item {
             Ok(Sentence::Other) => &mut self.unknown,
+            Ok(Sentence::Rmc(r)) if r.irregular => &mut self.irregular,
             Ok(_) => &mut self.accepted,
             Err(Error::BadChecksum { .. } | Error::BadChecksumField) => &mut self.bad_checksum,
             Err(Error::NoChecksum) => &mut self.no_checksum,
@@ -41,6 +45,7 @@ impl Counters {
     /// All outcomes counted.
     pub fn total(&self) -> u64 {
         self.accepted
+            + self.irregular
             + self.unknown
             + self.bad_checksum
             + self.no_checksum

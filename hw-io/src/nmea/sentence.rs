@@ -186,6 +186,10 @@ pub struct Rmc {
     pub magnetic_variation_deg: Option<f64>,
     /// Field 12.
     pub mode: Option<FaaMode>,
+    /// A field was left out and the ones after it moved up (some receivers end an RMC
+    /// `…,181207,0,A` with the variation's direction missing before the mode): the sentence
+    /// is used as gpsd uses it, and counted as irregular.
+    pub irregular: bool,
 }
 
 /// VTG: course and speed over ground.
@@ -690,11 +694,25 @@ fn parse_rmc(talker: [u8; 2], f: &Fields) -> Result<Rmc, Error> {
         b'V' => Some(RmcStatus::Invalid),
         _ => None,
     })?;
-    let variation = match (f.f64(10)?, f.get(11)) {
-        (None, _) => None,
-        (Some(v), b"E") => Some(v),
-        (Some(v), b"W") => Some(-v),
-        (Some(_), _) => return Err(f.err(11, "variation direction E or W")),
+    // Eleven fields, a variation and then a mode letter: the variation's direction was left
+    // out and the mode moved up into its place. The variation, whose sign is unknown, is
+    // dropped. (With no variation either, `…,010611,,A`, the mode letter is taken as an empty
+    // direction, as before.)
+    let shifted = f.n == 11
+        && !f.get(10).is_empty()
+        && f.get(11) != b"E"
+        && f.get(11) != b"W"
+        && f.faa_mode(11).is_ok_and(|m| m.is_some());
+    let (variation, mode) = if shifted {
+        (None, f.faa_mode(11)?)
+    } else {
+        let variation = match (f.f64(10)?, f.get(11)) {
+            (None, _) => None,
+            (Some(v), b"E") => Some(v),
+            (Some(v), b"W") => Some(-v),
+            (Some(_), _) => return Err(f.err(11, "variation direction E or W")),
+        };
+        (variation, f.faa_mode(12)?)
     };
     Ok(Rmc {
         talker,
@@ -706,7 +724,8 @@ fn parse_rmc(talker: [u8; 2], f: &Fields) -> Result<Rmc, Error> {
         course_deg: f.f64(8)?,
         date: f.date(9)?,
         magnetic_variation_deg: variation,
-        mode: f.faa_mode(12)?,
+        mode,
+        irregular: shifted,
     })
 }
 

@@ -389,6 +389,7 @@ fn counters_count_each_outcome_once() {
         c,
         Counters {
             accepted: 1,
+            irregular: 0,
             unknown: 1,
             bad_checksum: 1,
             no_checksum: 1,
@@ -786,4 +787,31 @@ fn sane(s: &Sentence) {
         Sentence::Vtg(v) => assert!(v.speed_mps.is_none_or(f64::is_finite)),
         Sentence::Gst(_) | Sentence::Other => {}
     }
+}
+
+/// An RMC whose receiver left out the variation's direction before the mode (`…,181207,0,A`):
+/// checksum-valid, its position fields parse, so it gives its position (as gpsd does), counted
+/// as irregular, not as a lost epoch.
+#[test]
+fn rmc_without_the_variation_direction_gives_its_position() {
+    let s = with_checksum("GPRMC,081836,A,3751.65,S,14507.36,E,000.0,360.0,181207,0,A");
+    let Ok(Sentence::Rmc(r)) = parse_str(&s) else {
+        panic!("{:?}", parse_str(&s));
+    };
+    assert!((r.lat_deg.unwrap() + (37.0 + 51.65 / 60.0)).abs() < 1e-9);
+    assert!((r.lon_deg.unwrap() - (145.0 + 7.36 / 60.0)).abs() < 1e-9);
+    assert_eq!(r.status, Some(RmcStatus::Valid));
+    assert_eq!(r.mode, Some(FaaMode::Autonomous));
+    assert_eq!(r.magnetic_variation_deg, None);
+    assert!(r.irregular);
+    let mut c = Counters::default();
+    c.record(&parse_str(&s));
+    assert_eq!((c.irregular, c.accepted, c.total()), (1, 0, 1));
+    // The standard form is not irregular; a direction that is no letter at all stays an error.
+    let std = with_checksum("GPRMC,081836,A,3751.65,S,14507.36,E,000.0,360.0,181207,0,E,A");
+    assert!(
+        matches!(parse_str(&std), Ok(Sentence::Rmc(r)) if !r.irregular && r.magnetic_variation_deg == Some(0.0))
+    );
+    let bad = with_checksum("GPRMC,081836,A,3751.65,S,14507.36,E,000.0,360.0,181207,0,X");
+    assert!(parse_str(&bad).is_err());
 }

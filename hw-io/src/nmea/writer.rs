@@ -207,7 +207,7 @@ pub fn write_gga(g: &Gga, out: &mut String) {
 /// use furrow_hw_io::nmea::{parse, writer, Rmc, RmcStatus, Sentence};
 /// let rmc = Rmc { talker: *b"GN", time: None, status: Some(RmcStatus::Invalid), lat_deg: None,
 ///     lon_deg: None, speed_mps: None, course_deg: None, date: None,
-///     magnetic_variation_deg: None, mode: None };
+///     magnetic_variation_deg: None, mode: None, irregular: false };
 /// let mut s = String::new();
 /// writer::write_rmc(&rmc, &mut s);
 /// assert_eq!(s, "$GNRMC,,V,,,,,,,,,,*03\r\n");
