@@ -135,10 +135,17 @@ impl ControllerNode {
                 Twist::default()
             }
         };
-        // In time timing laws with an along-track term keep ω and give up v.
+        // In time timing laws with an along-track term keep ω and give up v. A stop brakes
+        // along the current arc instead: keeping ω = 0 first would speed the inner wheel up.
+        let stop = requested == Twist::default();
+        let priority = if stop {
+            Priority::Curvature
+        } else {
+            self.priority
+        };
         let (cmd, saturated) = self
             .limits
-            .apply_with(self.priority, requested, self.prev, self.dt);
+            .apply_with(priority, requested, self.prev, self.dt);
         self.prev = cmd;
         let (vl, vr) = wheel_speeds(cmd, self.limits.track_width);
         let err = TrackingErrorMsg {
@@ -167,5 +174,135 @@ impl ControllerNode {
         self.speed_limited = reference.is_slowed(self.nominal_speed) || cmd_msg.speed_given_up();
         self.speed_limited_steps += u64::from(self.speed_limited);
         (err, cmd_msg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The controller's safety paths: each bad input commands a stop, ramped down within the
+    //! wheels' acceleration limit, and is counted.
+    use super::*;
+
+    /// field-circle-7m: 0.6 m track, 2 m/s² per wheel, 0.01 s period.
+    fn node(pose_timeout_s: f64) -> (ControllerNode, Scenario) {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../configs/field-circle-7m.toml"
+        ))
+        .unwrap();
+        let s = Scenario::from_str(&text, "field", std::path::Path::new("."), &[]).unwrap();
+        (ControllerNode::new(&s, pose_timeout_s), s)
+    }
+
+    /// On the reference (7, 0) heading north at 1 m/s, stamped `ns`.
+    fn inputs(ns: u64) -> (PoseMsg, ReferenceMsg) {
+        let pose = PoseMsg {
+            valid_ns: ns,
+            publish_ns: ns,
+            x: 7.0,
+            theta: std::f64::consts::FRAC_PI_2,
+            v: 1.0,
+            ..Default::default()
+        };
+        let reference = ReferenceMsg {
+            valid_ns: ns,
+            x: 7.0,
+            theta: std::f64::consts::FRAC_PI_2,
+            v: 1.0,
+            omega: 1.0 / 7.0,
+            curvature: 1.0 / 7.0,
+            ..Default::default()
+        };
+        (pose, reference)
+    }
+
+    /// Runs 200 good periods (up to speed), then `bad` for 100 periods; returns the last good
+    /// command and the commands of the bad periods.
+    fn stop_after(
+        node: &mut ControllerNode,
+        bad: impl Fn(u64) -> (PoseMsg, ReferenceMsg, u64),
+    ) -> (CommandMsg, Vec<CommandMsg>) {
+        let mut last = CommandMsg::default();
+        for k in 0..200u64 {
+            let ns = k * 10_000_000;
+            let (p, r) = inputs(ns);
+            last = node.step(&p, &r, ns).1;
+        }
+        let bad = (200..300u64)
+            .map(|k| {
+                let (p, r, now) = bad(k * 10_000_000);
+                node.step(&p, &r, now).1
+            })
+            .collect();
+        (last, bad)
+    }
+
+    /// The stop from 1 m/s on the 7 m circle, the outer wheel at 1·(1 + 0.3/7) = 1.043 m/s:
+    /// each period each wheel slows by at most what 2 m/s² allow (0.02 m/s per 0.01 s), never
+    /// speeds up or reverses, and both stand after ⌈1.043/0.02⌉ = 53 periods.
+    fn assert_ramped_stop(from: &CommandMsg, c: &[CommandMsg]) {
+        assert!(from.v > 0.99, "not cruising before the fault: {from:?}");
+        let mut prev = (from.v_left, from.v_right);
+        for (i, m) in c.iter().enumerate() {
+            for (p, x) in [(prev.0, m.v_left), (prev.1, m.v_right)] {
+                // Braking: no wheel speeds up or reverses (to rounding: the wheel speeds are
+                // derived from the ramped v and ω), none slows by more than the limit.
+                assert!(
+                    x >= -1e-12 && x <= p + 1e-12 && p - x <= 0.02 + 1e-9,
+                    "period {i}: {p} -> {x}"
+                );
+            }
+            prev = (m.v_left, m.v_right);
+        }
+        let still = |m: &CommandMsg| m.v_left.abs() <= 1e-12 && m.v_right.abs() <= 1e-12;
+        let stopped = c.iter().position(still);
+        assert!(stopped.is_some_and(|i| i <= 53), "stopped at {stopped:?}");
+        assert!(c[stopped.unwrap()..].iter().all(still));
+    }
+
+    #[test]
+    fn a_stale_pose_commands_a_ramped_stop() {
+        let (mut n, _) = node(0.3);
+        // The pose stops at 2 s; the controller keeps running on its clock.
+        let frozen = inputs(1_990_000_000);
+        let (_, c) = stop_after(&mut n, |now| (frozen.0, frozen.1, now));
+        // Stale from 2.30 s on (more than 0.3 s after the pose): 30 periods at speed, then the
+        // stop.
+        let stale_from = c.iter().position(|m| m.v < 0.99).unwrap();
+        assert_eq!(stale_from, 30, "{:?}", &c[..35]);
+        assert_ramped_stop(&c[stale_from - 1], &c[stale_from..]);
+        assert_eq!(n.stale_poses, 100 - 30);
+    }
+
+    #[test]
+    fn non_finite_inputs_command_a_ramped_stop_and_are_counted() {
+        for which in ["pose.x", "pose.theta", "reference.x", "reference.v"] {
+            let (mut n, _) = node(f64::INFINITY);
+            let (last, c) = stop_after(&mut n, |ns| {
+                let (mut p, mut r) = inputs(ns);
+                match which {
+                    "pose.x" => p.x = f64::NAN,
+                    "pose.theta" => p.theta = f64::INFINITY,
+                    "reference.x" => r.x = f64::NAN,
+                    _ => r.v = f64::NEG_INFINITY,
+                }
+                (p, r, ns)
+            });
+            assert_ramped_stop(&last, &c);
+            assert_eq!(n.rejected, 100, "{which}");
+        }
+    }
+
+    #[test]
+    fn too_long_dead_reckoning_commands_a_ramped_stop() {
+        // field-circle-7m allows 1 s of dead reckoning (runtime.max_dead_reckoning_s).
+        let (mut n, _) = node(f64::INFINITY);
+        let (last, c) = stop_after(&mut n, |ns| {
+            let (mut p, r) = inputs(ns);
+            p.fix_age_s = 1.01;
+            (p, r, ns)
+        });
+        assert_ramped_stop(&last, &c);
+        assert!(n.dead_reckoning && n.dead_reckoning_stops == 100);
     }
 }

@@ -436,4 +436,72 @@ mod tests {
         });
         assert!((est.pose_for_tick(&tick).theta - start).abs() < 1e-12);
     }
+
+    /// Non-finite readings and fixes are counted and left out: the pose stays the one the
+    /// good inputs give, bit for bit.
+    #[test]
+    fn non_finite_inputs_are_rejected_and_leave_the_pose_alone() {
+        for kind in ["ekf", "gps_odometry"] {
+            let k = format!("estimator.kind={kind}");
+            let run = |poison: bool| {
+                let mut est = EstimatorNode::new(&field(&[&k]), 0).unwrap();
+                for i in 0..100u64 {
+                    let ns = i * 10_000_000;
+                    let w = WheelsMsg {
+                        seq: i,
+                        valid_ns: ns,
+                        publish_ns: ns,
+                        left_mps: 1.0,
+                        right_mps: 1.0,
+                        ..Default::default()
+                    };
+                    est.on_wheels(&w);
+                    if poison && i % 10 == 5 {
+                        est.on_wheels(&WheelsMsg {
+                            left_mps: f64::NAN,
+                            ..w
+                        });
+                        est.on_wheels(&WheelsMsg {
+                            gyro_radps: f64::INFINITY,
+                            has_gyro: true,
+                            ..w
+                        });
+                        est.on_gps(&GpsFixMsg {
+                            east: f64::NAN,
+                            ..fix(ns, 7.1, crate::msg::fix_quality::RTK_FIXED, 0.01)
+                        });
+                        est.on_gps(&fix(
+                            ns,
+                            7.1,
+                            crate::msg::fix_quality::RTK_FIXED,
+                            f64::INFINITY,
+                        ));
+                    }
+                    if i % 20 == 0 {
+                        est.on_gps(&fix(
+                            ns,
+                            7.1 + 0.01 * i as f64,
+                            crate::msg::fix_quality::RTK_FIXED,
+                            0.01,
+                        ));
+                    }
+                }
+                let tick = crate::msg::TickMsg {
+                    valid_ns: 990_000_000,
+                    ..Default::default()
+                };
+                (est.pose_for_tick(&tick), est.rejected)
+            };
+            let (clean, none) = run(false);
+            let (poisoned, rejected) = run(true);
+            assert_eq!(none, 0);
+            assert_eq!(rejected, 40, "{kind}");
+            assert!(crate::msg::Stamped::is_finite(&clean));
+            assert_eq!(
+                (clean.x, clean.y, clean.theta),
+                (poisoned.x, poisoned.y, poisoned.theta),
+                "{kind}"
+            );
+        }
+    }
 }

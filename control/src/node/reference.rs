@@ -60,3 +60,53 @@ impl ReferenceNode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::Stamped;
+
+    /// A non-finite pose (a corrupt message) never makes the reference non-finite: the
+    /// projection keeps its last value, and time timing goes on by the clock.
+    #[test]
+    fn a_non_finite_pose_leaves_the_reference_finite() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../configs/field-circle-7m.toml"
+        ))
+        .unwrap();
+        for timing in ["time", "path"] {
+            let t = format!("reference.timing={timing}");
+            let s = Scenario::from_str(&text, "field", std::path::Path::new("."), &[t]).unwrap();
+            let mut node = ReferenceNode::new(&s, 0).unwrap();
+            let mut last_s = None;
+            for k in 0..300u64 {
+                let ns = k * 10_000_000;
+                let good = PoseMsg {
+                    valid_ns: ns,
+                    x: 7.1,
+                    theta: 1.6,
+                    ..Default::default()
+                };
+                let pose = match k % 3 {
+                    1 => PoseMsg {
+                        x: f64::NAN,
+                        ..good
+                    },
+                    2 => PoseMsg {
+                        y: f64::INFINITY,
+                        theta: f64::NAN,
+                        ..good
+                    },
+                    _ => good,
+                };
+                let r = node.step(&pose);
+                assert!(r.is_finite(), "{timing} period {k}: {r:?}");
+                if timing == "path" && k % 3 != 0 {
+                    assert_eq!(Some(r.s), last_s, "path timing holds the projection");
+                }
+                last_s = Some(r.s);
+            }
+        }
+    }
+}
