@@ -75,11 +75,15 @@ fn run_compare_writes_the_summaries_of_furrow_sim() {
     let prefix = format!("furrow_test_compare_{}_", std::process::id());
     let cfg = "configs/paper-circle.toml";
     let short = "sim.duration_s=3";
+    // Shorter than the config's settle time: measure from the start.
+    let settle = "metrics.settle_s=0";
     let out = ok(&[
         "run",
         cfg,
         "--set",
         short,
+        "--set",
+        settle,
         "--out",
         d.join("run").to_str().unwrap(),
         "--compare",
@@ -93,6 +97,8 @@ fn run_compare_writes_the_summaries_of_furrow_sim() {
         cfg,
         "--set",
         short,
+        "--set",
+        settle,
         "--out",
         d.join("sim").to_str().unwrap(),
         "--compare",

@@ -104,7 +104,7 @@ fn an_arc_length_range_follows_the_true_pose() {
 /// A scenario without events has no `/events` channel.
 #[test]
 fn no_events_no_channel() {
-    let path = simulate("row-offset", &["sim.duration_s=2"]);
+    let path = simulate("row-offset", &["sim.duration_s=2", "metrics.settle_s=0"]);
     let log = read_log(&path, &ReadOptions::default()).unwrap();
     assert!(log.channel(topic::EVENTS).is_none());
 }

@@ -8,7 +8,11 @@ use std::process::Command;
 #[test]
 fn python_mcap_reads_every_channel() {
     let out = fresh_dir("third_party");
-    let s = sim("configs/field-circle-7m.toml", &out, &["sim.duration_s=10"]);
+    let s = sim(
+        "configs/field-circle-7m.toml",
+        &out,
+        &["sim.duration_s=10", "metrics.settle_s=0"],
+    );
     let script = common::root().join("tests/support/read_mcap.py");
     let o = Command::new(common::python_with_mcap())
         .arg(&script)

@@ -149,6 +149,7 @@ fn small_logs() -> &'static [(PathBuf, Vec<u8>, String)] {
                 &o,
                 &[
                     "sim.duration_s=2",
+                    "metrics.settle_s=0",
                     "log.views=false",
                     &format!("log.compress={compress}"),
                 ],

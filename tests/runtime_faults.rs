@@ -168,6 +168,8 @@ fn restarted_controller_resumes_and_the_run_completes() {
             "--set",
             "sim.duration_s=10",
             "--set",
+            "metrics.settle_s=0",
+            "--set",
             "controller.kind=smc",
             "--set",
             "runtime.restart.controller=on-failure",
@@ -208,6 +210,8 @@ fn killed_logger_leaves_the_loop_running_and_a_readable_partial_log() {
             "realtime",
             "--set",
             "sim.duration_s=6",
+            "--set",
+            "metrics.settle_s=0",
             "--set",
             "controller.kind=smc",
         ],
@@ -261,7 +265,7 @@ fn a_process_ignoring_sigterm_is_killed_at_shutdown() {
         "configs/row-offset.toml",
         &out,
         &prefix,
-        &["--set", "sim.duration_s=2"],
+        &["--set", "sim.duration_s=2", "--set", "metrics.settle_s=0"],
     )
     .env("FURROW_FAULT", "estimator:ignore-sigterm")
     .output()
@@ -273,7 +277,11 @@ fn a_process_ignoring_sigterm_is_killed_at_shutdown() {
     );
     assert!(o.status.success(), "the run itself was complete: {err}");
     let sim = fresh_dir("fault_sigterm_sim");
-    common::sim("configs/row-offset.toml", &sim, &["sim.duration_s=2"]);
+    common::sim(
+        "configs/row-offset.toml",
+        &sim,
+        &["sim.duration_s=2", "metrics.settle_s=0"],
+    );
     assert_same_messages(&out.join("run.mcap"), &sim.join("run.mcap"));
     assert_no_shm(&prefix);
 }
@@ -394,6 +402,8 @@ fn realtime_settings_are_applied_or_warned_about() {
             "realtime",
             "--set",
             "sim.duration_s=4",
+            "--set",
+            "metrics.settle_s=0",
             "--set",
             "runtime.rt.hw_io.cpu=1",
             "--set",

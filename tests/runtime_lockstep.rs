@@ -55,11 +55,15 @@ fn the_comparison_detects_a_difference() {
     // Guard: a different seed changes the GPS noise, and the comparison must say so.
     let a = fresh_dir("lockstep_guard_a");
     let b = fresh_dir("lockstep_guard_b");
-    common::sim("configs/field-circle-7m.toml", &a, &["sim.duration_s=5"]);
+    common::sim(
+        "configs/field-circle-7m.toml",
+        &a,
+        &["sim.duration_s=5", "metrics.settle_s=0"],
+    );
     common::sim(
         "configs/field-circle-7m.toml",
         &b,
-        &["sim.duration_s=5", "sim.seed=99"],
+        &["sim.duration_s=5", "metrics.settle_s=0", "sim.seed=99"],
     );
     let r =
         std::panic::catch_unwind(|| assert_same_messages(&a.join("run.mcap"), &b.join("run.mcap")));

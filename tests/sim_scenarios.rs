@@ -14,7 +14,7 @@ fn paper_circle_reproduces_the_papers_order_of_error() {
     // k1·dt = 0.05 rad per step, so the residual depends on the discretisation the paper does
     // not state.
     assert!(
-        max > 0.0 && max <= 0.02,
+        (0.002..=0.02).contains(&max),
         "max position error after settle {max}"
     );
     eprintln!("paper-circle: max position error after 5 s = {max} m");

@@ -180,6 +180,14 @@ impl Config {
             ));
         }
         self.metrics.validate()?;
+        if self.metrics.settle_s >= self.sim.duration_s {
+            return Err(Error::invalid(format!(
+                "metrics.settle_s must be below sim.duration_s ({} s), got {}: nothing after the \
+                 settle time would be measured and the summary would read as a perfect run \
+                 (a shorter run needs --set metrics.settle_s=…)",
+                self.sim.duration_s, self.metrics.settle_s
+            )));
+        }
         self.runtime.validate(self.sim.control_period_s)?;
         if self.gps.enabled && self.runtime.max_dead_reckoning_s <= 1.0 / self.gps.rate_hz {
             return Err(Error::invalid(format!(
@@ -304,6 +312,14 @@ theta_deg = 90
     /// The gaps a config could slip through, each refused with the field, the rule and why.
     #[test]
     fn joined_rules_are_checked() {
+        // MINIMAL runs 10 s.
+        let e = parse(&["metrics.settle_s=10"]).unwrap_err().to_string();
+        assert!(
+            e.contains("metrics.settle_s must be below sim.duration_s (10 s), got 10")
+                && e.contains("perfect run"),
+            "{e}"
+        );
+        assert!(parse(&["metrics.settle_s=9.99"]).is_ok());
         // A gain of a law not selected (MINIMAL selects xue2018).
         let e = parse(&["controller.kx=-1"]).unwrap_err().to_string();
         assert_eq!(e, "test.toml: controller.kx must be > 0, got -1");
