@@ -221,3 +221,51 @@ fn a_changed_byte_inside_a_chunk_is_reported_as_corruption() {
         );
     }
 }
+
+/// A corrupt length is refused before anything is allocated for it, and what precedes it is
+/// kept: a chunk whose record length says 512 MiB (more than the file) ends the log there, with
+/// every message of the chunks before it recovered; a chunk whose decompressed size says
+/// 512 MiB (over 1024 times its compressed size) is reported as corrupt.
+#[test]
+fn a_corrupt_length_is_capped_by_the_file() {
+    let (d, bytes) = field_log("report_damage_length");
+    let bytes = &bytes;
+    let chunks = chunk_contents(bytes);
+    let k = chunks.len() / 2;
+    assert!(k > 0, "{} chunks", chunks.len());
+    let (start, _, _) = chunks[k];
+    let before: u64 = chunks[..k]
+        .iter()
+        .map(|(_, _, m)| m.values().sum::<u64>())
+        .sum();
+    let claim: u64 = 1 << 29;
+    // The record length: the 8 bytes after the chunk's opcode.
+    let mut b = bytes.clone();
+    let at = start as usize + 1;
+    b[at..at + 8].copy_from_slice(&claim.to_le_bytes());
+    let p = d.join("length.mcap");
+    std::fs::write(&p, &b).unwrap();
+    let r = analyze(&p, &AnalysisOptions::default(), None).unwrap();
+    let t = r.log.truncation.expect("flagged as cut");
+    assert!(
+        t.reason.contains(&format!("claims {claim} bytes")),
+        "{}",
+        t.reason
+    );
+    assert_eq!(t.messages, before);
+    // The decompressed size: after the opcode, the length and the two time stamps.
+    let mut b = bytes.clone();
+    let at = start as usize + 1 + 8 + 16;
+    b[at..at + 8].copy_from_slice(&claim.to_le_bytes());
+    let p = d.join("size.mcap");
+    std::fs::write(&p, &b).unwrap();
+    let e = analyze(&p, &AnalysisOptions::default(), None)
+        .err()
+        .expect("refused");
+    // Refused for its stated size (the mcap crate's limit), not after allocating it.
+    assert!(
+        e.to_string().contains("corrupt chunk at byte")
+            && e.to_string().contains("length exceeds limit"),
+        "{e}"
+    );
+}

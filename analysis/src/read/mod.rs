@@ -109,7 +109,14 @@ pub struct ReadOptions<'a> {
 /// Bytes fed to the reader per read.
 const READ_SIZE: usize = 256 * 1024;
 /// Largest record or decompressed chunk accepted: guards allocation against corrupt lengths.
+/// A record is further bounded by the file's size, and a decompressed chunk by
+/// [`MAX_CHUNK_RATIO`] times its compressed size.
 const RECORD_LIMIT: usize = 1 << 30;
+/// Decompressed-to-compressed ratio beyond which a chunk's stated size is taken as corrupt:
+/// logged messages (floats, counters) compress 2–10 times; 1024 leaves room for runs of zeros.
+const MAX_CHUNK_RATIO: usize = 1024;
+/// Chunks up to this decompressed size are accepted whatever their ratio.
+const MIN_CHUNK_LIMIT: usize = 16 << 20;
 
 struct ChannelState {
     topic: String,
@@ -266,7 +273,13 @@ impl State<'_> {
                 // Check the CRC before decoding, so a damaged chunk is reported as damage,
                 // not as a message that does not match its schema.
                 .with_prevalidate_chunk_crcs(true)
-                .with_record_length_limit(RECORD_LIMIT),
+                .with_record_length_limit(
+                    RECORD_LIMIT.min(
+                        data.len()
+                            .saturating_mul(MAX_CHUNK_RATIO)
+                            .max(MIN_CHUNK_LIMIT),
+                    ),
+                ),
         );
         let mut framed = Vec::with_capacity(9 + data.len());
         framed.push(opcode);
@@ -333,7 +346,12 @@ pub fn read_log(path: &Path, opts: &ReadOptions<'_>) -> Result<Log, Error> {
             .with_emit_chunks(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
-            .with_record_length_limit(RECORD_LIMIT),
+            // No record is longer than the file: a corrupt length is refused before anything is
+            // allocated for it.
+            .with_record_length_limit(match usize::try_from(file_bytes) {
+                Ok(n) if n > 0 => RECORD_LIMIT.min(n),
+                _ => RECORD_LIMIT,
+            }),
     );
     let mut offset = 0u64;
     let mut truncated: Option<String> = None;
@@ -372,6 +390,16 @@ pub fn read_log(path: &Path, opts: &ReadOptions<'_>) -> Result<Log, Error> {
                 } else {
                     "the log ends early".to_string()
                 });
+                break;
+            }
+            Err(
+                mcap::McapError::RecordTooLarge { len, .. } | mcap::McapError::ChunkTooLarge(len),
+            ) => {
+                // A length beyond the file: the rest cannot be framed, what precedes is kept.
+                truncated = Some(format!(
+                    "a record near byte {offset} claims {len} bytes, more than the file's \
+                     {file_bytes}: the log is damaged or cut there"
+                ));
                 break;
             }
             Err(mcap::McapError::BadMagic) if offset <= 8 => {
