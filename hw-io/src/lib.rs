@@ -52,6 +52,7 @@ pub mod motor;
 pub mod nmea;
 pub mod plant;
 pub mod sensors;
+pub mod seqlock;
 pub mod serial;
 pub mod serial_hardware;
 pub mod sim_hardware;

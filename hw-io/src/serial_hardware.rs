@@ -25,10 +25,13 @@ use furrow_control::geodesy::LocalFrame;
 use furrow_control::geometry::Twist;
 use furrow_control::kinematics::wheel_speeds;
 use furrow_control::msg::{fix_quality, DeviceStatusMsg, GpsFixMsg, WheelsMsg};
+use std::cell::Cell;
 use std::f64::consts::TAU;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
+
+use crate::seqlock::SeqCell;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -73,7 +76,7 @@ enum GpsInput {
 }
 
 /// What the reader thread shares besides the fixes.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct GpsCounters {
     up: bool,
     reopens: u64,
@@ -87,10 +90,43 @@ struct GpsCounters {
     overflow: u64,
 }
 
+/// The words of [`GpsCounters`] in the reader thread's [`SeqCell`].
+const COUNTER_WORDS: usize = 9;
+
+impl GpsCounters {
+    fn to_words(self) -> [u64; COUNTER_WORDS] {
+        [
+            u64::from(self.up),
+            self.reopens,
+            self.open_failures,
+            self.sentences,
+            self.bad_checksum,
+            self.too_long,
+            self.malformed,
+            self.garbage_bytes,
+            self.overflow,
+        ]
+    }
+
+    fn from_words(w: [u64; COUNTER_WORDS]) -> Self {
+        GpsCounters {
+            up: w[0] != 0,
+            reopens: w[1],
+            open_failures: w[2],
+            sentences: w[3],
+            bad_checksum: w[4],
+            too_long: w[5],
+            malformed: w[6],
+            garbage_bytes: w[7],
+            overflow: w[8],
+        }
+    }
+}
+
 fn reader_loop<C: Connector>(
     mut input: NmeaInput<C>,
     tx: SyncSender<(GnssFix, u64)>,
-    counters: &Mutex<GpsCounters>,
+    counters: &SeqCell<COUNTER_WORDS>,
     stop: &AtomicBool,
     clock: fn() -> u64,
 ) {
@@ -107,26 +143,31 @@ fn reader_loop<C: Connector>(
         });
         let (up, link) = input.link_state();
         let n = input.nmea_counters();
-        if let Ok(mut c) = counters.lock() {
-            *c = GpsCounters {
+        counters.write(
+            GpsCounters {
                 up,
                 reopens: link.reopens,
                 open_failures: link.open_failures,
-                sentences: n.accepted + n.unknown,
+                sentences: n.accepted + n.irregular + n.unknown,
                 bad_checksum: n.bad_checksum + n.no_checksum,
                 too_long: n.too_long,
                 malformed: n.malformed + n.interrupted,
                 garbage_bytes: input.skipped_bytes(),
                 overflow,
-            };
-        }
+            }
+            .to_words(),
+        );
     }
 }
 
 /// Receiver and motor controller of one robot.
 pub struct SerialHardware {
     fixes: Receiver<(GnssFix, u64)>,
-    gps_counters: Arc<Mutex<GpsCounters>>,
+    /// Published by the reader thread, read by the control loop without a lock (a mutex the
+    /// reader held while preempted would stall the loop).
+    gps_counters: Arc<SeqCell<COUNTER_WORDS>>,
+    /// The last complete copy, kept when a read meets a write in progress.
+    gps_seen: Cell<GpsCounters>,
     stop: Arc<AtomicBool>,
     reader: Option<JoinHandle<()>>,
     motor: OdriveDriver<SerialConnector>,
@@ -187,7 +228,7 @@ impl SerialHardware {
             ))
         };
         let (tx, fixes) = sync_channel(FIX_QUEUE);
-        let gps_counters = Arc::new(Mutex::new(GpsCounters::default()));
+        let gps_counters = Arc::new(SeqCell::default());
         let stop = Arc::new(AtomicBool::new(false));
         let reader = {
             let (c, s) = (Arc::clone(&gps_counters), Arc::clone(&stop));
@@ -231,6 +272,7 @@ impl SerialHardware {
         Ok(SerialHardware {
             fixes,
             gps_counters,
+            gps_seen: Cell::new(GpsCounters::default()),
             stop,
             reader: Some(reader),
             motor,
@@ -414,10 +456,18 @@ impl SerialHardware {
         }
     }
 
+    /// The reader thread's newest counters, or the last complete copy while it is writing.
+    fn gps_now(&self) -> GpsCounters {
+        if let Some(w) = self.gps_counters.read() {
+            self.gps_seen.set(GpsCounters::from_words(w));
+        }
+        self.gps_seen.get()
+    }
+
     /// Flags of [`furrow_control::msg::status_flags`] for the devices now.
     pub fn flags(&self, now_ns: u64) -> u32 {
         use furrow_control::msg::status_flags::{GPS_PORT_DOWN, GPS_SILENT, MOTOR_PORT_DOWN};
-        let g = self.gps_counters.lock().map(|c| *c).unwrap_or_default();
+        let g = self.gps_now();
         let mut f = 0;
         if !g.up {
             f |= GPS_PORT_DOWN;
@@ -432,7 +482,7 @@ impl SerialHardware {
 
     /// Counters of both devices, stamped `now_ns`.
     pub fn status(&mut self, now_ns: u64) -> DeviceStatusMsg {
-        let g = self.gps_counters.lock().map(|c| *c).unwrap_or_default();
+        let g = self.gps_now();
         let (motor_up, m) = self.motor.link_state();
         let mc = self.motor.counters();
         let s = DeviceStatusMsg {
@@ -519,5 +569,30 @@ impl Hardware for SerialHardware {
 impl Drop for SerialHardware {
     fn drop(&mut self) {
         self.shutdown();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The counters cross the thread boundary as words and come back unchanged.
+        #[test]
+        fn counters_round_trip_through_words(up in any::<bool>(), w in proptest::array::uniform8(any::<u64>())) {
+            let c = GpsCounters {
+                up,
+                reopens: w[0],
+                open_failures: w[1],
+                sentences: w[2],
+                bad_checksum: w[3],
+                too_long: w[4],
+                malformed: w[5],
+                garbage_bytes: w[6],
+                overflow: w[7],
+            };
+            prop_assert_eq!(GpsCounters::from_words(c.to_words()), c);
+        }
     }
 }
