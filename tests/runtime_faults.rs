@@ -195,6 +195,34 @@ fn restarted_controller_resumes_and_the_run_completes() {
         "commands arrive at the end"
     );
     assert!(tail.iter().all(|r| r.2 > 0.5), "and the robot moves");
+    // The new controller (its period count starts again) answers the newest reference, not the
+    // up to 512 its predecessor left in the channel's history (6 s at 100 Hz fill it): those
+    // are skipped and counted, and none is answered late with a stop for a stale pose (the
+    // newest reference is at most a period old, as hw-io kept ticking).
+    // StatusMsg fields: 4 process, 6 periods, 7 watchdog_fired, 9 dropped.
+    let status: Vec<_> = mcap_messages(&out.join("run.mcap"))["/status"]
+        .iter()
+        .map(|(_, _, d)| decode_flat(d))
+        .filter(|m| u(m, 4) == furrow_control::msg::Process::Controller as u64)
+        .map(|m| (u(&m, 6), u(&m, 7), u(&m, 9)))
+        .collect();
+    let restart = status
+        .windows(2)
+        .position(|w| w[1].0 < w[0].0)
+        .expect("the new controller's periods start again")
+        + 1;
+    // Its first status after 100 answered periods (1 s at 100 Hz), before the run's end, when
+    // a controller without references commands stops for the last, aging pose.
+    let (_, stale_stops, skipped) = *status[restart..]
+        .iter()
+        .find(|s| s.0 >= 100)
+        .expect("the new controller answers periods");
+    eprintln!("restarted controller: {skipped} old messages skipped, {stale_stops} stale stops");
+    assert!(skipped >= 100, "old references skipped: {skipped}");
+    assert!(
+        stale_stops < 10,
+        "old references answered with a stop: {stale_stops}"
+    );
     assert_no_shm(&prefix);
 }
 

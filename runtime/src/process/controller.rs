@@ -38,13 +38,24 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
     let mut skipped = 0;
     let mut last: Option<(PoseMsg, ReferenceMsg)> = None;
     let mut stop_seq = u64::MAX / 2;
+    // A restarted controller is handed what its predecessor left unread (up to the channel's
+    // history) with the first reference. In real time only the newest is still of now: the
+    // older ones would each be answered late, with a stop for a stale pose. In lockstep every
+    // period is answered.
+    let mut first = node.clock == ClockMode::Realtime;
     loop {
         if node.bus.stop_requested() {
             return Ok(());
         }
         // The reference of a period follows its pose, so the pose is already queued.
         match node.wake.wait(&ref_rx, Duration::from_millis(20))? {
-            Some(r) => {
+            Some(mut r) => {
+                if std::mem::take(&mut first) {
+                    while let Some(newer) = ref_rx.try_recv()? {
+                        skipped += 1;
+                        r = newer;
+                    }
+                }
                 let Some(p) = take_seq(&pose_rx, &mut pending, r.seq, &mut skipped)? else {
                     continue;
                 };
