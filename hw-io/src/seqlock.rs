@@ -93,17 +93,15 @@ mod tests {
                 }
             })
         };
-        let (mut last, mut copies) = (0u64, 0u64);
+        let mut last = 0u64;
         while last < 200_000 {
             if let Some(c) = cell.read() {
                 assert!(c.iter().all(|&x| x == c[0]), "torn copy {c:?}");
                 assert!(c[0] >= last, "{} after {last}", c[0]);
                 last = c[0];
-                copies += 1;
             }
         }
         w.join().unwrap();
-        assert!(copies > 0);
     }
 
     /// A writer stopped mid-write (preempted) does not block the reader: it is told after a

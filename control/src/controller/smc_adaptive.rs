@@ -52,8 +52,8 @@ use crate::kinematics::{tracking_error, twist_from_wheels, wheel_speeds};
 /// Estimated slip is used within this range: beyond it the estimate is not to be trusted with
 /// a division.
 const SLIP_RANGE: (f64, f64) = (-0.2, 0.5);
-/// Side-slip angles beyond this (rad) are clamped (the estimator's own model bound).
-const MAX_SIDE_SLIP: f64 = 0.5;
+/// Side-slip angles beyond the estimator's own model bound are clamped.
+use crate::estimator::ekf::MAX_SIDE_SLIP_RAD as MAX_SIDE_SLIP;
 
 /// [`Smc`] with slip compensation.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -144,6 +144,7 @@
 mod arc;
 mod gps_quality;
 mod motion;
+pub(crate) use motion::MAX_SIDE_SLIP_RAD;
 mod outcome;
 mod params;
 #[cfg(test)]
@@ -759,15 +760,20 @@ impl Ekf {
             UpdateOutcome::Accepted { nis } | UpdateOutcome::Outlier { nis } => Some(nis),
             _ => None,
         };
-        if matches!(outcome, UpdateOutcome::Outlier { nis } if nis <= MAX_INFLATED_NIS * self.params.gate_chi2)
-        {
+        let inflatable = match outcome {
+            UpdateOutcome::Outlier { nis } if nis <= MAX_INFLATED_NIS * self.params.gate_chi2 => {
+                Some(nis)
+            }
+            _ => None,
+        };
+        if let Some(nis) = inflatable {
             // Fading memory: innovations that have been too large on average mean the model
             // has fallen behind the ground (a slip step); scale P until they are explained. The
             // mean is of the fixes before this one: one large innovation alone is no trend.
             let trend = self.nis_avg / 2.0;
             let f = if trend > 1.0 {
                 trend
-                    .max(2.0 * raw_nis.unwrap_or(0.0) / self.params.gate_chi2)
+                    .max(2.0 * nis / self.params.gate_chi2)
                     .clamp(1.0, MAX_INFLATION)
             } else {
                 1.0
