@@ -102,12 +102,12 @@ fn stanley_stays_on_the_circle() {
 }
 
 /// The paper's law as printed (literal sgn, k1 = 50: ±50 rad/s against the wheels' 6.7)
-/// fails here today in both timings: it never gets going. In time timing the limits keep what
-/// ω they can and the robot turns near the start (0.05 m off, 0 m along the path); in path
-/// timing (curvature kept) it spins within 0.20 m of the circle, heading 2.9 rad off,
-/// −0.3 m along it. Kept with its thresholds; run with `--ignored`.
+/// fails here today in both timings. The limits keep its curvature (keeping its ω instead
+/// leaves no speed: it never gets going, see `Xue2018::limit_priority`); in time timing it
+/// then diverges, 5.3 m off the circle at most; in path timing it spins near the start.
+/// Kept with its thresholds; run with `--ignored`.
 #[test]
-#[ignore = "fails today: xue2018 does not get going (see the doc comment)"]
+#[ignore = "fails today: xue2018 diverges at the limit (see the doc comment)"]
 fn xue2018_stays_on_the_circle() {
     assert_stays_on_the_circle("xue2018", &[]);
 }

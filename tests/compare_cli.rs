@@ -112,8 +112,8 @@ fn run_compare_writes_the_summaries_of_furrow_sim() {
         );
         // Lockstep: the five processes compute what the one-process simulation computes.
         assert!(
-            read(d.join("run").join(kind).join("summary.json"))
-                == read(d.join("sim").join(kind).join("summary.json")),
+            common::lockstep_summary(&d.join("run").join(kind))
+                == common::summary_json(&d.join("sim").join(kind)),
             "{kind}: summary.json of furrow run differs from furrow sim's"
         );
     }

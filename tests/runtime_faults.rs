@@ -3,7 +3,9 @@
 //! Each run has its own iceoryx2 prefix and leaves nothing in /dev/shm.
 
 mod common;
-use common::{assert_no_shm, assert_same_messages, decode_flat, f, fresh_dir, mcap_messages, u};
+use common::{
+    assert_no_shm, assert_same_messages, decode_flat, f, fresh_dir, mcap_messages, pid_of, u,
+};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -46,20 +48,6 @@ fn run_cmd(config: &str, out: &std::path::Path, prefix: &str, extra: &[&str]) ->
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     c
-}
-
-/// The pid of the running `furrow <process>` of the run with `prefix`.
-fn pid_of(process: &str, prefix: &str) -> Option<i32> {
-    let o = Command::new("pgrep")
-        .args(["-f", &format!("furrow {process} .*--prefix {prefix}")])
-        .output()
-        .ok()?;
-    String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .next()?
-        .trim()
-        .parse()
-        .ok()
 }
 
 fn kill9_after(process: &str, prefix: &str, after: Duration) {
@@ -268,49 +256,60 @@ fn killed_logger_leaves_the_loop_running_and_a_readable_partial_log() {
 }
 
 #[test]
-fn a_hung_process_is_detected_and_the_stack_stopped() {
-    let (_one_at_a_time, out, prefix) = stack("fault_hang");
-    let o = run_cmd(
-        "configs/field-circle-7m.toml",
-        &out,
-        &prefix,
-        &["--set", "sim.duration_s=600"],
-    )
-    .env("FURROW_FAULT", "reference:hang:0.2")
-    .output()
-    .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("reference stopped answering"), "{err}");
-    assert!(err.contains("reference died (signal 9)"), "{err}");
-    assert!(!o.status.success());
-    assert_no_shm(&prefix);
-}
-
-#[test]
-fn a_process_ignoring_sigterm_is_killed_at_shutdown() {
+fn a_process_that_does_not_answer_sigterm_is_killed_and_the_log_says_it_ended_early() {
     let (_one_at_a_time, out, prefix) = stack("fault_sigterm");
-    let o = run_cmd(
+    // A long real-time run: the estimator is stopped (SIGSTOP: it cannot handle SIGTERM), then
+    // the launcher is asked to stop before its stall timeout (2 s) would notice.
+    let child = run_cmd(
         "configs/row-offset.toml",
         &out,
         &prefix,
-        &["--set", "sim.duration_s=2", "--set", "metrics.settle_s=0"],
+        &["--clock", "realtime", "--set", "sim.duration_s=60"],
     )
-    .env("FURROW_FAULT", "estimator:ignore-sigterm")
-    .output()
+    .spawn()
     .unwrap();
+    let launcher = child.id().to_string();
+    let t0 = Instant::now();
+    std::thread::sleep(Duration::from_secs(5));
+    let estimator = loop {
+        if let Some(p) = pid_of("estimator", &prefix) {
+            break p;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "no estimator");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let kill = |sig: &str, pid: &str| {
+        assert!(Command::new("kill")
+            .args([sig, pid])
+            .status()
+            .unwrap()
+            .success());
+    };
+    kill("-STOP", &estimator.to_string());
+    std::thread::sleep(Duration::from_millis(500));
+    kill("-TERM", &launcher);
+    let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         err.contains("estimator ignored SIGTERM for 3 s; killed"),
         "{err}"
     );
-    assert!(o.status.success(), "the run itself was complete: {err}");
-    let sim = fresh_dir("fault_sigterm_sim");
-    common::sim(
-        "configs/row-offset.toml",
-        &sim,
-        &["sim.duration_s=2", "metrics.settle_s=0"],
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(
+        !o.status.success(),
+        "an interrupted run is not a complete one"
     );
-    assert_same_messages(&out.join("run.mcap"), &sim.join("run.mcap"));
+    // The logger got its SIGTERM and wrote what it had, saying why it ended early.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let ended = summary["ended_early"].as_str().unwrap_or_default();
+    assert!(
+        ended.starts_with("stop requested (SIGTERM or SIGINT) after "),
+        "{summary}"
+    );
+    let periods = summary["steps"].as_u64().unwrap();
+    // 5 s after launch is 2 s into the run (100 Hz): about 200 periods and the 0.5 s after.
+    assert!((100..600).contains(&periods), "{periods} periods recorded");
     assert_no_shm(&prefix);
 }
 

@@ -32,9 +32,10 @@ fn equivalent(config: &str, name: &str) {
         String::from_utf8_lossy(&o.stderr)
     );
     assert_same_messages(&run.join("run.mcap"), &sim.join("run.mcap"));
+    // The run's summary is the simulation's plus what the logger lost, by channel: nothing.
     assert_eq!(
-        std::fs::read_to_string(run.join("summary.json")).unwrap(),
-        std::fs::read_to_string(sim.join("summary.json")).unwrap(),
+        common::lockstep_summary(&run),
+        common::summary_json(&sim),
         "summary.json differs"
     );
     assert_no_shm(&prefix);
@@ -75,4 +76,36 @@ fn the_comparison_detects_a_difference() {
         text.contains("message") && text.contains("payload bytes differ"),
         "names the difference: {text}"
     );
+}
+
+/// The logger's `/pose/truth` port once lost its data in about a third of lockstep runs, which
+/// was put down to the order its ports were created in. The cause was elsewhere: before hw-io
+/// paced itself by the logger's progress, a logger more than a channel's buffer (1024 periods)
+/// behind had the oldest messages overwritten (safe overflow). Thirty runs with the truth port
+/// created first, 10 000 periods each, lose nothing now, by channel.
+#[test]
+fn thirty_lockstep_runs_with_the_truth_port_first_lose_nothing() {
+    for i in 0..30 {
+        let run = fresh_dir(&format!("lockstep_thirty_{i}"));
+        let prefix = format!("furrow_test_thirty_{i}_{}_", std::process::id());
+        let o = furrow(&[
+            "run",
+            "configs/paper-circle.toml",
+            "--out",
+            run.to_str().unwrap(),
+            "--prefix",
+            &prefix,
+            "--quiet",
+            "--set",
+            "sim.duration_s=10",
+        ]);
+        assert!(
+            o.status.success(),
+            "run {i}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let s = common::lockstep_summary(&run);
+        assert_eq!(s["steps"], 10_000, "run {i}: every period recorded");
+        assert_no_shm(&prefix);
+    }
 }

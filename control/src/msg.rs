@@ -456,6 +456,9 @@ pub struct StatusMsg {
     pub dropped: u64,
     /// Faults now active, bits of [`status_flags`].
     pub flags: u32,
+    /// The channel the process is blocked on now ([`topic::code`]; 0: none), so a stalled stack
+    /// names where it stopped.
+    pub waiting_on: u32,
 }
 stamped!(StatusMsg, []);
 
@@ -584,6 +587,10 @@ pub struct LatencyMsg {
 }
 stamped!(LatencyMsg, [applied_v, applied_omega]);
 
+/// The first sequence number of the controller's stop commands, which answer no period (its
+/// input went stale): far above any period, so they are never taken for one.
+pub const STOP_SEQ: u64 = 1 << 63;
+
 /// Log channel (MCAP topic) names. The multi-process runtime prefixes service names with the
 /// robot's name; the log keeps these names so logs of different robots compare directly.
 pub mod topic {
@@ -610,4 +617,22 @@ pub mod topic {
     pub const VIEW_REFERENCE: &str = "/foxglove/reference";
     pub const VIEW_GPS: &str = "/foxglove/gps";
     pub const VIEW_PATH: &str = "/foxglove/path";
+
+    /// The channels a process can wait on, numbered from 1 for [`StatusMsg::waiting_on`](super::StatusMsg::waiting_on).
+    const WAITABLE: [&str; 8] = [
+        POSE, POSE_TRUTH, REFERENCE, COMMAND, WHEELS, GPS, TICK, LOGGED,
+    ];
+
+    /// The wire code of a channel a process waits on (0 for any other).
+    pub fn code(topic: &str) -> u32 {
+        WAITABLE
+            .iter()
+            .position(|t| *t == topic)
+            .map_or(0, |i| i as u32 + 1)
+    }
+
+    /// The channel of a wire code from [`code`].
+    pub fn from_code(code: u32) -> Option<&'static str> {
+        WAITABLE.get((code as usize).checked_sub(1)?).copied()
+    }
 }

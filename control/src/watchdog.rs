@@ -4,7 +4,10 @@
 //! `timeout`, the watchdog fires and ramps both wheels to zero within the acceleration limit
 //! (a stop, not a lurch: `|Δv_wheel| ≤ a_max·dt` per period), and the robot stays stopped until a
 //! command *published after the watchdog fired* arrives, so a stale sample still sitting in a
-//! buffer cannot restart the wheels. Non-finite commands are rejected and counted, never applied.
+//! buffer cannot restart the wheels. The first fresh commands after a stop are reached by the
+//! same ramp, from the speed the wheels have, not applied at once: a command computed before the
+//! stop (or a stop command that brakes from an older speed) must not make the wheels jump.
+//! Non-finite commands are rejected and counted, never applied.
 //! Pure and allocation-free; the process around it supplies the clock.
 
 use crate::geometry::Twist;
@@ -34,6 +37,8 @@ pub struct CommandWatchdog {
     fired_at_ns: Option<u64>,
     applied: Twist,
     state: WatchdogState,
+    /// After a stop: ramping toward the commands until the wheels reach them.
+    recovering: bool,
     /// Times the watchdog fired.
     pub fired: u64,
     /// Commands rejected for NaN or infinite fields.
@@ -54,6 +59,7 @@ impl CommandWatchdog {
             fired_at_ns: None,
             applied: Twist::default(),
             state: WatchdogState::Waiting,
+            recovering: false,
             fired: 0,
             rejected_non_finite: 0,
             rejected_stale: 0,
@@ -72,6 +78,7 @@ impl CommandWatchdog {
                 return false;
             }
             self.fired_at_ns = None;
+            self.recovering = true;
         }
         self.last = Some(*cmd);
         self.last_arrival_ns = now_ns;
@@ -89,24 +96,42 @@ impl CommandWatchdog {
             self.fired += 1;
         }
         self.applied = match (self.state, self.last) {
-            (WatchdogState::Running, Some(c)) => Twist {
-                v: c.v,
-                omega: c.omega,
-            },
-            _ => self.ramp_down(dt),
+            (WatchdogState::Running, Some(c)) => {
+                let target = Twist {
+                    v: c.v,
+                    omega: c.omega,
+                };
+                if self.recovering {
+                    let (next, reached) = self.ramp_toward(target, dt);
+                    self.recovering = !reached;
+                    next
+                } else {
+                    target
+                }
+            }
+            _ => self.ramp_toward(Twist::default(), dt).0,
         };
         (self.applied, self.state)
     }
 
-    /// One period of the stop ramp: each wheel moves toward 0 by at most `a_max·dt`.
-    fn ramp_down(&self, dt: f64) -> Twist {
+    /// One period of the ramp: each wheel moves toward `target`'s by at most `a_max·dt`;
+    /// true when both got there.
+    fn ramp_toward(&self, target: Twist, dt: f64) -> (Twist, bool) {
         let Some(a) = self.max_wheel_accel else {
-            return Twist::default();
+            return (target, true);
         };
         let d = a * dt.max(0.0);
         let (l, r) = wheel_speeds(self.applied, self.track_width);
-        let toward_zero = |w: f64| w - w.clamp(-d, d);
-        twist_from_wheels(toward_zero(l), toward_zero(r), self.track_width)
+        let (tl, tr) = wheel_speeds(target, self.track_width);
+        let reached = (tl - l).abs() <= d && (tr - r).abs() <= d;
+        if reached {
+            return (target, true);
+        }
+        let step = |w: f64, t: f64| w + (t - w).clamp(-d, d);
+        (
+            twist_from_wheels(step(l, tl), step(r, tr), self.track_width),
+            false,
+        )
     }
 }
 
@@ -149,12 +174,22 @@ mod tests {
         assert!(!w.on_command(&cmd(1.0, 0.0, 100 * MS), t));
         assert_eq!(w.rejected_stale, 1);
         assert_eq!(w.output(t, 0.01).0, Twist::default());
-        // A fresh one does.
-        assert!(w.on_command(&cmd(0.5, 0.1, t), t));
-        assert_eq!(
-            w.output(t, 0.01),
-            (Twist { v: 0.5, omega: 0.1 }, WatchdogState::Running)
-        );
+        // A fresh one does, through the ramp from standstill: 0.5 m/s straight at 2 m/s² is
+        // 25 periods of 0.02 m/s on each wheel, then the commands apply as they come.
+        let mut speeds = Vec::new();
+        for i in 0..26 {
+            let now = t + i * 10 * MS;
+            assert!(w.on_command(&cmd(0.5, 0.0, now), now));
+            let (tw, st) = w.output(now, 0.01);
+            assert_eq!(st, WatchdogState::Running);
+            speeds.push(tw.v);
+        }
+        for (i, v) in speeds.iter().enumerate() {
+            let want = (0.02 * (i + 1) as f64).min(0.5);
+            assert!((v - want).abs() < 1e-12, "period {i}: {v} vs {want}");
+        }
+        assert!(w.on_command(&cmd(0.7, 0.1, t + 260 * MS), t + 260 * MS));
+        assert_eq!(w.output(t + 260 * MS, 0.01).0, Twist { v: 0.7, omega: 0.1 });
     }
 
     #[test]

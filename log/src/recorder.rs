@@ -370,6 +370,15 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
+    /// Logs a command that answers no period: the controller's stop while its input is stale.
+    /// It is not part of the tracking figures.
+    pub fn stop_command(&mut self, c: &CommandMsg) -> Result<()> {
+        if let Some((l, ch)) = self.log.as_mut() {
+            l.write(&mut ch.command, c.publish_ns, c.publish_ns, c)?;
+        }
+        Ok(())
+    }
+
     /// Logs one of hw-io's latency records (real-time runs).
     pub fn latency(&mut self, m: &LatencyMsg) -> Result<()> {
         if let Some((l, ch)) = self.log.as_mut() {

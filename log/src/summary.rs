@@ -245,6 +245,14 @@ pub struct RunSummary {
     /// Real-time runs of the launcher only.
     #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
     pub cpu: Option<CpuSummary>,
+    /// Runs of the launcher only: what the logger missed, by channel (sequence gaps, including
+    /// what a full channel overwrote, and periods whose messages never came).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub messages_lost_by_channel: Option<BTreeMap<String, u64>>,
+    /// Why the log ended before the last period (a stop request, hw-io gone); absent when the
+    /// run was recorded to its end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ended_early: Option<String>,
 }
 
 impl CpuSummary {
@@ -259,6 +267,8 @@ impl RunSummary {
             tracking,
             latency: None,
             cpu: None,
+            messages_lost_by_channel: None,
+            ended_early: None,
         }
     }
 

@@ -112,7 +112,7 @@ impl<W: Write + Seek> LogWriter<W> {
         Ok(())
     }
 
-    /// Closes the current chunk so it is on disk (the logger does this at least every second).
+    /// Closes the current chunk so it is on disk (the logger does this every half second).
     pub fn flush(&mut self) -> Result<()> {
         self.w.flush()?;
         Ok(())

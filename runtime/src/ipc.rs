@@ -9,6 +9,7 @@
 
 use core::fmt::Debug;
 use core::time::Duration;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -136,6 +137,7 @@ impl Bus {
             notifier,
             name,
             factory: ps,
+            expect: std::cell::Cell::new(None),
         })
     }
 
@@ -159,6 +161,7 @@ impl Bus {
             subscriber,
             listener,
             name,
+            code: furrow_control::msg::topic::code(topic),
         })
     }
 }
@@ -169,6 +172,8 @@ pub struct Sender<T: ZeroCopySend + Debug + Copy + 'static> {
     notifier: Notifier<ipc::Service>,
     name: String,
     factory: PubSub<T>,
+    /// Receivers the next send must reach ([`Sender::expect`]).
+    expect: std::cell::Cell<Option<usize>>,
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
@@ -178,14 +183,32 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
             .publisher
             .loan_uninit()
             .map_err(|e| Error::Ipc(format!("cannot loan a sample on {}: {e:?}", self.name)))?;
-        sample
+        let reached = sample
             .write_payload(*msg)
             .send()
             .map_err(|e| Error::Ipc(format!("cannot send on {}: {e:?}", self.name)))?;
+        if let Some(want) = self.expect.take() {
+            if reached < want {
+                return Err(Error::Ipc(format!(
+                    "{}: the first message reached {reached} of the {want} receivers that had \
+                     connected (iceoryx2 failed to connect to a receiver and does not retry); \
+                     start the run again",
+                    self.name
+                )));
+            }
+        }
         self.notifier
             .notify()
             .map_err(|e| Error::Ipc(format!("cannot notify {}: {e:?}", self.name)))?;
         Ok(())
+    }
+
+    /// The next send must reach at least `receivers` receivers, else it fails naming the
+    /// channel. Set once every expected receiver has registered: iceoryx2 0.10 only warns (in
+    /// a log we do not show) when it cannot connect to a registered receiver, and never
+    /// retries, so the receiver would get nothing, silently.
+    pub fn expect(&self, receivers: usize) {
+        self.expect.set(Some(receivers));
     }
 
     /// Number of receivers connected to the channel (all processes).
@@ -202,14 +225,45 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
     }
 }
 
+/// A sender as the start-up sees it, whatever its message type.
+pub trait Port {
+    /// The channel's service name.
+    fn name(&self) -> &str;
+    /// Receivers registered on the channel.
+    fn receivers(&self) -> usize;
+    /// Connects to the registered receivers; the first send must then reach `expected`.
+    fn connect(&self, expected: usize) -> Result<(), Error>;
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> Port for Sender<T> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn receivers(&self) -> usize {
+        Sender::receivers(self)
+    }
+    fn connect(&self, expected: usize) -> Result<(), Error> {
+        self.update_connections()?;
+        self.expect(expected);
+        Ok(())
+    }
+}
+
 /// Receives one message type on one channel.
 pub struct Receiver<T: ZeroCopySend + Debug + Copy + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     name: String,
+    code: u32,
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
+    /// The channel's [`topic::code`](furrow_control::msg::topic::code), for a status that says
+    /// what a process waits on.
+    pub fn code(&self) -> u32 {
+        self.code
+    }
+
     /// The next message if one is waiting.
     pub fn try_recv(&self) -> Result<Option<T>, Error> {
         let s = self
@@ -275,13 +329,54 @@ pub fn remove_prefix_files(prefix: &str) -> usize {
     n
 }
 
-/// Removes what dead nodes (crashed processes) left under `prefix`; returns how many.
-pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<usize, Error> {
+fn prefixed(prefix: Option<&str>) -> Result<Config, Error> {
     let mut config = Config::default();
     if let Some(p) = prefix {
         config.global.prefix =
             FileName::new(p.as_bytes()).map_err(ctx(format!("'{p}' is not a valid prefix")))?;
     }
+    Ok(config)
+}
+
+/// The iceoryx2 nodes under `prefix` whose process is alive: (node name, process id).
+pub fn live_nodes(prefix: Option<&str>) -> Result<Vec<(String, u32)>, Error> {
+    let config = prefixed(prefix)?;
+    let mut alive = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::<ipc::Service>::Alive(view) = state {
+            if let Some(d) = view.details() {
+                alive.push((d.name().as_str().to_string(), d.process_id().value() as u32));
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ctx("cannot list iceoryx2 nodes".to_string()))?;
+    Ok(alive)
+}
+
+impl Bus {
+    /// True while the node `<robot>-<role>` of this bus's prefix is alive (its process runs,
+    /// even if stopped); false once it died or its resources were removed.
+    pub fn peer_alive(&self, role: &str) -> Result<bool, Error> {
+        let name = format!("{}-{role}", self.robot);
+        let mut alive = false;
+        Node::<ipc::Service>::list(&self.config, |state| {
+            if let NodeState::<ipc::Service>::Alive(view) = state {
+                alive |= view
+                    .details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str() == name);
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(ctx("cannot list iceoryx2 nodes".to_string()))?;
+        Ok(alive)
+    }
+}
+
+/// Removes what dead nodes (crashed processes) left under `prefix`; returns how many.
+pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<usize, Error> {
+    let config = prefixed(prefix)?;
     let mut n = 0;
     Node::<ipc::Service>::list(&config, |state| {
         if let NodeState::<ipc::Service>::Dead(view) = state {
@@ -392,6 +487,77 @@ mod tests {
                 (1000 + i as u64, 2000 + i as u64, 1.0)
             );
         }
+    }
+
+    const NOCONNECT_ENV: &str = "FURROW_IPC_NOCONNECT_PREFIX";
+
+    fn set_open_files_limit(n: libc::rlim_t) -> libc::rlim_t {
+        // SAFETY: getrlimit/setrlimit on a struct we own.
+        unsafe {
+            let mut r: libc::rlimit = std::mem::zeroed();
+            libc::getrlimit(libc::RLIMIT_NOFILE, &mut r);
+            let old = r.rlim_cur;
+            r.rlim_cur = n;
+            assert_eq!(libc::setrlimit(libc::RLIMIT_NOFILE, &r), 0);
+            old
+        }
+    }
+
+    /// The far end of `a_receiver_the_sender_could_not_connect_to_is_an_error`: a publisher
+    /// created with no file descriptor left fails to connect to the registered receiver;
+    /// iceoryx2 only warns and never retries. Ignored in normal runs (it lowers the process's
+    /// open-file limit); the parent test runs it in a child process.
+    #[test]
+    #[ignore]
+    fn unconnected_child() {
+        let Ok(prefix) = std::env::var(NOCONNECT_ENV) else {
+            return;
+        };
+        let bus = Bus::new("r1", "t", Some(&prefix)).unwrap();
+        let rx = bus.receiver::<PoseMsg>("pose").unwrap();
+        let (ps, ev) = bus.services::<PoseMsg>("pose").unwrap();
+        let open = std::fs::read_dir("/proc/self/fd").unwrap().count() as libc::rlim_t;
+        let old = set_open_files_limit(open);
+        let publisher = ps.publisher_builder().create();
+        set_open_files_limit(old);
+        let tx = Sender {
+            publisher: publisher.unwrap(),
+            notifier: ev.notifier_builder().create().unwrap(),
+            name: "r1/pose".into(),
+            factory: ps,
+            expect: std::cell::Cell::new(None),
+        };
+        assert_eq!(tx.receivers(), 1, "the receiver is registered");
+        tx.connect(1).unwrap();
+        let e = tx.send(&PoseMsg::default()).unwrap_err().to_string();
+        assert!(e.contains("reached 0 of the 1 receivers"), "{e}");
+        assert!(
+            rx.try_recv().unwrap().is_none(),
+            "and it really got nothing"
+        );
+        println!("unconnected-child: detected");
+    }
+
+    #[test]
+    fn a_receiver_the_sender_could_not_connect_to_is_an_error() {
+        let prefix = format!("furrow_ipc_noconnect_{}_", std::process::id());
+        let o = Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--ignored",
+                "--exact",
+                "ipc::tests::unconnected_child",
+                "--nocapture",
+            ])
+            .env(NOCONNECT_ENV, &prefix)
+            .output()
+            .unwrap();
+        cleanup(&prefix);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success() && out.contains("unconnected-child: detected"),
+            "{out}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
 
     #[test]

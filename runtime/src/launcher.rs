@@ -1,12 +1,19 @@
 //! `furrow run`: starts every process as a child, supervises them and shuts them down.
 //!
-//! - cleans up what dead iceoryx2 nodes of an earlier crash left under the run's prefix;
+//! - the run's iceoryx2 prefix is the robot's (`furrow_<robot>_`), so a run finds what a crashed
+//!   run of the same robot left and removes it before it starts; a second live run of the robot
+//!   is refused;
 //! - starts logger, estimator, reference, controller and hw-io; hw-io waits until every channel
 //!   is connected before the first period;
-//! - supervises: a child that exits or stops sending its status heartbeat (hung, 3 s) is
-//!   reported with its exit status; with `restart = "on-failure"` (estimator, reference,
-//!   controller) it is started again, up to 3 times, else the rest is stopped — in real time
-//!   hw-io's watchdog ramps the wheels down meanwhile;
+//! - supervises: a child that exits or stops sending its status heartbeat (hung, for
+//!   `runtime.stall_timeout_s`) is reported with its exit status; with `restart = "on-failure"`
+//!   (estimator, reference, controller) it is started again, up to 3 times — a restarted
+//!   estimator resumes from the last pose its predecessor published — else the rest is stopped;
+//!   in real time hw-io's watchdog ramps the wheels down meanwhile;
+//! - watches progress: when no control period completed for `runtime.stall_timeout_s` (a lost
+//!   message stalls lockstep; a stopped hw-io stalls both clocks) it stops the stack with an
+//!   error naming the process that holds the period up and the channel it waits on; a stuck
+//!   logger is killed instead and the run goes on without it;
 //! - on Ctrl-C/SIGTERM, or when the run is done, sends SIGTERM and, after 3 s, SIGKILL to a child
 //!   that ignores it.
 
@@ -21,13 +28,13 @@ use std::process::{Child, Command, ExitStatus};
 use std::time::Duration;
 
 use furrow_control::config::{HwKind, RestartPolicy};
-use furrow_control::msg::{topic, Process, StatusMsg};
+use furrow_control::msg::{state, topic, PoseMsg, Process, StatusMsg};
 use furrow_control::Scenario;
 use furrow_log::summary::{CpuSummary, RunSummary};
 
 use crate::clock::{monotonic_ns, realtime_ns, ClockMode};
 use crate::error::{Error, Result};
-use crate::ipc::{cleanup_dead_nodes, remove_prefix_files, Bus};
+use crate::ipc::{cleanup_dead_nodes, live_nodes, remove_prefix_files, Bus};
 
 /// What `furrow run` runs.
 #[derive(Clone, Debug)]
@@ -41,7 +48,7 @@ pub struct RunOptions {
     pub clock: Option<ClockMode>,
     /// Overrides of config fields (`key=value`).
     pub set: Vec<String>,
-    /// iceoryx2 prefix of this run; `None`: one per robot and launcher process.
+    /// iceoryx2 prefix of this run; `None`: the robot's, [`default_prefix`].
     pub prefix: Option<String>,
 }
 
@@ -62,11 +69,20 @@ const START_ORDER: [Process; 5] = [
     Process::HwIo,
 ];
 
+/// The iceoryx2 prefix of a robot's runs: the same for every run, so a run finds the services
+/// of a crashed one (robot names are letters, digits, `_` and `-`; the trailing `.` keeps robot
+/// `r1` from matching `r1_b`'s files).
+pub fn default_prefix(robot: &str) -> String {
+    format!("furrow_{robot}.")
+}
+
 struct Proc {
     id: Process,
     child: Option<Child>,
     restarts: u32,
     last_status_mono: u64,
+    /// The newest status of the current instance.
+    last: StatusMsg,
     exited: Option<ExitStatus>,
     /// CPU time (s) of earlier instances (restarts) and of the current one, last read.
     cpu_s: (f64, f64),
@@ -109,14 +125,121 @@ fn describe(s: &ExitStatus) -> String {
     use std::os::unix::process::ExitStatusExt;
     match (s.code(), s.signal()) {
         (Some(c), _) => format!("exit code {c}"),
+        // iceoryx2 maps its shared memory sparsely: a page that a full /dev/shm cannot back
+        // faults on first touch.
+        (None, Some(libc::SIGBUS)) => format!(
+            "signal {} (SIGBUS: shared memory exhausted? /dev/shm has {} MiB free)",
+            libc::SIGBUS,
+            free_bytes(SHM_DIR).unwrap_or(0) >> 20
+        ),
         (None, Some(sig)) => format!("signal {sig}"),
         _ => "unknown status".into(),
     }
 }
 
+/// Where iceoryx2 keeps its shared memory.
+const SHM_DIR: &str = "/dev/shm";
+
+/// Shared memory a run may touch: the stack's channels map 16.7 MiB (measured on the simulated
+/// stack: 1024-message buffers of every channel), of which a run touches about 2; twice the
+/// mapped size leaves room for a second robot's clean-up and for growth.
+const SHM_NEEDED_BYTES: u64 = 32 << 20;
+
+/// Bytes free for an unprivileged writer on the file system of `path`.
+fn free_bytes(path: &str) -> Option<u64> {
+    let c = std::ffi::CString::new(path).ok()?;
+    // SAFETY: statvfs fills the struct we own from a NUL-terminated path.
+    unsafe {
+        let mut st: libc::statvfs = std::mem::zeroed();
+        (libc::statvfs(c.as_ptr(), &mut st) == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
+    }
+}
+
+/// Before anything starts: room in /dev/shm for the channels, and an output directory that
+/// takes a file — failing later would lose the run, or kill a process with SIGBUS.
+fn preflight(out: &std::path::Path) -> Result<()> {
+    if let Some(free) = free_bytes(SHM_DIR) {
+        if free < SHM_NEEDED_BYTES {
+            return Err(Error::Run(format!(
+                "{SHM_DIR} has {} KiB free, a run needs {} MiB for its channels: remove what \
+                 is left there (`ls -la {SHM_DIR}`; earlier runs' files start with furrow_) or \
+                 enlarge it (mount -o remount,size=… {SHM_DIR})",
+                free >> 10,
+                SHM_NEEDED_BYTES >> 20
+            )));
+        }
+    }
+    std::fs::create_dir_all(out).map_err(Error::os(format!("cannot create {}", out.display())))?;
+    let probe = out.join(".furrow-write-probe");
+    std::fs::write(&probe, b"furrow")
+        .and_then(|_| std::fs::remove_file(&probe))
+        .map_err(Error::os(format!(
+            "cannot write to the output directory {} (choose another with --out, or make room)",
+            out.display()
+        )))?;
+    Ok(())
+}
+
 fn signal(child: &Child, sig: i32) {
     // SAFETY: kill(2) on our own child's pid.
     unsafe { libc::kill(child.id() as libc::pid_t, sig) };
+}
+
+/// Before a run: removes what dead nodes of an earlier run under `prefix` left, refuses to
+/// start beside a live run of the robot, and then removes every file left under the prefix
+/// (a run killed with SIGKILL leaves its launcher's node).
+fn clean_before_start(prefix: &str, robot: &str) -> Result<()> {
+    let cleaned = cleanup_dead_nodes(Some(prefix))?;
+    if cleaned > 0 {
+        eprintln!(
+            "run: removed the resources of {cleaned} dead iceoryx2 node(s) of an earlier run"
+        );
+    }
+    if let Some((name, pid)) = live_nodes(Some(prefix))?.into_iter().next() {
+        return Err(Error::Run(format!(
+            "robot '{robot}' is already running (iceoryx2 node {name}, process {pid}): stop that \
+             run, or give this one its own --prefix"
+        )));
+    }
+    let files = remove_prefix_files(prefix);
+    if files > 0 {
+        eprintln!("run: removed {files} file(s) an earlier run left under prefix {prefix}");
+    }
+    Ok(())
+}
+
+/// Who holds up a stalled stack, and a sentence saying so. hw-io has done `periods` periods:
+/// in lockstep it waits for the command of period `periods`, which needs that period's pose
+/// (estimator), reference and command (controller) in turn; or it waits for the logger.
+fn stalled(procs: &[Proc], periods: u64) -> (Process, String) {
+    let of = |id: Process| {
+        procs
+            .iter()
+            .find(|p| p.id == id)
+            .map(|p| p.last)
+            .unwrap_or_default()
+    };
+    let waits = |s: &StatusMsg| {
+        topic::from_code(s.waiting_on).map_or(String::new(), |t| format!(", waiting on {t}"))
+    };
+    let hw = of(Process::HwIo);
+    let culprit = if topic::from_code(hw.waiting_on) == Some(topic::LOGGED) {
+        Process::Logger
+    } else {
+        [Process::Estimator, Process::Reference, Process::Controller]
+            .into_iter()
+            .find(|&id| of(id).periods <= periods)
+            .unwrap_or(Process::HwIo)
+    };
+    let c = of(culprit);
+    let why = format!(
+        "no control period completed for the stall timeout: hw-io did {periods} periods{}; {} did {}{}",
+        waits(&hw),
+        culprit.name(),
+        c.periods,
+        waits(&c)
+    );
+    (culprit, why)
 }
 
 /// Runs the stack: starts every process, supervises them until the run is done, stops them,
@@ -141,15 +264,9 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     let prefix = args
         .prefix
         .clone()
-        .unwrap_or_else(|| format!("furrow_{}_{}_", cfg.robot.name, std::process::id()));
-    let cleaned = cleanup_dead_nodes(Some(&prefix))?;
-    if cleaned > 0 {
-        eprintln!(
-            "run: removed the resources of {cleaned} dead iceoryx2 node(s) of an earlier run"
-        );
-    }
-    std::fs::create_dir_all(&args.out)
-        .map_err(Error::os(format!("cannot create {}", args.out.display())))?;
+        .unwrap_or_else(|| default_prefix(&cfg.robot.name));
+    clean_before_start(&prefix, &cfg.robot.name)?;
+    preflight(&args.out)?;
     let origin_ns = match clock {
         ClockMode::Lockstep => cfg.sim.origin_ns(),
         // Period 0 starts 3 s from now, time for every process to connect.
@@ -158,10 +275,13 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     let bus = Bus::new(&cfg.robot.name, "launcher", Some(&prefix))?;
     let status_rx = bus.receiver::<StatusMsg>(topic::STATUS)?;
     let exe = std::env::current_exe().map_err(Error::os("cannot find the furrow executable"))?;
-    let spawn = |id: Process| -> Result<Child> {
+    let spawn = |id: Process, resume: Option<&PoseMsg>| -> Result<Child> {
         let name = id.name();
         let mut c = Command::new(&exe);
         c.arg(name).arg(&args.config);
+        if let Some(p) = resume {
+            c.arg("--resume-pose").arg(crate::resume::encode(p));
+        }
         for s in &args.set {
             c.arg("--set").arg(s);
         }
@@ -192,9 +312,10 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     for id in START_ORDER {
         procs.push(Proc {
             id,
-            child: Some(spawn(id)?),
+            child: Some(spawn(id, None)?),
             restarts: 0,
             last_status_mono: monotonic_ns(),
+            last: StatusMsg::default(),
             exited: None,
             cpu_s: (0.0, 0.0),
         });
@@ -203,6 +324,17 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     let mut hw_done = false;
     let mut logger_failed = false;
     let mut hw_done_at = 0;
+    let stall_ns = (cfg.runtime.stall_timeout_s * 1e9) as u64;
+    // hw-io's periods and when they last grew; armed once hw-io runs (in real time, from the
+    // origin of period 0).
+    let mut progress: Option<(u64, u64)> = None;
+    let origin_mono = match clock {
+        ClockMode::Lockstep => 0,
+        ClockMode::Realtime => monotonic_ns() + origin_ns.saturating_sub(realtime_ns()),
+    };
+    // Every pose, for a restarted estimator to resume from; subscribed once the stack runs.
+    let mut pose_rx = None;
+    let mut last_pose: Option<PoseMsg> = None;
     loop {
         std::thread::sleep(Duration::from_millis(20));
         let now = monotonic_ns();
@@ -212,6 +344,22 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
                 .find(|p| Process::from_wire(s.process) == Some(p.id))
             {
                 p.last_status_mono = now;
+                p.last = s;
+                if p.id == Process::HwIo {
+                    match progress {
+                        Some((n, _)) if s.periods > n => progress = Some((s.periods, now)),
+                        None if s.state == state::RUNNING || s.state == state::DEGRADED => {
+                            progress = Some((s.periods, now.max(origin_mono)));
+                            pose_rx = Some(bus.receiver::<PoseMsg>(topic::POSE)?);
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        if let Some(rx) = &pose_rx {
+            while let Some(p) = rx.try_recv()? {
+                last_pose = Some(p);
             }
         }
         if bus.stop_requested() {
@@ -227,11 +375,13 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             let status = child
                 .try_wait()
                 .map_err(Error::os(format!("cannot wait for {name}")))?;
-            let hung = status.is_none()
-                && now.saturating_sub(p.last_status_mono) > 3_000_000_000
-                && !hw_done;
+            let hung =
+                status.is_none() && now.saturating_sub(p.last_status_mono) > stall_ns && !hw_done;
             if hung {
-                eprintln!("run: {name} stopped answering (no status for 3 s); killing it");
+                eprintln!(
+                    "run: {name} stopped answering (no status for {} s); killing it",
+                    cfg.runtime.stall_timeout_s
+                );
                 signal(child, libc::SIGKILL);
                 continue; // reaped as an exit next round
             }
@@ -266,12 +416,39 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             if cfg.runtime.restart.of(p.id) == RestartPolicy::OnFailure && p.restarts < 3 {
                 p.restarts += 1;
                 eprintln!("run: restarting {name} (restart {} of 3)", p.restarts);
-                p.child = Some(spawn(p.id)?);
+                let resume = last_pose.as_ref().filter(|_| p.id == Process::Estimator);
+                if let Some(r) = resume {
+                    eprintln!(
+                        "run: the estimator resumes from the last pose ({:.3}, {:.3}) of period {}",
+                        r.x, r.y, r.seq
+                    );
+                }
+                p.child = Some(spawn(p.id, resume)?);
                 p.cpu_s = (p.cpu_s.0 + p.cpu_s.1, 0.0);
                 p.last_status_mono = now;
+                p.last = StatusMsg::default();
                 p.exited = None;
             } else {
                 failure.get_or_insert_with(|| format!("{name} died ({})", describe(&st)));
+            }
+        }
+        if let Some((periods, since)) = progress {
+            if failure.is_none() && !hw_done && now > since + stall_ns {
+                let (culprit, why) = stalled(&procs, periods);
+                if culprit == Process::Logger {
+                    eprintln!("run: {why}; killing the logger, the run goes on without a log");
+                    if let Some(c) = procs
+                        .iter()
+                        .find(|p| p.id == Process::Logger)
+                        .and_then(|p| p.child.as_ref())
+                    {
+                        signal(c, libc::SIGKILL);
+                    }
+                    progress = Some((periods, now));
+                } else {
+                    eprintln!("run: {why}; stopping the stack");
+                    failure = Some(why);
+                }
             }
         }
         if failure.is_some() {
@@ -324,6 +501,7 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     for name in &ignored {
         eprintln!("run: {name} ignored SIGTERM for 3 s; killed");
     }
+    drop(pose_rx);
     drop(status_rx);
     drop(bus);
     let _ = cleanup_dead_nodes(Some(&prefix));

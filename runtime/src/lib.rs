@@ -10,7 +10,8 @@
 //! - [`process`]: one module per process loop (hw-io, estimator, reference, controller,
 //!   logger), each wrapping a node of `furrow_control::node` (or the hardware) in receive →
 //!   step → send;
-//! - [`launcher`]: `furrow run`: spawn, supervise, restart, shut down;
+//! - [`launcher`]: `furrow run`: spawn, supervise, restart, shut down; [`resume`]: the pose a
+//!   restarted estimator takes over;
 //! - [`sim`]: `furrow sim`: the same nodes chained in one thread, lockstep, at full speed.
 //!
 //! What it may not depend on: tables or analysis (no polars); it links `furrow-control` (with
@@ -23,6 +24,7 @@ pub mod launcher;
 pub mod process;
 pub mod realtime;
 pub mod recycling_alloc;
+pub mod resume;
 pub mod sim;
 pub mod wakeup;
 

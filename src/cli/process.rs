@@ -23,6 +23,9 @@ pub struct NodeArgs {
     /// lockstep, the launcher's start time in realtime.
     #[arg(long)]
     origin_ns: Option<u64>,
+    /// Estimator: resume from this pose (the launcher's, on a restart).
+    #[arg(long, hide = true)]
+    resume_pose: Option<String>,
 }
 
 /// Arguments of `furrow logger`.
@@ -35,15 +38,21 @@ pub struct LoggerArgs {
     out: PathBuf,
 }
 
-impl From<NodeArgs> for NodeOptions {
-    fn from(a: NodeArgs) -> Self {
-        NodeOptions {
+impl TryFrom<NodeArgs> for NodeOptions {
+    type Error = furrow_runtime::Error;
+    fn try_from(a: NodeArgs) -> furrow_runtime::Result<Self> {
+        Ok(NodeOptions {
             config: a.config,
             set: a.set,
             clock: a.clock,
             prefix: a.prefix,
             origin_ns: a.origin_ns,
-        }
+            resume_pose: a
+                .resume_pose
+                .as_deref()
+                .map(furrow_runtime::resume::decode)
+                .transpose()?,
+        })
     }
 }
 
@@ -52,10 +61,13 @@ pub type Loop = fn(&NodeOptions) -> furrow_runtime::Result<()>;
 
 /// Runs one of the control processes.
 pub fn run(process: Loop, a: NodeArgs) -> anyhow::Result<()> {
-    Ok(process(&NodeOptions::from(a))?)
+    Ok(process(&NodeOptions::try_from(a)?)?)
 }
 
 /// Runs the logger.
 pub fn logger(a: LoggerArgs) -> anyhow::Result<()> {
-    Ok(process::logger::run(&a.node.into(), &a.out)?)
+    Ok(process::logger::run(
+        &NodeOptions::try_from(a.node)?,
+        &a.out,
+    )?)
 }

@@ -239,3 +239,45 @@ pub fn assert_no_shm(prefix: &str) {
     let left = shm_entries(prefix);
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
 }
+
+/// The pid of the running `furrow <process>` of the run with `prefix`.
+pub fn pid_of(process: &str, prefix: &str) -> Option<i32> {
+    let o = Command::new("pgrep")
+        .args(["-f", &format!("furrow {process} .*--prefix {prefix}")])
+        .output()
+        .ok()?;
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .next()?
+        .trim()
+        .parse()
+        .ok()
+}
+
+/// The `summary.json` of a lockstep `furrow run` in `dir`, without what only a run has: its
+/// losses by channel, asserted to be none (lockstep paces every process; nothing is lost).
+/// What is left is what `furrow sim` writes for the same scenario.
+pub fn lockstep_summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let lost = v
+        .as_object_mut()
+        .unwrap()
+        .remove("messages_lost_by_channel")
+        .expect("a run's summary counts losses by channel");
+    let lost = lost.as_object().unwrap();
+    assert!(
+        lost.contains_key("/pose/truth") && lost.contains_key("/pose"),
+        "{lost:?}"
+    );
+    assert!(
+        lost.values().all(|n| n.as_u64() == Some(0)),
+        "lockstep lost messages: {lost:?}"
+    );
+    v
+}
+
+/// A `summary.json` as JSON.
+pub fn summary_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}

@@ -349,6 +349,16 @@ theta_deg = 90
             e.contains("runtime.max_dead_reckoning_s must exceed the GPS period 1/gps.rate_hz (0.2 s), got 0.2"),
             "{e}"
         );
+        // The stall timeout against the processes' 0.1 s reporting granularity.
+        let e = parse(&["runtime.stall_timeout_s=0.4"])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "test.toml: runtime.stall_timeout_s must be a finite number of seconds >= 0.5 \
+             (processes report every 0.1 s at best), got 0.4"
+        );
+        assert!(parse(&["runtime.stall_timeout_s=0.5"]).is_ok());
     }
 
     #[test]

@@ -43,6 +43,10 @@ pub struct RuntimeConfig {
     /// accepted) for longer than this (s): odometry alone drifts on a wet field.
     #[serde(default = "default_max_dead_reckoning")]
     pub max_dead_reckoning_s: f64,
+    /// The launcher stops the stack when no control period completed for this long (s), in
+    /// either clock, and kills a process that sent no status for this long.
+    #[serde(default = "default_stall_timeout")]
+    pub stall_timeout_s: f64,
     /// Real-time clock: each process polls for its input from this long (µs) before it is
     /// due until this long after, and blocks otherwise (0: block only).
     #[serde(default)]
@@ -113,6 +117,12 @@ impl RestartConfig {
 }
 
 impl RuntimeConfig {
+    /// How often a process publishes its status at least (s): four times per stall timeout,
+    /// so one late heartbeat is never taken for a hang.
+    pub fn heartbeat_s(&self) -> f64 {
+        (self.stall_timeout_s / 4.0).min(1.0)
+    }
+
     /// The effective real-time settings of `process`: its own, else the runtime-wide priority
     /// and mlockall.
     pub fn rt_for(&self, process: Process) -> RtSettings {
@@ -148,6 +158,13 @@ impl RuntimeConfig {
             "runtime.max_dead_reckoning_s",
             "> 0 (inf: never stop for lack of GPS)",
             self.max_dead_reckoning_s,
+        )?;
+        // Every process reports at least every `heartbeat_s()`, checked each 0.1 s of waiting.
+        check(
+            self.stall_timeout_s.is_finite() && self.stall_timeout_s >= 0.5,
+            "runtime.stall_timeout_s",
+            "a finite number of seconds >= 0.5 (processes report every 0.1 s at best)",
+            self.stall_timeout_s,
         )?;
         check(
             self.spin_us >= 0.0 && self.spin_us * 4e-6 <= control_period_s,
@@ -192,6 +209,9 @@ impl RuntimeConfig {
     }
 }
 
+fn default_stall_timeout() -> f64 {
+    2.0
+}
 fn default_command_timeout() -> f64 {
     0.2
 }
@@ -207,6 +227,7 @@ impl Default for RuntimeConfig {
         RuntimeConfig {
             command_timeout_s: default_command_timeout(),
             pose_timeout_s: default_pose_timeout(),
+            stall_timeout_s: default_stall_timeout(),
             max_dead_reckoning_s: default_max_dead_reckoning(),
             spin_us: 0.0,
             sched_fifo_priority: None,

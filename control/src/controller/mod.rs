@@ -68,8 +68,9 @@ pub trait Controller {
 
     /// What the wheel limits keep when the command does not fit. A law with an along-track
     /// term (`k·x_e` in `v`) answers [`Priority::YawRate`]: its `v` acts on `ẋ_e` alone, so
-    /// the schedule is given up before the path. A law that commands a curvature keeps the
-    /// default, [`Priority::Curvature`].
+    /// the schedule is given up before the path — unless it saturates all the time, as the
+    /// paper's law does, which would then never get going. A law that commands a curvature
+    /// keeps the default, [`Priority::Curvature`].
     fn limit_priority(&self) -> Priority {
         Priority::Curvature
     }

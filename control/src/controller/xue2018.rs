@@ -49,10 +49,13 @@ impl Controller for Xue2018 {
         )
     }
 
-    /// `k3·x_e` is an along-track term: the limits keep ω and cut `v` (the law itself is
-    /// unchanged; see [`crate::kinematics::Limits::apply_keeping_yaw_rate`]).
+    /// The default, curvature: although `k3·x_e` is an along-track term, the printed law's
+    /// `k1·sgn(s)` asks ±50 rad/s whenever `s ≠ 0`, so it saturates all the time, and keeping
+    /// its ω would leave no speed: on `field-circle-7m` the robot then turns on the spot and
+    /// never gets going (0 m along the path, 14 m from the reference), where with the
+    /// curvature kept it drives the circle 0.4 m off, as the paper's law does.
     fn limit_priority(&self) -> crate::kinematics::Priority {
-        crate::kinematics::Priority::YawRate
+        crate::kinematics::Priority::Curvature
     }
 }
 

@@ -35,7 +35,35 @@ pub struct EstimatorNode {
 impl EstimatorNode {
     /// The configured estimator, starting at the configured start pose.
     pub fn new(cfg: &Config, origin_ns: u64) -> Result<Self, Error> {
-        let start = cfg.start.pose();
+        Self::starting(cfg, origin_ns, cfg.start.pose(), 0.0)
+    }
+
+    /// The configured estimator resuming from `last`, the last pose a predecessor published:
+    /// that pose and the slip it had learnt, with the covariance of a fresh start, so the next
+    /// fix is taken however far the robot went meanwhile. Readings older than `last` (the
+    /// channels' history) are ignored.
+    pub fn resume(cfg: &Config, origin_ns: u64, last: &PoseMsg) -> Result<Self, Error> {
+        let t0 = seconds(last.valid_ns, origin_ns);
+        let start = crate::geometry::Pose2 {
+            x: last.x,
+            y: last.y,
+            theta: last.theta,
+        };
+        let mut n = Self::starting(cfg, origin_ns, start, t0)?;
+        if let Filter::Ekf(f) = &mut n.filter {
+            f.set_slip(last.slip_left, last.slip_right, last.side_slip_gain);
+        }
+        n.last_wheels_ns = Some(last.valid_ns);
+        n.last_fix_t = t0 - last.fix_age_s.max(0.0);
+        Ok(n)
+    }
+
+    fn starting(
+        cfg: &Config,
+        origin_ns: u64,
+        start: crate::geometry::Pose2,
+        t0: f64,
+    ) -> Result<Self, Error> {
         let b = cfg.robot.track_width_m;
         let filter = match cfg.estimator.kind {
             EstimatorKind::Truth => Filter::Truth,
@@ -46,7 +74,7 @@ impl EstimatorNode {
                 cfg.estimator.heading_gain,
             )),
             EstimatorKind::Ekf => {
-                Filter::Ekf(Box::new(Ekf::new(cfg.estimator.ekf_params(b), start, 0.0)?))
+                Filter::Ekf(Box::new(Ekf::new(cfg.estimator.ekf_params(b), start, t0)?))
             }
         };
         Ok(EstimatorNode {
@@ -56,7 +84,7 @@ impl EstimatorNode {
             last_wheels_ns: None,
             min_quality: cfg.estimator.min_fix_quality,
             heading_sigma_rad: cfg.estimator.heading_sigma_rad,
-            last_fix_t: 0.0,
+            last_fix_t: t0,
             rejected: 0,
             low_quality_fixes: 0,
             gps_timeout_s: EkfParams::with_track_width(b).gps_timeout_s,
@@ -69,6 +97,9 @@ impl EstimatorNode {
         if !w.is_finite() {
             self.rejected += 1;
             return;
+        }
+        if self.last_wheels_ns.is_some_and(|p| w.valid_ns <= p) {
+            return; // already applied, or older than the pose resumed from
         }
         let period = self.last_wheels_ns.map_or(self.first_period, |p| {
             w.valid_ns.saturating_sub(p) as f64 * 1e-9
@@ -297,6 +328,61 @@ mod tests {
         let tick = crate::msg::TickMsg::default();
         assert!((est.pose_for_tick(&tick).x - 10.1).abs() < 0.05);
         assert_eq!(est.flags(6_100_000_000) & REANCHORED, 0);
+    }
+
+    #[test]
+    fn a_resumed_estimator_starts_from_the_last_pose_and_takes_the_next_fix() {
+        // The EKF of field-circle-7m at t = 40 s, as its predecessor last published it: 0.6 m
+        // from the configured start, with the slip it had learnt.
+        let cfg = field(&["estimator.kind=ekf"]);
+        let last = PoseMsg {
+            seq: 4000,
+            valid_ns: 40_000_000_000,
+            x: 6.5,
+            y: 1.2,
+            theta: 1.9,
+            fix_age_s: 0.1,
+            slip_left: 0.05,
+            slip_right: 0.04,
+            side_slip_gain: 0.01,
+            ..Default::default()
+        };
+        let mut est = EstimatorNode::resume(&cfg, 0, &last).unwrap();
+        let tick = crate::msg::TickMsg::default();
+        let p = est.pose_for_tick(&tick);
+        assert_eq!((p.x, p.y, p.theta), (6.5, 1.2, 1.9));
+        assert_eq!((p.slip_left, p.slip_right), (0.05, 0.04));
+        assert!((p.side_slip_gain - 0.01).abs() < 1e-15);
+        // The prior covariance of a fresh start (σ 0.5 m), not the running one.
+        assert!((p.var_x - 0.25).abs() < 1e-12, "{}", p.var_x);
+        // Dead reckoning counts from the fix before the pose, not from the run's start.
+        assert!((est.fix_age_s(40_200_000_000) - 0.3).abs() < 1e-9);
+        // Wheel readings of the channel's history, older than the pose, change nothing.
+        est.on_wheels(&WheelsMsg {
+            valid_ns: 39_990_000_000,
+            left_mps: 1.0,
+            right_mps: 1.0,
+            ..Default::default()
+        });
+        assert_eq!(est.pose_for_tick(&tick).x, 6.5);
+        // The robot moved 0.4 m east while nobody estimated (the wheels now stand): the next
+        // RTK fix is taken (the inflated covariance lets it through the gate) and pulls the
+        // pose to within a centimetre of it.
+        est.on_wheels(&WheelsMsg {
+            valid_ns: 40_100_000_000,
+            ..Default::default()
+        });
+        est.on_gps(&GpsFixMsg {
+            north: 1.2,
+            ..fix(
+                40_100_000_000,
+                6.9,
+                crate::msg::fix_quality::RTK_FIXED,
+                0.02,
+            )
+        });
+        let x = est.pose_for_tick(&tick).x;
+        assert!((x - 6.9).abs() < 0.01, "{x}");
     }
 
     fn field(sets: &[&str]) -> Config {

@@ -4,7 +4,9 @@
 use std::time::Duration;
 
 use furrow_control::msg::status_flags::{DEAD_RECKONING, POSE_STALE, SPEED_LIMITED};
-use furrow_control::msg::{topic, CommandMsg, PoseMsg, Process, ReferenceMsg, TrackingErrorMsg};
+use furrow_control::msg::{
+    topic, CommandMsg, PoseMsg, Process, ReferenceMsg, Stamped, TrackingErrorMsg, STOP_SEQ,
+};
 use furrow_control::node::ControllerNode;
 
 use super::node::{take_seq, Node, NodeOptions};
@@ -26,18 +28,12 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
     };
     let mut ctl = ControllerNode::new(&node.scenario, timeout);
     // Logger reads the error; hw-io and logger the command.
-    node.wait_connected(&[
-        ("tracking_error", &|| err_tx.receivers(), 1),
-        ("command", &|| cmd_tx.receivers(), 2),
-    ])?;
-    // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
-    err_tx.update_connections()?;
-    cmd_tx.update_connections()?;
+    node.wait_connected(&[(&err_tx, 1), (&cmd_tx, 2)])?;
 
     let mut pending = None;
     let mut skipped = 0;
     let mut last: Option<(PoseMsg, ReferenceMsg)> = None;
-    let mut stop_seq = u64::MAX / 2;
+    let mut stop_seq = STOP_SEQ;
     // A restarted controller is handed what its predecessor left unread (up to the channel's
     // history) with the first reference. In real time only the newest is still of now: the
     // older ones would each be answered late, with a stop for a stale pose. In lockstep every
@@ -57,8 +53,11 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
                     }
                 }
                 let Some(p) = take_seq(&pose_rx, &mut pending, r.seq, &mut skipped)? else {
+                    // In lockstep this period is not answered: say what is missing.
+                    node.status.waiting_on = pose_rx.code();
                     continue;
                 };
+                node.status.waiting_on = 0;
                 let (e, c) = ctl.step(&p, &r, node.now(p.publish_ns));
                 err_tx.send(&e)?;
                 cmd_tx.send(&c)?;
@@ -66,14 +65,22 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
                 node.status.periods += 1;
             }
             None => {
-                // No pose for a while (estimator or reference down): keep commanding a stop so
-                // hw-io ramps the wheels down instead of waiting for its own watchdog.
+                if node.status.waiting_on == 0 {
+                    node.status.waiting_on = ref_rx.code();
+                }
+                // No input for a while (estimator or reference down). Nothing is sent until
+                // the pose is stale, so hw-io's command watchdog stops the wheels after
+                // `command_timeout_s` (a command re-computed from old input would keep them
+                // going); then zero commands keep them stopped, hw-io ramping the wheels down.
                 if node.clock == ClockMode::Realtime {
-                    if let Some((p, r)) = last {
-                        let (_, mut c) = ctl.step(&p, &r, node.now(0));
-                        c.seq = stop_seq;
-                        stop_seq += 1;
-                        cmd_tx.send(&c)?;
+                    if let Some((p, _)) = last {
+                        let now = node.now(0);
+                        if now.saturating_sub(p.valid_ns) as f64 * 1e-9 > pose_timeout_s {
+                            let mut c = CommandMsg::default();
+                            c.stamp(stop_seq, p.valid_ns, now);
+                            stop_seq += 1;
+                            cmd_tx.send(&c)?;
+                        }
                     }
                 }
             }

@@ -25,11 +25,12 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
     let wheels_rx = node.bus.receiver::<WheelsMsg>(topic::WHEELS)?;
     let gps_rx = node.bus.receiver::<GpsFixMsg>(topic::GPS)?;
     let pose_tx = node.bus.sender::<PoseMsg>(topic::POSE)?;
-    let mut est = EstimatorNode::new(&node.scenario.config, node.origin_ns)?;
+    let mut est = match &opts.resume_pose {
+        Some(last) => EstimatorNode::resume(&node.scenario.config, node.origin_ns, last)?,
+        None => EstimatorNode::new(&node.scenario.config, node.origin_ns)?,
+    };
     // Reference, controller and logger read the pose.
-    node.wait_connected(&[("pose", &|| pose_tx.receivers(), 3)])?;
-    // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
-    pose_tx.update_connections()?;
+    node.wait_connected(&[(&pose_tx, 3)])?;
 
     // The closing message of each period follows its sensor messages, already queued.
     loop {

@@ -19,7 +19,7 @@ use furrow_hw_io::Hardware;
 use super::node::{Node, NodeOptions};
 use crate::clock::{monotonic_ns, realtime_ns, sleep_until, ClockMode};
 use crate::error::{Error, Result};
-use crate::ipc::{Receiver, Sender};
+use crate::ipc::{Port, Receiver, Sender};
 use crate::wakeup::PeriodicWait;
 
 /// How far (periods) hw-io may run ahead of the logger in lockstep; below `ipc::BUFFER`.
@@ -146,35 +146,16 @@ impl Ports {
             .transpose()?;
         // Estimator and logger read every sensor channel; the estimator the tick, the logger
         // the device counters.
-        let wheels_n = || wheels.receivers();
-        let gps_n = || gps.receivers();
-        let closer_n = || match &closer {
-            Closer::Truth(t) => t.receivers(),
-            Closer::Tick(t) => t.receivers(),
-        };
-        let devices_n = || devices.as_ref().map_or(0, |d| d.receivers());
-        let mut expected: Vec<(&str, &dyn Fn() -> usize, usize)> = vec![
-            ("wheels", &wheels_n, 2),
-            ("gps", &gps_n, 2),
-            match closer {
-                Closer::Truth(_) => ("pose/truth", &closer_n, 2),
-                Closer::Tick(_) => ("tick", &closer_n, 1),
-            },
-        ];
-        if devices.is_some() {
-            expected.push(("status/devices", &devices_n, 1));
-        }
-        node.wait_connected(&expected)?;
-        // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
-        wheels.update_connections()?;
-        gps.update_connections()?;
+        let mut expected: Vec<(&dyn Port, usize)> = vec![(&wheels, 2), (&gps, 2)];
         match &closer {
-            Closer::Truth(t) => t.update_connections()?,
-            Closer::Tick(t) => t.update_connections()?,
+            Closer::Truth(t) => expected.push((t, 2)),
+            Closer::Tick(t) => expected.push((t, 1)),
         }
         if let Some(d) = &devices {
-            d.update_connections()?;
+            expected.push((d, 1));
         }
+        node.wait_connected(&expected)?;
+        // The logger reads the latency records; it may be gone, so nothing is expected of them.
         latency.update_connections()?;
         Ok(Ports {
             wheels,
@@ -199,35 +180,74 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
     let start_mono = if realtime {
         crate::realtime::apply(Process::HwIo.name(), &cfg.runtime.rt_for(Process::HwIo));
         let start = realtime_start(&node);
+        // Up to the origin, in steps that keep the heartbeat going.
+        while monotonic_ns() + 100_000_000 < start {
+            std::thread::sleep(Duration::from_millis(100));
+            node.set_state(node.status.state)?;
+        }
         sleep_until(start);
         start
     } else {
         monotonic_ns()
     };
     hw.start();
-    let mut logged = 0u64;
+    // The logger's progress; `None` once it died (lockstep goes on without its window).
+    let mut logged = Some(0u64);
     let mut last_devices_mono = 0u64;
     let mut last_device_flags = 0u32;
     let mut last_error: Option<String> = None;
-    for k in 0..cfg.steps() {
+    let mut missed = 0u64;
+    let skip_after_ns = (cfg.runtime.command_timeout_s * 1e9) as u64;
+    let mut k = 0u64;
+    while k < cfg.steps() {
         if node.bus.stop_requested() {
             break;
         }
         if realtime {
-            sleep_until(start_mono + k * dt_ns);
-        } else if let Some(logged_rx) = &ports.logged {
-            // Lockstep includes the logger: stay at most LOG_WINDOW periods ahead of what it has
-            // recorded, well inside the channels' buffers, so a descheduled logger loses nothing.
-            while k >= logged + LOG_WINDOW {
-                match logged_rx.wait(Duration::from_millis(100))? {
-                    Some(m) => logged = logged.max(m.periods),
-                    None if node.bus.stop_requested() => return finish(&mut node, &mut hw, &ports),
-                    None => node.set_state(node.status.state)?,
+            // Periods over for longer than the command timeout (this process was stopped or
+            // starved) are skipped, not run back to back: their commands are stale, and the
+            // robot must get the command of now, never a burst of old ones. A shorter delay is
+            // caught up, as any real-time loop does after an overrun.
+            let late_ns = monotonic_ns().saturating_sub(start_mono + k * dt_ns);
+            if late_ns > skip_after_ns {
+                let due = k + late_ns / dt_ns;
+                missed += due - k;
+                eprintln!(
+                    "hw-io: {} periods missed (late by {} ms); resuming at period {due}",
+                    due - k,
+                    late_ns / 1_000_000
+                );
+                k = due;
+                if k >= cfg.steps() {
+                    break;
                 }
             }
-            while let Some(m) = logged_rx.try_recv()? {
-                logged = logged.max(m.periods);
+            sleep_until(start_mono + k * dt_ns);
+        } else if let (Some(logged_rx), Some(done)) = (&ports.logged, logged.as_mut()) {
+            // Lockstep includes the logger: stay at most LOG_WINDOW periods ahead of what it has
+            // recorded, well inside the channels' buffers, so a descheduled logger loses nothing.
+            while k >= *done + LOG_WINDOW {
+                match logged_rx.wait(Duration::from_millis(100))? {
+                    Some(m) => *done = (*done).max(m.periods),
+                    None if node.bus.stop_requested() => return finish(&mut node, &mut hw, &ports),
+                    None if !node.bus.peer_alive(Process::Logger.name())? => {
+                        eprintln!(
+                            "hw-io: the logger is gone at period {k}; lockstep goes on without \
+                             waiting for it (the log ends at period {done})"
+                        );
+                        break;
+                    }
+                    None => node.waiting(logged_rx)?,
+                }
             }
+            if k >= *done + LOG_WINDOW {
+                logged = None;
+            } else {
+                while let Some(m) = logged_rx.try_recv()? {
+                    *done = (*done).max(m.periods);
+                }
+            }
+            node.status.waiting_on = 0;
         }
         let valid_ns = node.origin_ns + k * dt_ns;
         let now = node.now(valid_ns);
@@ -273,9 +293,10 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
                     Some(_) => continue,
                     None if node.bus.stop_requested() => return finish(&mut node, &mut hw, &ports),
                     // Still alive, just waiting: keep the heartbeat going.
-                    None => node.set_state(node.status.state)?,
+                    None => node.waiting(&ports.commands)?,
                 }
             }
+            node.status.waiting_on = 0;
             None
         };
         let (tw, wst) = watchdog.output(node.now(now), dt);
@@ -323,7 +344,9 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
             0
         };
         node.set_flags(watchdog_flag | device_flags)?;
+        k += 1;
     }
+    node.status.dropped = missed;
     finish(&mut node, &mut hw, &ports)
 }
 

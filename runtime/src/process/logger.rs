@@ -1,8 +1,12 @@
 //! `furrow logger`: subscribes to every channel and writes the MCAP log and the summary, as
-//! `furrow sim` does. It closes a chunk at least every second, so a crash loses at most the
-//! last second; it never blocks a publisher (channels overflow oldest-first and the gaps are
-//! counted as drops).
+//! `furrow sim` does. It closes a chunk every half second of wall time, whether periods are
+//! recorded or not, so a crash, or a full disk that fails the chunk being written, loses at
+//! most the last half second; it never blocks a publisher (channels
+//! overflow oldest-first and the gaps are counted as losses, by channel). The controller's stop
+//! commands, which answer no period, are logged too. On SIGTERM it writes what it has and a
+//! summary saying the log ended early.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
 
@@ -18,6 +22,7 @@ use super::node::{take_seq, Node, NodeOptions};
 use crate::clock::{monotonic_ns, ClockMode};
 use crate::error::{Error, Result};
 use crate::ipc::{Receiver, ZeroCopySend};
+use furrow_control::msg::STOP_SEQ;
 
 /// Keeps the one message a receiver handed out early (wheels, GPS: at most one per period).
 fn take_until<T: Copy + std::fmt::Debug + ZeroCopySend>(
@@ -43,11 +48,55 @@ fn take_until<T: Copy + std::fmt::Debug + ZeroCopySend>(
     }
 }
 
+/// How often a chunk is closed (wall time): a crash, or a full disk that cannot take the chunk
+/// being closed, loses at most this much of the log.
+const FLUSH_EVERY_NS: u64 = 500_000_000;
+
+/// Messages the logger missed, by channel.
+#[derive(Default)]
+struct Losses {
+    by: BTreeMap<&'static str, u64>,
+    /// The next sequence number expected on each channel with one message per number.
+    next_seq: BTreeMap<&'static str, u64>,
+}
+
+impl Losses {
+    fn count(&mut self, channel: &'static str) -> &mut u64 {
+        self.by.entry(channel).or_default()
+    }
+
+    /// A message `seq` arrived on `channel`: the numbers skipped since the last were lost
+    /// (overwritten in a full channel, or never sent).
+    fn seen(&mut self, channel: &'static str, seq: u64) {
+        let next = self.next_seq.entry(channel).or_insert(seq);
+        let gap = seq.saturating_sub(*next);
+        *next = seq + 1;
+        if gap > 0 {
+            *self.count(channel) += gap;
+        }
+    }
+
+    fn total(&self) -> u64 {
+        self.by.values().sum()
+    }
+
+    fn by_channel(&self) -> BTreeMap<String, u64> {
+        self.by.iter().map(|(k, v)| (k.to_string(), *v)).collect()
+    }
+}
+
 /// Runs the logger until the last period is recorded (or a stop is requested), writing
 /// `out/run.mcap` and `out/summary.json`.
 pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     let mut node = Node::start(opts, Process::Logger)?;
     let cfg = node.scenario.config.clone();
+    // Real hardware has no truth; it has device counters.
+    let sim = cfg.hw.kind == HwKind::Sim;
+    let truth_rx = if sim {
+        Some(node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?)
+    } else {
+        None
+    };
     let pose_rx = node.bus.receiver::<PoseMsg>(topic::POSE)?;
     let ref_rx = node.bus.receiver::<ReferenceMsg>(topic::REFERENCE)?;
     let err_rx = node
@@ -57,15 +106,6 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     let wheels_rx = node.bus.receiver::<WheelsMsg>(topic::WHEELS)?;
     let gps_rx = node.bus.receiver::<GpsFixMsg>(topic::GPS)?;
     let status_rx = node.bus.receiver::<StatusMsg>(topic::STATUS)?;
-    // Created after the others: made first, this port lost its connection to hw-io in about a
-    // third of lockstep runs (iceoryx2 0.10; under investigation), after it none in 30.
-    // Real hardware has no truth; it has device counters.
-    let sim = cfg.hw.kind == HwKind::Sim;
-    let truth_rx = if sim {
-        Some(node.bus.receiver::<PoseMsg>(topic::POSE_TRUTH)?)
-    } else {
-        None
-    };
     let devices_rx = if sim {
         None
     } else {
@@ -82,13 +122,20 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     node.set_state(state::RUNNING)?;
     let (mut p_truth, mut p_pose, mut p_ref, mut p_err, mut p_wheels, mut p_gps) =
         (None, None, None, None, None, None);
-    let mut dropped = 0u64;
+    let mut lost = Losses::default();
     let mut recorded = 0u64;
     let mut last_flush = monotonic_ns();
     let mut hw_done = false;
+    let mut stopped = false;
     let steps = cfg.steps();
     let result = (|| -> Result<()> {
         while recorded < steps {
+            if monotonic_ns().saturating_sub(last_flush) >= FLUSH_EVERY_NS {
+                rec.flush()?;
+                last_flush = monotonic_ns();
+                node.status.periods = recorded;
+                node.status.dropped = lost.total();
+            }
             while let Some(s) = status_rx.try_recv()? {
                 if Process::from_wire(s.process) == Some(Process::HwIo)
                     && s.state == state::STOPPING
@@ -107,31 +154,53 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
                 }
             }
             node.set_state(state::RUNNING)?;
-            let Some(c) = cmd_rx.wait(Duration::from_millis(50))? else {
-                if node.bus.stop_requested() || hw_done {
+            // Once hw-io is done, only what is queued is left (the controller may go on
+            // sending stops for its stale input).
+            let next = if hw_done {
+                cmd_rx.try_recv()?
+            } else {
+                cmd_rx.wait(Duration::from_millis(50))?
+            };
+            let Some(c) = next else {
+                if node.bus.stop_requested() {
+                    stopped = true;
+                    break;
+                }
+                if hw_done {
                     break;
                 }
                 continue;
             };
-            if c.seq >= u64::MAX / 2 {
-                continue; // the controller's stop commands while its input is stale
+            if c.seq >= STOP_SEQ {
+                // The controller's stop while its input is stale: the command hw-io gets.
+                lost.seen("/command (stops)", c.seq);
+                rec.stop_command(&c)?;
+                continue;
             }
             let k = c.seq;
             let truth = match &truth_rx {
-                Some(rx) => match take_seq(rx, &mut p_truth, k, &mut dropped)? {
+                Some(rx) => match take_seq(rx, &mut p_truth, k, lost.count(topic::POSE_TRUTH))? {
                     Some(t) => Some(t),
                     None => {
-                        dropped += 1;
+                        *lost.count(topic::POSE_TRUTH) += 1;
                         continue;
                     }
                 },
                 None => None,
             };
-            let pose = take_seq(&pose_rx, &mut p_pose, k, &mut dropped)?;
-            let reference = take_seq(&ref_rx, &mut p_ref, k, &mut dropped)?;
-            let error = take_seq(&err_rx, &mut p_err, k, &mut dropped)?;
+            let pose = take_seq(&pose_rx, &mut p_pose, k, lost.count(topic::POSE))?;
+            let reference = take_seq(&ref_rx, &mut p_ref, k, lost.count(topic::REFERENCE))?;
+            let error = take_seq(&err_rx, &mut p_err, k, lost.count(topic::TRACKING_ERROR))?;
             let (Some(pose), Some(reference), Some(error)) = (pose, reference, error) else {
-                dropped += 1;
+                for (ch, missing) in [
+                    (topic::POSE, pose.is_none()),
+                    (topic::REFERENCE, reference.is_none()),
+                    (topic::TRACKING_ERROR, error.is_none()),
+                ] {
+                    if missing {
+                        *lost.count(ch) += 1;
+                    }
+                }
                 continue;
             };
             // The period's sensor messages were published before what closes it: the true
@@ -139,6 +208,12 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
             let until = truth.map_or(pose.publish_ns, |t| t.publish_ns);
             let wheels = take_until(&wheels_rx, &mut p_wheels, |w| w.publish_ns, until)?;
             let gps = take_until(&gps_rx, &mut p_gps, |g| g.publish_ns, until)?;
+            if let Some(w) = &wheels {
+                lost.seen(topic::WHEELS, w.seq);
+            }
+            if let Some(g) = &gps {
+                lost.seen(topic::GPS, g.seq);
+            }
             rec.step(&Step {
                 wheels,
                 gps,
@@ -156,13 +231,6 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
                     ..Default::default()
                 };
                 logged_tx.send(&m)?;
-            }
-            if monotonic_ns().saturating_sub(last_flush) >= 1_000_000_000 {
-                rec.flush()?;
-                last_flush = monotonic_ns();
-                node.status.periods = recorded;
-                node.status.dropped = dropped;
-                node.set_state(state::RUNNING)?;
             }
         }
         // hw-io's last latency record follows the last command: take it before closing.
@@ -193,6 +261,7 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     let summary = rec.finish();
     result?;
     let summary = summary?;
+    let dropped = lost.total();
     node.status.periods = recorded;
     node.status.dropped = dropped;
     node.status.state = state::STOPPING;
@@ -201,10 +270,19 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     if !lockstep {
         summary.latency = Some(latency.finish(dropped));
     }
+    summary.messages_lost_by_channel = Some(lost.by_channel());
+    if recorded < steps {
+        summary.ended_early = Some(if stopped {
+            format!("stop requested (SIGTERM or SIGINT) after {recorded} of {steps} periods")
+        } else {
+            format!("hw-io stopped after {recorded} of {steps} periods")
+        });
+    }
     summary.write(&out.join("summary.json"))?;
     if dropped > 0 {
         eprintln!(
-            "logger: {dropped} messages were lost or out of order; {recorded} periods recorded"
+            "logger: {dropped} messages were lost or out of order ({:?}); {recorded} periods recorded",
+            lost.by
         );
     }
     Ok(())

@@ -8,7 +8,7 @@ use furrow_control::Scenario;
 
 use crate::clock::{monotonic_ns, realtime_ns, ClockMode};
 use crate::error::{Error, Result};
-use crate::ipc::{Bus, Receiver, Sender, ZeroCopySend};
+use crate::ipc::{Bus, Port, Receiver, Sender, ZeroCopySend};
 use crate::wakeup::PeriodicWait;
 
 /// What starts a process (`furrow hw-io|estimator|reference|controller|logger CONFIG …`).
@@ -24,6 +24,8 @@ pub struct NodeOptions {
     pub prefix: Option<String>,
     /// Origin of the run clock (ns since the Unix epoch); `None`: the config's epoch.
     pub origin_ns: Option<u64>,
+    /// Estimator only: the last pose of its predecessor, to resume from.
+    pub resume_pose: Option<furrow_control::msg::PoseMsg>,
 }
 
 /// A started process: scenario, bus, clock and status publisher.
@@ -40,22 +42,8 @@ pub struct Node {
     published_flags: u32,
     /// How this process waits for its periodic input.
     pub wake: PeriodicWait,
-    fault: Option<Fault>,
-    started_mono: u64,
-}
-
-/// Misbehaviour on purpose, for the launcher's fault tests (as dora-rs's fault-injection nodes):
-/// `FURROW_FAULT=<process>:hang:<after_s>` stops answering (no messages, no heartbeat) after
-/// that many seconds; `FURROW_FAULT=<process>:ignore-sigterm` ignores SIGTERM.
-#[derive(Debug, Clone, Copy)]
-enum Fault {
-    HangAfter(f64),
-}
-
-fn fault_for(process: Process) -> Option<String> {
-    let spec = std::env::var("FURROW_FAULT").ok()?;
-    let (who, what) = spec.split_once(':')?;
-    (who == process.name()).then(|| what.to_string())
+    /// Status at least this often (ns), for the launcher's hang detection.
+    heartbeat_ns: u64,
 }
 
 impl Node {
@@ -85,25 +73,7 @@ impl Node {
             state: state::STARTING,
             ..Default::default()
         };
-        let mut fault = None;
-        match fault_for(process).as_deref() {
-            Some("ignore-sigterm") => {
-                // Blocked, not ignored: iceoryx2 installs its own handler lazily, which would
-                // replace SIG_IGN; a blocked signal stays pending whatever the handler.
-                // SAFETY: sigset operations on a local set, then sigprocmask on this thread.
-                unsafe {
-                    let mut set: libc::sigset_t = std::mem::zeroed();
-                    libc::sigemptyset(&mut set);
-                    libc::sigaddset(&mut set, libc::SIGTERM);
-                    libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
-                }
-                eprintln!("{name}: fault injection: ignoring SIGTERM");
-            }
-            Some(f) if f.starts_with("hang:") => {
-                fault = Some(Fault::HangAfter(f[5..].parse().unwrap_or(1.0)));
-            }
-            _ => {}
-        }
+        let heartbeat_ns = (cfg.runtime.heartbeat_s() * 1e9) as u64;
         let mut n = Node {
             process,
             scenario,
@@ -115,8 +85,7 @@ impl Node {
             last_status_mono: 0,
             published_flags: 0,
             wake,
-            fault,
-            started_mono: monotonic_ns(),
+            heartbeat_ns,
         };
         // hw-io applies its settings itself once connected, just before its first tick.
         if n.clock == ClockMode::Realtime && process != Process::HwIo {
@@ -146,19 +115,11 @@ impl Node {
         Ok(())
     }
 
-    /// Sets the state, publishing on change and at least once a second.
+    /// Sets the state, publishing on change and at least every `runtime.heartbeat_s()`.
     pub fn set_state(&mut self, s: u32) -> Result<()> {
-        if let Some(Fault::HangAfter(after)) = self.fault {
-            if monotonic_ns().saturating_sub(self.started_mono) as f64 * 1e-9 > after {
-                eprintln!("{}: fault injection: hanging", self.process.name());
-                loop {
-                    std::thread::sleep(Duration::from_secs(1));
-                }
-            }
-        }
         if s != self.status.state
             || self.status.flags != self.published_flags
-            || monotonic_ns().saturating_sub(self.last_status_mono) > 1_000_000_000
+            || monotonic_ns().saturating_sub(self.last_status_mono) > self.heartbeat_ns
         {
             self.status.state = s;
             self.publish_status()?;
@@ -177,25 +138,40 @@ impl Node {
         self.set_state(s)
     }
 
-    /// Waits until every sender has at least its expected number of receivers, then reports
-    /// RUNNING. Gives up after 20 s with an error naming the channel.
-    pub fn wait_connected(&mut self, expected: &[(&str, &dyn Fn() -> usize, usize)]) -> Result<()> {
+    /// Still waiting on `rx` after a wait timed out: says so in the heartbeat.
+    pub fn waiting<T: Copy + std::fmt::Debug + ZeroCopySend>(
+        &mut self,
+        rx: &Receiver<T>,
+    ) -> Result<()> {
+        self.status.waiting_on = rx.code();
+        self.set_state(self.status.state)
+    }
+
+    /// Waits until every sender has at least its expected number of receivers, connects
+    /// them (iceoryx2 connects lazily; the first send of each must then reach them all) and
+    /// reports RUNNING. Gives up after 20 s with an error naming the channel.
+    pub fn wait_connected(&mut self, expected: &[(&dyn Port, usize)]) -> Result<()> {
         let deadline = monotonic_ns() + 20_000_000_000;
-        for (name, count, want) in expected {
-            while count() < *want {
+        for (port, want) in expected {
+            while port.receivers() < *want {
                 if self.bus.stop_requested() {
                     return Err(Error::Run(format!(
-                        "stopped while waiting for receivers of {name}"
+                        "stopped while waiting for receivers of {}",
+                        port.name()
                     )));
                 }
                 if monotonic_ns() > deadline {
                     return Err(Error::Run(format!(
-                        "{name}: only {} of {want} receivers connected after 20 s",
-                        count()
+                        "{}: only {} of {want} receivers connected after 20 s",
+                        port.name(),
+                        port.receivers()
                     )));
                 }
                 std::thread::sleep(Duration::from_millis(2));
             }
+        }
+        for (port, want) in expected {
+            port.connect(*want)?;
         }
         self.set_state(state::RUNNING)
     }
@@ -236,11 +212,12 @@ pub fn next<T: Copy + std::fmt::Debug + ZeroCopySend>(
 ) -> Result<Option<T>> {
     loop {
         if let Some(m) = node.wake.wait(rx, Duration::from_millis(100))? {
+            node.status.waiting_on = 0;
             return Ok(Some(m));
         }
         if node.bus.stop_requested() {
             return Ok(None);
         }
-        node.set_state(node.status.state)?;
+        node.waiting(rx)?;
     }
 }

@@ -14,9 +14,7 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
     let ref_tx = node.bus.sender::<ReferenceMsg>(topic::REFERENCE)?;
     let mut gen = ReferenceNode::new(&node.scenario, node.origin_ns)?;
     // Controller and logger read the reference.
-    node.wait_connected(&[("reference", &|| ref_tx.receivers(), 2)])?;
-    // Connect to every receiver now, before the first message (iceoryx2 connects lazily).
-    ref_tx.update_connections()?;
+    node.wait_connected(&[(&ref_tx, 2)])?;
 
     while let Some(pose) = next(&mut node, &pose_rx)? {
         if !pose.is_finite() {

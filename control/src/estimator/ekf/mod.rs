@@ -363,6 +363,17 @@ impl Ekf {
         })
     }
 
+    /// Sets the slip states (a restart carries over what the previous filter had learnt); their
+    /// covariance stays the prior's. Ignored without `estimate_slip`, whose slip is held at 0.
+    pub fn set_slip(&mut self, left: f64, right: f64, side_slip_gain: f64) {
+        if self.params.estimate_slip {
+            self.x[SL] = left;
+            self.x[SR] = right;
+            self.x[KB] = side_slip_gain;
+            self.history[self.newest].x = self.x;
+        }
+    }
+
     /// The parameters in use.
     pub fn params(&self) -> &EkfParams {
         &self.params
