@@ -32,6 +32,8 @@ pub mod controller;
 pub mod error;
 pub mod estimator;
 pub mod field_events;
+#[cfg(any(test, feature = "fuzz"))]
+pub mod fuzz;
 pub mod geodesy;
 pub mod geometry;
 pub mod kinematics;

@@ -21,6 +21,9 @@ mod robot;
 mod runtime;
 mod sim;
 
+#[cfg(test)]
+mod fuzz;
+
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -93,10 +96,28 @@ pub struct Config {
 /// ```
 pub fn load(path: &Path, overrides: &[String]) -> Result<Config, Error> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Read(e.to_string()).within(origin.clone()))?;
+    let text = read_capped(path).map_err(|e| Error::Read(e.to_string()).within(origin.clone()))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     from_str(&text, &origin, &base, overrides)
+}
+
+/// Largest config or waypoint file read: a million inlined waypoints are about 40 MB; a path
+/// naming a device or a huge file must not exhaust memory.
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
+
+/// `path` as text, refused beyond [`MAX_FILE_BYTES`] before more is read.
+fn read_capped(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_FILE_BYTES + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(std::io::Error::other(format!(
+            "longer than {MAX_FILE_BYTES} bytes, too large for a config or waypoint file"
+        )));
+    }
+    Ok(text)
 }
 
 /// As [`load`], from text; `origin` names it in errors, `base_dir` resolves relative files.
@@ -301,6 +322,15 @@ theta_deg = 90
                 .starts_with("--set nonsense: expected key=value"),
             "{e}"
         );
+        // A file without end (a device) is refused at the cap, not read until memory runs out.
+        #[cfg(unix)]
+        {
+            let e = load(Path::new("/dev/zero"), &[]).unwrap_err().to_string();
+            assert!(
+                e.starts_with("/dev/zero: cannot read") && e.contains("too large"),
+                "{e}"
+            );
+        }
         let e = load(Path::new("/nonexistent/x.toml"), &[]).unwrap_err();
         assert!(
             e.to_string()

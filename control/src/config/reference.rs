@@ -129,7 +129,7 @@ impl ReferenceConfig {
             (None, Some(_)) => Ok(()),
             (Some(f), None) => {
                 let p = base_dir.join(f);
-                let text = std::fs::read_to_string(&p).map_err(|e| {
+                let text = super::read_capped(&p).map_err(|e| {
                     Error::invalid(format!(
                         "reference.file: cannot read {}: {e} (paths are relative to the config file)",
                         p.display()
@@ -147,6 +147,17 @@ impl ReferenceConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A file without end (a device) is refused at the cap, not read until memory runs out.
+    #[cfg(unix)]
+    #[test]
+    fn waypoint_file_read_is_capped() {
+        let text =
+            "kind = \"polyline\"\ntiming = \"path\"\nspeed_mps = 1.0\nfile = \"/dev/zero\"\n";
+        let mut r: ReferenceConfig = toml::from_str(text).unwrap();
+        let e = r.resolve_files(Path::new(".")).unwrap_err().to_string();
+        assert!(e.contains("/dev/zero") && e.contains("too large"), "{e}");
+    }
 
     /// `correction_margin`: 0.1 when left out; outside [0, 0.5] an error that names the field
     /// and its range (above 0.5 the reference would be slowed by more than half for nothing;
