@@ -89,6 +89,9 @@ pub struct Mutator {
     tokens: Vec<Vec<u8>>,
     /// Longest input produced.
     pub max_len: usize,
+    /// Applied to every other mutated input, e.g. to recompute a checksum the mutations broke,
+    /// so that they reach the parser behind it.
+    pub fixup: Option<fn(&mut Vec<u8>)>,
 }
 
 impl Mutator {
@@ -105,6 +108,7 @@ impl Mutator {
             seeds,
             tokens,
             max_len,
+            fixup: None,
         }
     }
 
@@ -128,6 +132,10 @@ impl Mutator {
             self.mutate(out);
         }
         out.truncate(self.max_len);
+        if let Some(f) = self.fixup.filter(|_| self.below(2) == 0) {
+            f(out);
+            out.truncate(self.max_len);
+        }
     }
 
     fn mutate(&mut self, b: &mut Vec<u8>) {

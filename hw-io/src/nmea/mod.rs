@@ -39,6 +39,8 @@ pub mod sentence;
 pub mod writer;
 
 #[cfg(test)]
+mod fuzz;
+#[cfg(test)]
 mod tests;
 
 pub use counters::Counters;

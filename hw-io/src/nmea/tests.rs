@@ -405,7 +405,7 @@ fn counters_count_each_outcome_once() {
 
 /// The gpsd project's captures and its answers, copied into the repository with its licence
 /// (see the README there).
-const GPSD_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/testdata/gpsd-nmea/");
+pub(super) const GPSD_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/testdata/gpsd-nmea/");
 
 /// One sentence as gpsd echoed it, with the JSON reports it produced after it.
 struct GpsdSentence {
@@ -694,8 +694,11 @@ fn agrees_with_gpsd_on_real_receiver_captures() {
 
 // ---------------------------------------------------------------- fuzz
 
+/// A quick smoke test for every CI run: a million chunks (not distinct inputs) of random and
+/// mutated sentences through one reader. The campaign over a million distinct inputs seeded
+/// from the gpsd captures is `fuzz::fuzz_campaign_nmea` (`docs/fuzz.sh`).
 #[test]
-fn fuzz_random_and_mutated_input_never_panics_and_counts_add_up() {
+fn smoke_random_and_mutated_chunks_never_panic_and_counts_add_up() {
     let valid: Vec<Vec<u8>> = [
         std::str::from_utf8(GGA).unwrap(),
         "$GNRMC,132819.60,A,4134.49795459,N,09345.03431408,W,0.148,124.888,180320,11.5985,E,D*3F",
@@ -772,7 +775,7 @@ fn fuzz_random_and_mutated_input_never_panics_and_counts_add_up() {
     eprintln!("{chunks} chunks, {c:?}");
 }
 
-fn sane(s: &Sentence) {
+pub(super) fn sane(s: &Sentence) {
     let pos = |lat: Option<f64>, lon: Option<f64>| {
         assert!(lat.is_none_or(|v| v.abs() <= 90.0));
         assert!(lon.is_none_or(|v| v.abs() <= 180.0));

@@ -10,6 +10,9 @@
 
 pub mod protocol;
 
+#[cfg(test)]
+mod fuzz;
+
 use super::{Error, MotorCounters, MotorDriver, MotorHealth, WheelFeedback};
 use crate::serial::{Backoff, Connector, LineCounters, LineLink, LinkStatus};
 use protocol::{
