@@ -6,13 +6,17 @@
 //! has been read and its CRC checked, so a log cut mid-chunk (crash, power loss) is read up to
 //! its last complete chunk and reported as [`Truncation`]. Anything else that is wrong (not an
 //! MCAP file, CRC mismatch, a message that does not match its schema) is an [`Error::Read`] naming
-//! the file. No input panics.
+//! the file. No input panics, and no length read from the file allocates more than the file
+//! allows: records are bounded by the file's size, decompressed chunks by 1024 times their
+//! compressed size (at least 16 MiB), and the strings inside records by the record
+//! ([`lengths`]). `analysis/tests/fuzz_mcap.rs` holds the reader to that.
 //!
 //! Decoding is driven by each channel's schema: protobuf channels whose schema is a
 //! `FileDescriptorSet` (see [`schema`]) are decoded by [`wire`]; channels of other encodings
 //! are listed in [`Log::skipped`].
 
 pub mod columns;
+pub mod lengths;
 pub mod schema;
 pub mod wire;
 
@@ -301,7 +305,7 @@ impl State<'_> {
                     inner.notify_read(n);
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
-                    let rec = mcap::parse_record(opcode, data).map_err(|e| {
+                    let rec = lengths::parse_record(opcode, data).map_err(|e| {
                         self.err(format!("corrupt record in the chunk at byte {offset}: {e}"))
                     })?;
                     self.record(rec, offset)?;
@@ -320,13 +324,32 @@ impl State<'_> {
 /// assert!(pose.column("theta").is_ok());
 /// ```
 pub fn read_log(path: &Path, opts: &ReadOptions<'_>) -> Result<Log, Error> {
+    let mut file = std::fs::File::open(path).map_err(|e| Error::Read {
+        path: path.to_path_buf(),
+        message: format!("cannot open the log: {e} (check the path)"),
+    })?;
+    let file_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
+    read_from(&mut file, file_bytes, path, opts)
+}
+
+/// As [`read_log`], from `file` of `file_bytes` bytes (the bound of every record length);
+/// `path` names it in errors and in the [`Log`].
+///
+/// ```
+/// use furrow_analysis::read::read_from;
+/// let e = read_from(&mut &b"not a log"[..], 9, "x.mcap".as_ref(), &Default::default());
+/// assert!(e.unwrap_err().to_string().contains("not an MCAP file"));
+/// ```
+pub fn read_from(
+    file: &mut impl Read,
+    file_bytes: u64,
+    path: &Path,
+    opts: &ReadOptions<'_>,
+) -> Result<Log, Error> {
     let err = |message: String| Error::Read {
         path: path.to_path_buf(),
         message,
     };
-    let mut file = std::fs::File::open(path)
-        .map_err(|e| err(format!("cannot open the log: {e} (check the path)")))?;
-    let file_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
     let mut st = State {
         path: path.to_path_buf(),
         opts,
@@ -374,7 +397,7 @@ pub fn read_log(path: &Path, opts: &ReadOptions<'_>) -> Result<Log, Error> {
                     let data = data.to_vec();
                     st.chunk(opcode, &data, offset)?;
                 } else {
-                    let rec = mcap::parse_record(opcode, data)
+                    let rec = lengths::parse_record(opcode, data)
                         .map_err(|e| err(format!("corrupt record near byte {offset}: {e}")))?;
                     st.record(rec, offset)?;
                 }
