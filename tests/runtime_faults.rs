@@ -144,6 +144,70 @@ fn killed_controller_stops_the_wheels_within_timeout_and_ramp() {
 }
 
 #[test]
+fn restarted_estimator_resumes_from_the_last_pose_not_the_start() {
+    let (_one_at_a_time, out, prefix) = stack("fault_restart_estimator");
+    let child = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=8",
+            "--set",
+            "metrics.settle_s=0",
+            "--set",
+            "controller.kind=smc",
+            "--set",
+            "estimator.kind=ekf",
+            "--set",
+            "runtime.restart.estimator=on-failure",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    // 3 s into the run the robot is metres along the circle from its start pose.
+    kill9_after("estimator", &prefix, Duration::from_secs(6));
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("restarting estimator"), "{err}");
+    assert!(
+        err.contains("the estimator resumes from the last pose"),
+        "{err}"
+    );
+    assert!(
+        o.status.success(),
+        "the run completes after the restart: {err}"
+    );
+    // Every pose against the truth of its period (PoseMsg fields: 1 seq, 4 x, 5 y). A new
+    // estimator at the configured start would be metres off; resumed, it is off by what the
+    // robot moved while no estimator ran (the watchdog stopping it), until the next fix.
+    let msgs = mcap_messages(&out.join("run.mcap"));
+    let xy = |topic: &str| -> std::collections::BTreeMap<u64, (f64, f64)> {
+        msgs[topic]
+            .iter()
+            .map(|(_, _, d)| {
+                let m = decode_flat(d);
+                (u(&m, 1), (f(&m, 4), f(&m, 5)))
+            })
+            .collect()
+    };
+    let (pose, truth) = (xy("/pose"), xy("/pose/truth"));
+    let start = truth.values().next().copied().unwrap();
+    let (mut worst, mut far) = (0.0f64, 0.0f64);
+    for (k, (x, y)) in &pose {
+        if let Some((tx, ty)) = truth.get(k) {
+            worst = worst.max((x - tx).hypot(y - ty));
+            far = far.max((tx - start.0).hypot(ty - start.1));
+        }
+    }
+    assert!(far > 1.0, "the robot got {far} m from its start");
+    assert!(worst < 0.3, "the pose was {worst} m off the truth at worst");
+    assert_no_shm(&prefix);
+}
+
+#[test]
 fn restarted_controller_resumes_and_the_run_completes() {
     let (_one_at_a_time, out, prefix) = stack("fault_restart_controller");
     let child = run_cmd(
@@ -354,12 +418,14 @@ fn two_robots_share_a_machine_and_a_prefix_without_crosstalk() {
     assert_no_shm(&prefix);
 }
 
-#[test]
-fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
-    let (_one_at_a_time, out, prefix) = stack("realtime_30s");
-    // smc: the saturated, chattering xue2018 of this config amplifies any timing difference
-    // (its lockstep p95 itself moves by 20 % between 30 s and 100 s runs).
-    let sets = ["--set", "sim.duration_s=30", "--set", "controller.kind=smc"];
+/// A 30 s real-time run of `law` on the field circle next to lockstep: without a missed
+/// deadline every command was computed from lockstep's messages, only later, so the trajectory
+/// is lockstep's to the bit; with misses (a held command) the cross-track p95 is within
+/// `tolerance` of lockstep's. Returns (real-time p95, lockstep p95, deadline misses).
+fn realtime_against_lockstep(law: &str, tolerance: f64) -> (f64, f64, u64) {
+    let (_one_at_a_time, out, prefix) = stack(&format!("realtime_30s_{law}"));
+    let k = format!("controller.kind={law}");
+    let sets = ["--set", "sim.duration_s=30", "--set", &k];
     let child = run_cmd(
         "configs/field-circle-7m.toml",
         &out,
@@ -381,30 +447,28 @@ fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let ls = common::sim(
         "configs/field-circle-7m.toml",
-        &fresh_dir("realtime_30s_lockstep"),
-        &["sim.duration_s=30", "controller.kind=smc"],
+        &fresh_dir(&format!("realtime_30s_{law}_lockstep")),
+        &["sim.duration_s=30", &k],
     );
     let (p_rt, p_ls) = (
         common::num(&rt, "/cross_track_error_m/p95"),
         common::num(&ls, "/cross_track_error_m/p95"),
     );
+    let misses = rt["deadline_misses"].as_u64().unwrap();
     eprintln!(
-        "cross-track p95: realtime {p_rt} m, lockstep {p_ls} m; latency {}",
+        "{law} cross-track p95: realtime {p_rt} m, lockstep {p_ls} m; {misses} deadline misses; latency {}",
         rt["latency_us"]
     );
-    assert!(
-        (p_rt - p_ls).abs() <= 0.2 * p_ls,
-        "realtime p95 {p_rt} vs lockstep {p_ls}"
-    );
-    // Without a missed deadline every command was computed from the messages of lockstep, only
-    // later: the trajectory, and so every statistic of it, is lockstep's to the bit. (A miss
-    // holds the previous command for a period, a different but legitimate trajectory.)
-    if rt["deadline_misses"] == 0 {
+    if misses == 0 {
         assert_eq!(
             rt["cross_track_error_m"], ls["cross_track_error_m"],
             "no deadline missed, yet the trajectory differs from lockstep"
         );
     }
+    assert!(
+        (p_rt - p_ls).abs() <= tolerance * p_ls,
+        "{law}: realtime p95 {p_rt} vs lockstep {p_ls}"
+    );
     assert_eq!(rt["steps"], 3000, "every period recorded");
     assert_eq!(
         rt["messages_lost"], 0,
@@ -415,6 +479,23 @@ fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
         "latency measured"
     );
     assert_no_shm(&prefix);
+    (p_rt, p_ls, misses)
+}
+
+#[test]
+fn realtime_run_tracks_like_lockstep_and_loses_no_message() {
+    realtime_against_lockstep("smc", 0.2);
+}
+
+/// The config's own law, the paper's: saturated and chattering all the time, it is chaotic —
+/// one held command puts it on another orbit, as far off the circle (two 30 s runs: 0.4927 m
+/// with no miss, lockstep's to the bit; 0.3520 m with 2 misses, 29 % below). So the bound it
+/// meets is ±50 % of lockstep, with no miss lockstep's exactly; what does not change is the
+/// regime: tens of centimetres off, never smc's 2 cm, never gone.
+#[test]
+fn realtime_xue2018_stays_in_its_lockstep_regime() {
+    let (p_rt, _, _) = realtime_against_lockstep("xue2018", 0.5);
+    assert!(p_rt > 0.1, "xue2018 does not track like smc: {p_rt} m");
 }
 
 #[test]

@@ -332,7 +332,9 @@ impl RunSummary {
 
     /// Reads a `summary.json`.
     pub fn read(path: &Path) -> Result<Self, Error> {
-        let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
+        // A summary is a few kilobytes; a megabyte is no summary.
+        let text = furrow_control::config::read_text_capped(path, 1 << 20, "a summary.json")
+            .map_err(Error::io("read", path))?;
         serde_json::from_str(&text).map_err(|source| Error::Json {
             path: path.to_path_buf(),
             source,

@@ -107,14 +107,20 @@ pub const MAX_FILE_BYTES: u64 = 64 << 20;
 
 /// `path` as text, refused beyond [`MAX_FILE_BYTES`] before more is read.
 fn read_capped(path: &Path) -> std::io::Result<String> {
+    read_text_capped(path, MAX_FILE_BYTES, "a config or waypoint file")
+}
+
+/// `path` as text, refused beyond `max_bytes` before more is read (a path naming a device or
+/// a huge file must not exhaust memory); `what` names the kind of file in the error.
+pub fn read_text_capped(path: &Path, max_bytes: u64, what: &str) -> std::io::Result<String> {
     use std::io::Read;
     let mut text = String::new();
     std::fs::File::open(path)?
-        .take(MAX_FILE_BYTES + 1)
+        .take(max_bytes + 1)
         .read_to_string(&mut text)?;
-    if text.len() as u64 > MAX_FILE_BYTES {
+    if text.len() as u64 > max_bytes {
         return Err(std::io::Error::other(format!(
-            "longer than {MAX_FILE_BYTES} bytes, too large for a config or waypoint file"
+            "longer than {max_bytes} bytes, too large for {what}"
         )));
     }
     Ok(text)
