@@ -377,6 +377,89 @@ fn a_process_that_does_not_answer_sigterm_is_killed_and_the_log_says_it_ended_ea
     assert_no_shm(&prefix);
 }
 
+/// Files under `prefix` in /dev/shm and /tmp/iceoryx2 (what a run left).
+fn left_under(prefix: &str) -> Vec<String> {
+    [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/nodes",
+        "/tmp/iceoryx2/services",
+    ]
+    .iter()
+    .flat_map(|d| std::fs::read_dir(d).into_iter().flatten().flatten())
+    .map(|e| e.file_name().to_string_lossy().to_string())
+    .filter(|n| n.starts_with(prefix))
+    .collect()
+}
+
+#[test]
+fn a_second_run_of_the_robot_is_refused_and_a_killed_launchers_run_is_cleaned_by_the_next() {
+    let (_one_at_a_time, out, prefix) = stack("fault_kill_launcher");
+    let long = ["--clock", "realtime", "--set", "sim.duration_s=60"];
+    let child = run_cmd("configs/row-offset.toml", &out, &prefix, &long)
+        .spawn()
+        .unwrap();
+    let launcher = child.id().to_string();
+    let t0 = Instant::now();
+    while pid_of("hw-io", &prefix).is_none() {
+        assert!(t0.elapsed() < Duration::from_secs(20), "no hw-io");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(1));
+    // The same robot and prefix while it runs: refused, naming the live run.
+    let o = run_cmd(
+        "configs/row-offset.toml",
+        &fresh_dir("fault_kill_launcher_2"),
+        &prefix,
+        &[],
+    )
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("robot 'row' is already running"), "{err}");
+    // kill -9 of the launcher: its children get SIGTERM (they die with it) and go.
+    assert!(Command::new("kill")
+        .args(["-9", &launcher])
+        .status()
+        .unwrap()
+        .success());
+    let _ = child.wait_with_output();
+    let t1 = Instant::now();
+    while ["hw-io", "estimator", "reference", "controller", "logger"]
+        .iter()
+        .any(|p| pid_of(p, &prefix).is_some())
+    {
+        assert!(
+            t1.elapsed() < Duration::from_secs(5),
+            "children outlived the launcher by 5 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // The next start of the robot cleans what the killed launcher left, runs, and leaves
+    // nothing itself.
+    let left = left_under(&prefix);
+    eprintln!("left by the killed launcher: {left:?}");
+    let o = run_cmd(
+        "configs/row-offset.toml",
+        &fresh_dir("fault_kill_launcher_3"),
+        &prefix,
+        &["--set", "sim.duration_s=2", "--set", "metrics.settle_s=0"],
+    )
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    if !left.is_empty() {
+        assert!(
+            err.contains("an earlier run"),
+            "left {left:?}, yet no clean-up said: {err}"
+        );
+    }
+    let after = left_under(&prefix);
+    assert!(after.is_empty(), "left after the next run: {after:?}");
+}
+
 #[test]
 fn two_robots_share_a_machine_and_a_prefix_without_crosstalk() {
     let _one_at_a_time = serial();

@@ -459,6 +459,10 @@ pub struct StatusMsg {
     /// The channel the process is blocked on now ([`topic::code`]; 0: none), so a stalled stack
     /// names where it stopped.
     pub waiting_on: u32,
+    /// Heap allocations since the loop's first period: served by the process's recycling
+    /// allocator, and (the figure that must stay 0) reaching the system allocator.
+    pub heap_recycled: u64,
+    pub heap_system: u64,
 }
 stamped!(StatusMsg, []);
 

@@ -13,10 +13,13 @@
 //!
 //! [`count`] measures, on the calling thread, the allocations asked for and those that reached
 //! the system allocator: the loop tests assert the second is 0 (`tests/loop_no_alloc.rs`;
-//! the allocator itself is tested in `runtime/tests/recycling_alloc.rs`).
+//! the allocator itself is tested in `runtime/tests/recycling_alloc.rs`). [`process_counts`]
+//! is the same over every thread of the process since it started, which each process of the
+//! stack reports on `/status` for its loop (`tests/process_no_alloc.rs`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Block sizes of the classes (bytes).
 pub const CLASSES: [usize; 4] = [16, 32, 64, 128];
@@ -82,7 +85,22 @@ thread_local! {
     static COUNTS: Cell<Option<Counts>> = const { Cell::new(None) };
 }
 
+/// Every thread's allocations since the process started: asked for, and reaching the system.
+static CALLS: AtomicU64 = AtomicU64::new(0);
+static SYSTEM: AtomicU64 = AtomicU64::new(0);
+
+/// The allocations of the whole process so far (every thread), as [`count`] counts them.
+pub fn process_counts() -> Counts {
+    Counts {
+        calls: CALLS.load(Ordering::Relaxed),
+        system: SYSTEM.load(Ordering::Relaxed),
+    }
+}
+
 fn note(system: bool) {
+    // Relaxed: counters, read once in a while; no order with anything else is needed.
+    CALLS.fetch_add(1, Ordering::Relaxed);
+    SYSTEM.fetch_add(system as u64, Ordering::Relaxed);
     let _ = COUNTS.try_with(|c| {
         if let Some(mut n) = c.get() {
             n.calls += 1;

@@ -63,6 +63,7 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
                 cmd_tx.send(&c)?;
                 last = Some((p, r));
                 node.status.periods += 1;
+                node.loop_started();
             }
             None => {
                 if node.status.waiting_on == 0 {

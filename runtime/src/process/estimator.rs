@@ -55,6 +55,7 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
         }
         pose_tx.send(&pose)?;
         node.status.periods += 1;
+        node.loop_started();
         node.status.rejected = est.rejected;
         node.set_flags(est.flags(valid_ns))?;
     }

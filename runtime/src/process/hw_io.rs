@@ -338,6 +338,7 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
         node.status.watchdog_fired = watchdog.fired;
         node.status.rejected = watchdog.rejected_non_finite;
         node.status.periods = k + 1;
+        node.loop_started();
         let watchdog_flag = if wst == WatchdogState::Stopped {
             status_flags::COMMAND_WATCHDOG
         } else {

@@ -28,6 +28,10 @@ pub struct NodeOptions {
     pub resume_pose: Option<furrow_control::msg::PoseMsg>,
 }
 
+/// Periods of start-up: the first sends of each channel (iceoryx2's lazy connections) and the
+/// recycling allocator's free lists filling up.
+pub const WARM_UP_PERIODS: u64 = 100;
+
 /// A started process: scenario, bus, clock and status publisher.
 pub struct Node {
     pub process: Process,
@@ -44,6 +48,8 @@ pub struct Node {
     pub wake: PeriodicWait,
     /// Status at least this often (ns), for the launcher's hang detection.
     heartbeat_ns: u64,
+    /// The process's allocations when its loop began ([`Node::loop_started`]).
+    heap_base: Option<crate::recycling_alloc::Counts>,
 }
 
 impl Node {
@@ -86,6 +92,7 @@ impl Node {
             published_flags: 0,
             wake,
             heartbeat_ns,
+            heap_base: None,
         };
         // hw-io applies its settings itself once connected, just before its first tick.
         if n.clock == ClockMode::Realtime && process != Process::HwIo {
@@ -115,8 +122,22 @@ impl Node {
         Ok(())
     }
 
+    /// A period is done: from the end of start-up on ([`WARM_UP_PERIODS`]), what the process
+    /// allocates is reported on `/status`.
+    pub fn loop_started(&mut self) {
+        if self.status.periods >= WARM_UP_PERIODS {
+            self.heap_base
+                .get_or_insert_with(crate::recycling_alloc::process_counts);
+        }
+    }
+
     /// Sets the state, publishing on change and at least every `runtime.heartbeat_s()`.
     pub fn set_state(&mut self, s: u32) -> Result<()> {
+        if let Some(b) = self.heap_base {
+            let now = crate::recycling_alloc::process_counts();
+            self.status.heap_system = now.system - b.system;
+            self.status.heap_recycled = (now.calls - b.calls) - self.status.heap_system;
+        }
         if s != self.status.state
             || self.status.flags != self.published_flags
             || monotonic_ns().saturating_sub(self.last_status_mono) > self.heartbeat_ns

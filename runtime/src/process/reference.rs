@@ -27,6 +27,7 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
         }
         ref_tx.send(&r)?;
         node.status.periods += 1;
+        node.loop_started();
         node.set_state(node.status.state)?;
     }
     Ok(())
