@@ -268,6 +268,31 @@ fn serial_run_tracks_within_20_percent_of_the_simulated_hw_io() {
     assert_eq!(u(&dv, dev::MOTOR_ENABLES), 1);
 }
 
+/// The config's own law, the paper's, through the devices. Saturated and chattering all the
+/// time it is chaotic: a period's different timing puts it on another orbit (two 30 s runs:
+/// 0.204 m and 0.563 m against the simulated hw-io's 0.493 m). So the bound it meets is the
+/// regime, not the figure: within a factor of 3 of the simulated hw-io, tens of centimetres
+/// off, never smc's 2 cm.
+#[test]
+fn serial_xue2018_stays_in_the_regime_of_the_simulated_hw_io() {
+    let d = 30.0;
+    let run = serial_run("dev_e2e_xue2018", d, &[], &["controller.kind=xue2018"]);
+    let (p95, n) = run.truth_p95(d);
+    assert!(n >= 90, "{n} truth rows");
+    let sim = common::sim(
+        CONFIG,
+        &fresh_dir("dev_e2e_xue2018_sim"),
+        &["controller.kind=xue2018", "sim.duration_s=30"],
+    );
+    let sim_p95 = num(&sim, "/cross_track_error_m/p95");
+    eprintln!("xue2018 cross-track p95: serial {p95} m, simulated hw-io {sim_p95} m");
+    assert!(
+        (sim_p95 / 3.0..=3.0 * sim_p95).contains(&p95),
+        "serial p95 {p95} vs simulated hw-io {sim_p95}"
+    );
+    assert!(p95 > 0.1, "xue2018 does not track like smc: {p95} m");
+}
+
 #[test]
 fn gps_silence_coasts_flags_the_loss_and_stops_then_resumes() {
     // The receiver goes silent for 2 s in the middle of a 20 s run.
