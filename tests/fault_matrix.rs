@@ -18,7 +18,7 @@
 //! small tmpfs over /dev/shm or the output directory: the real file systems, full or read-only.
 
 mod common;
-use common::{assert_no_shm, decode_flat, f, fresh_dir, mcap_messages, pid_of, shm_entries, u};
+use common::{assert_no_shm, decode_flat, f, fresh_dir, mcap_messages, shm_entries, u};
 use std::fmt::Write as _;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -139,16 +139,7 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
         .spawn()
         .unwrap();
     let t0 = Instant::now();
-    let pid = loop {
-        if let Some(p) = pid_of(process, &prefix) {
-            break p;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(20),
-            "{process} never appeared"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let pid = common::wait_pid(process, &prefix);
     std::thread::sleep(Duration::from_secs_f64(FAULT_AFTER_S).saturating_sub(t0.elapsed()));
     let fault_ns = now_ns();
     match fault {

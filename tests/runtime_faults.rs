@@ -333,15 +333,8 @@ fn a_process_that_does_not_answer_sigterm_is_killed_and_the_log_says_it_ended_ea
     .spawn()
     .unwrap();
     let launcher = child.id().to_string();
-    let t0 = Instant::now();
     std::thread::sleep(Duration::from_secs(5));
-    let estimator = loop {
-        if let Some(p) = pid_of("estimator", &prefix) {
-            break p;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(20), "no estimator");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let estimator = common::wait_pid("estimator", &prefix);
     let kill = |sig: &str, pid: &str| {
         assert!(Command::new("kill")
             .args([sig, pid])
@@ -400,11 +393,7 @@ fn a_second_run_of_the_robot_is_refused_and_a_killed_launchers_run_is_cleaned_by
         .spawn()
         .unwrap();
     let launcher = child.id().to_string();
-    let t0 = Instant::now();
-    while pid_of("hw-io", &prefix).is_none() {
-        assert!(t0.elapsed() < Duration::from_secs(20), "no hw-io");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::wait_pid("hw-io", &prefix);
     std::thread::sleep(Duration::from_secs(1));
     // The same robot and prefix while it runs: refused, naming the live run.
     let o = run_cmd(

@@ -46,12 +46,7 @@ impl Bus {
     /// A node named `<robot>-<role>`; `prefix` sets iceoryx2's `global.prefix` (tests give each
     /// run its own, so parallel runs never share services); `None` keeps the default.
     pub fn new(robot: &str, role: &str, prefix: Option<&str>) -> Result<Self, Error> {
-        let mut config = Config::default();
-        if let Some(p) = prefix {
-            config.global.prefix = FileName::new(p.as_bytes()).map_err(ctx(format!(
-                "'{p}' is not a valid iceoryx2 prefix (letters, digits, _ or -)"
-            )))?;
-        }
+        let config = prefixed(prefix)?;
         let name = format!("{robot}-{role}");
         let node_name = NodeName::new(&name)
             .map_err(ctx(format!("'{name}' is not a valid iceoryx2 node name")))?;
@@ -329,20 +324,21 @@ pub fn remove_prefix_files(prefix: &str) -> usize {
     n
 }
 
+/// The iceoryx2 config with `prefix` as its `global.prefix` (`None`: the default).
 fn prefixed(prefix: Option<&str>) -> Result<Config, Error> {
     let mut config = Config::default();
     if let Some(p) = prefix {
-        config.global.prefix =
-            FileName::new(p.as_bytes()).map_err(ctx(format!("'{p}' is not a valid prefix")))?;
+        config.global.prefix = FileName::new(p.as_bytes()).map_err(ctx(format!(
+            "'{p}' is not a valid iceoryx2 prefix (letters, digits, _ or -)"
+        )))?;
     }
     Ok(config)
 }
 
-/// The iceoryx2 nodes under `prefix` whose process is alive: (node name, process id).
-pub fn live_nodes(prefix: Option<&str>) -> Result<Vec<(String, u32)>, Error> {
-    let config = prefixed(prefix)?;
+/// The iceoryx2 nodes of `config` whose process is alive: (node name, process id).
+fn alive(config: &Config) -> Result<Vec<(String, u32)>, Error> {
     let mut alive = Vec::new();
-    Node::<ipc::Service>::list(&config, |state| {
+    Node::<ipc::Service>::list(config, |state| {
         if let NodeState::<ipc::Service>::Alive(view) = state {
             if let Some(d) = view.details() {
                 alive.push((d.name().as_str().to_string(), d.process_id().value() as u32));
@@ -354,23 +350,17 @@ pub fn live_nodes(prefix: Option<&str>) -> Result<Vec<(String, u32)>, Error> {
     Ok(alive)
 }
 
+/// The iceoryx2 nodes under `prefix` whose process is alive: (node name, process id).
+pub fn live_nodes(prefix: Option<&str>) -> Result<Vec<(String, u32)>, Error> {
+    alive(&prefixed(prefix)?)
+}
+
 impl Bus {
     /// True while the node `<robot>-<role>` of this bus's prefix is alive (its process runs,
     /// even if stopped); false once it died or its resources were removed.
     pub fn peer_alive(&self, role: &str) -> Result<bool, Error> {
         let name = format!("{}-{role}", self.robot);
-        let mut alive = false;
-        Node::<ipc::Service>::list(&self.config, |state| {
-            if let NodeState::<ipc::Service>::Alive(view) = state {
-                alive |= view
-                    .details()
-                    .as_ref()
-                    .is_some_and(|d| d.name().as_str() == name);
-            }
-            CallbackProgression::Continue
-        })
-        .map_err(ctx("cannot list iceoryx2 nodes".to_string()))?;
-        Ok(alive)
+        Ok(alive(&self.config)?.iter().any(|(n, _)| *n == name))
     }
 }
 

@@ -1,6 +1,6 @@
 //! `furrow run`: starts every process as a child, supervises them and shuts them down.
 //!
-//! - the run's iceoryx2 prefix is the robot's (`furrow_<robot>_`), so a run finds what a crashed
+//! - the run's iceoryx2 prefix is the robot's ([`default_prefix`]), so a run finds what a crashed
 //!   run of the same robot left and removes it before it starts; a second live run of the robot
 //!   is refused;
 //! - starts logger, estimator, reference, controller and hw-io; hw-io waits until every channel
@@ -524,4 +524,73 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         summary.write(&summary_path)?;
     }
     Ok(RunOutcome { clock, summary })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn procs(statuses: &[(Process, u64, &str)]) -> Vec<Proc> {
+        statuses
+            .iter()
+            .map(|&(id, periods, waits)| Proc {
+                id,
+                child: None,
+                restarts: 0,
+                last_status_mono: 0,
+                last: StatusMsg {
+                    periods,
+                    waiting_on: topic::code(waits),
+                    ..Default::default()
+                },
+                exited: None,
+                cpu_s: (0.0, 0.0),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_stall_is_put_on_the_first_process_short_of_the_period() {
+        // Lockstep, period 812: the estimator published its pose (813 done), the reference
+        // answered it, the controller got the reference but not the pose (a lost message).
+        let p = procs(&[
+            (Process::HwIo, 812, topic::COMMAND),
+            (Process::Estimator, 813, topic::POSE_TRUTH),
+            (Process::Reference, 813, topic::POSE),
+            (Process::Controller, 812, topic::POSE),
+            (Process::Logger, 800, topic::COMMAND),
+        ]);
+        let (who, why) = stalled(&p, 812);
+        assert_eq!(who, Process::Controller);
+        assert_eq!(
+            why,
+            "no control period completed for the stall timeout: hw-io did 812 periods, waiting \
+             on /command; controller did 812, waiting on /pose"
+        );
+        // The estimator never got the period's truth: it is first in the chain.
+        let p = procs(&[
+            (Process::HwIo, 812, topic::COMMAND),
+            (Process::Estimator, 812, topic::POSE_TRUTH),
+            (Process::Reference, 812, topic::POSE),
+            (Process::Controller, 812, topic::REFERENCE),
+        ]);
+        assert_eq!(stalled(&p, 812).0, Process::Estimator);
+        // hw-io held back by the logger's window: the logger.
+        let p = procs(&[
+            (Process::HwIo, 900, topic::LOGGED),
+            (Process::Estimator, 900, topic::POSE_TRUTH),
+            (Process::Reference, 900, topic::POSE),
+            (Process::Controller, 900, topic::REFERENCE),
+            (Process::Logger, 644, topic::COMMAND),
+        ]);
+        assert_eq!(stalled(&p, 900).0, Process::Logger);
+        // Everyone answered and hw-io waits for nothing it names: hw-io itself (stopped).
+        let p = procs(&[
+            (Process::HwIo, 900, ""),
+            (Process::Estimator, 901, topic::POSE_TRUTH),
+            (Process::Reference, 901, topic::POSE),
+            (Process::Controller, 901, topic::REFERENCE),
+        ]);
+        assert_eq!(stalled(&p, 900).0, Process::HwIo);
+    }
 }

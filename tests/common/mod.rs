@@ -281,3 +281,18 @@ pub fn lockstep_summary(dir: &Path) -> serde_json::Value {
 pub fn summary_json(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
+
+/// The pid of `furrow <process>` of the run with `prefix`, once it runs (panics after 20 s).
+pub fn wait_pid(process: &str, prefix: &str) -> i32 {
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(p) = pid_of(process, prefix) {
+            return p;
+        }
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(20),
+            "{process} never appeared"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

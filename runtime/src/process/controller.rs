@@ -13,6 +13,16 @@ use super::node::{take_seq, Node, NodeOptions};
 use crate::clock::ClockMode;
 use crate::error::Result;
 
+/// In real time: the last pose answered is older than `runtime.pose_timeout_s` (simulated time
+/// never goes stale).
+fn stale(node: &Node, last: Option<PoseMsg>) -> bool {
+    let timeout = node.scenario.config.runtime.pose_timeout_s;
+    last.is_some_and(|p| {
+        node.clock == ClockMode::Realtime
+            && node.now(0).saturating_sub(p.valid_ns) as f64 * 1e-9 > timeout
+    })
+}
+
 /// Runs the controller process until a stop is requested.
 pub fn run(opts: &NodeOptions) -> Result<()> {
     let mut node = Node::start(opts, Process::Controller)?;
@@ -32,7 +42,8 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
 
     let mut pending = None;
     let mut skipped = 0;
-    let mut last: Option<(PoseMsg, ReferenceMsg)> = None;
+    // The last pose answered: its age says when the input went stale.
+    let mut last: Option<PoseMsg> = None;
     let mut stop_seq = STOP_SEQ;
     // A restarted controller is handed what its predecessor left unread (up to the channel's
     // history) with the first reference. In real time only the newest is still of now: the
@@ -61,7 +72,7 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
                 let (e, c) = ctl.step(&p, &r, node.now(p.publish_ns));
                 err_tx.send(&e)?;
                 cmd_tx.send(&c)?;
-                last = Some((p, r));
+                last = Some(p);
                 node.status.periods += 1;
                 node.loop_started();
             }
@@ -73,27 +84,18 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
                 // the pose is stale, so hw-io's command watchdog stops the wheels after
                 // `command_timeout_s` (a command re-computed from old input would keep them
                 // going); then zero commands keep them stopped, hw-io ramping the wheels down.
-                if node.clock == ClockMode::Realtime {
-                    if let Some((p, _)) = last {
-                        let now = node.now(0);
-                        if now.saturating_sub(p.valid_ns) as f64 * 1e-9 > pose_timeout_s {
-                            let mut c = CommandMsg::default();
-                            c.stamp(stop_seq, p.valid_ns, now);
-                            stop_seq += 1;
-                            cmd_tx.send(&c)?;
-                        }
-                    }
+                if let (Some(p), true) = (last, stale(&node, last)) {
+                    let mut c = CommandMsg::default();
+                    c.stamp(stop_seq, p.valid_ns, node.now(0));
+                    stop_seq += 1;
+                    cmd_tx.send(&c)?;
                 }
             }
         }
         node.status.watchdog_fired = ctl.stale_poses;
         node.status.rejected = ctl.rejected;
         node.status.dropped = skipped;
-        let stale = last.is_some_and(|(p, _)| {
-            node.clock == ClockMode::Realtime
-                && node.now(0).saturating_sub(p.valid_ns) as f64 * 1e-9 > pose_timeout_s
-        });
-        let flags = if stale { POSE_STALE } else { 0 }
+        let flags = if stale(&node, last) { POSE_STALE } else { 0 }
             | if ctl.dead_reckoning {
                 DEAD_RECKONING
             } else {
