@@ -506,12 +506,23 @@ mod tests {
         let bus = Bus::new("r1", "t", Some(&prefix)).unwrap();
         let rx = bus.receiver::<PoseMsg>("pose").unwrap();
         let (ps, ev) = bus.services::<PoseMsg>("pose").unwrap();
+        // The lowest open-file limit with which the publisher can be made at all leaves no
+        // descriptor for its connection. Searched, not computed: which descriptors the
+        // harness and iceoryx2 hold differs from machine to machine (the limit caps the
+        // descriptor's number, not the count).
         let open = std::fs::read_dir("/proc/self/fd").unwrap().count() as libc::rlim_t;
         let old = set_open_files_limit(open);
-        let publisher = ps.publisher_builder().create();
+        let mut publisher = None;
+        for limit in 3..open + 32 {
+            set_open_files_limit(limit);
+            if let Ok(p) = ps.publisher_builder().create() {
+                publisher = Some(p);
+                break;
+            }
+        }
         set_open_files_limit(old);
         let tx = Sender {
-            publisher: publisher.unwrap(),
+            publisher: publisher.expect("a publisher with up to 32 more open files"),
             notifier: ev.notifier_builder().create().unwrap(),
             name: "r1/pose".into(),
             factory: ps,
