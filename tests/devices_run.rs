@@ -7,11 +7,10 @@
 //! time (seven processes on a 2-core machine, in real time).
 
 mod common;
+use common::emulator::Emulator;
 use common::{assert_no_shm, decode_flat, f, fresh_dir, mcap_messages, num, u};
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
@@ -20,64 +19,6 @@ const CONFIG: &str = "configs/field-circle-7m.toml";
 const RADIUS: f64 = 7.0;
 const SETTLE_S: f64 = 10.0;
 const DT_NS: u64 = 10_000_000;
-
-/// `furrow emulate` in the background, killed (SIGTERM: it writes its truth) at the end.
-struct Emulator {
-    child: Child,
-    gps: String,
-    motor: String,
-    truth: PathBuf,
-}
-
-impl Emulator {
-    fn start(dir: &Path, extra: &[&str]) -> Emulator {
-        let truth = dir.join("truth.csv");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_furrow"))
-            .current_dir(common::root())
-            .args(["emulate", CONFIG, "--dir"])
-            .arg(dir.join("dev"))
-            .arg("--truth")
-            .arg(&truth)
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-        let mut path = |want: &str| {
-            let l = lines.next().expect("emulator output").unwrap();
-            let (k, p) = l.split_once(' ').unwrap();
-            assert_eq!(k, want, "{l}");
-            p.to_string()
-        };
-        let (gps, motor) = (path("gps"), path("motor"));
-        Emulator {
-            child,
-            gps,
-            motor,
-            truth,
-        }
-    }
-
-    /// Stops it; its summary line (stderr) and the truth rows (unix s, x, y).
-    fn finish(self) -> (String, Vec<(f64, f64, f64)>) {
-        // SAFETY: kill(2) on our own child.
-        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
-        let o = self.child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&o.stderr).to_string();
-        assert!(o.status.success(), "emulator: {err}");
-        let rows = std::fs::read_to_string(&self.truth)
-            .unwrap()
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-                (v[1], v[2], v[3])
-            })
-            .collect();
-        (err, rows)
-    }
-}
 
 /// A serial run of `duration_s` against a fresh emulator with `emu_args`.
 struct SerialRun {
@@ -95,7 +36,7 @@ fn serial_run(name: &str, duration_s: f64, emu_args: &[&str], sets: &[&str]) -> 
     let dir = fresh_dir(name);
     let out = dir.join("out");
     let prefix = format!("furrow_test_{name}_{}_", std::process::id());
-    let emu = Emulator::start(&dir, emu_args);
+    let emu = Emulator::start(CONFIG, &dir, emu_args);
     let mut c = Command::new(env!("CARGO_BIN_EXE_furrow"));
     c.current_dir(common::root())
         .args([
@@ -416,6 +357,24 @@ fn motor_port_unplugged_is_reported_and_reopened() {
     assert!(gap > 0.5, "longest gap in /wheels {gap} s");
     let end = wheels.last().unwrap();
     assert!(end.0 > d - 0.5 && end.1 > 0.8, "moving at the end: {end:?}");
+    // The wheels are held at zero while the port is gone: from 1 m/s at the 2 m/s² wheel
+    // limit that takes 0.5 s (the emulator says when it unplugged).
+    let unplug_s = run
+        .emu_stderr
+        .lines()
+        .find_map(|l| l.split_once("motor port unplugged at unix ")?.1.parse::<f64>().ok())
+        .map(|s| run.t((s * 1e9) as u64))
+        .expect("the emulator reports the unplug");
+    let zero = run
+        .applied()
+        .into_iter()
+        .find(|&(t, v)| t > unplug_s && v.abs() < 1e-9)
+        .expect("the wheels held at zero");
+    assert!(
+        zero.0 < unplug_s + 0.5 + 0.1,
+        "at zero {} s after the unplug",
+        zero.0 - unplug_s
+    );
 }
 
 #[test]

@@ -11,13 +11,16 @@
 //! - the log is readable up to at most 1 s before the fault (a chunk is closed every second);
 //! - nothing of the run is left in /dev/shm.
 //!
+//! The device cells run the stack on `furrow emulate`'s serial devices and unplug the GPS
+//! receiver's or the motor controller's port for good; the fault's time is the emulator's.
+//!
 //! The matrix is printed, and written to `docs/fault-matrix.md` with `FURROW_WRITE_DOCS=1`.
-//! Device faults (GPS and motor controller gone) are in `devices_run.rs`.
 //!
 //! The disk faults run the launcher in its own mount namespace (`unshare -m`, as root) with a
 //! small tmpfs over /dev/shm or the output directory: the real file systems, full or read-only.
 
 mod common;
+use common::emulator::Emulator;
 use common::{assert_no_shm, decode_flat, f, fresh_dir, mcap_messages, shm_entries, u};
 use std::fmt::Write as _;
 use std::process::{Command, Stdio};
@@ -40,6 +43,8 @@ enum Fault {
     Kill,
     Pause,
     StopForGood,
+    /// A device's port gone (the emulator closes its pty and removes the link).
+    Unplug,
 }
 
 impl Fault {
@@ -48,6 +53,7 @@ impl Fault {
             Fault::Kill => "SIGKILL",
             Fault::Pause => "SIGSTOP 1 s, SIGCONT",
             Fault::StopForGood => "SIGSTOP for good",
+            Fault::Unplug => "unplugged for good",
         }
     }
 }
@@ -58,22 +64,30 @@ struct Expect {
     /// which drives them, is gone — the motor controller's own watchdog stops a real robot).
     stop: bool,
     success: bool,
-    /// In the launcher's stderr.
-    says: String,
+    /// In the stack's stderr.
+    says: Vec<String>,
 }
 
 fn expect(process: &str, fault: Fault) -> Expect {
     let control = matches!(process, "estimator" | "reference" | "controller");
     let (stop, success, says) = match (process, fault) {
-        (_, Fault::Pause) => (control, true, String::new()),
+        (_, Fault::Pause) => (control, true, vec![]),
+        (device, Fault::Unplug) => (
+            true,
+            false,
+            vec![
+                device.to_string(),
+                "unavailable for 2 s (runtime.stall_timeout_s): the wheels are stopped".into(),
+            ],
+        ),
         ("logger", Fault::Kill) => (
             false,
             false,
-            "logger died (signal 9); the run goes on".into(),
+            vec!["logger died (signal 9); the run goes on".into()],
         ),
-        ("logger", Fault::StopForGood) => (false, false, "logger stopped answering".into()),
-        (p, Fault::Kill) => (control, false, format!("{p} died (signal 9)")),
-        (p, Fault::StopForGood) => (control, false, format!("{p} stopped answering")),
+        ("logger", Fault::StopForGood) => (false, false, vec!["logger stopped answering".into()]),
+        (p, Fault::Kill) => (control, false, vec![format!("{p} died (signal 9)")]),
+        (p, Fault::StopForGood) => (control, false, vec![format!("{p} stopped answering")]),
     };
     Expect {
         stop,
@@ -112,10 +126,37 @@ struct Measured {
 /// The stacks of these tests run one at a time: their timing bounds assume the machine.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// The devices of the device cells: their name in hw-io's message, the emulator's option that
+/// unplugs them.
+const DEVICES: [(&str, &str); 2] = [
+    ("the GPS receiver (hw.gps.port = ", "--gps-unplug"),
+    ("the motor controller (hw.motor.port = ", "--motor-unplug"),
+];
+
+/// `process`: a process of the stack, or for [`Fault::Unplug`] a device of [`DEVICES`].
 fn run_cell(process: &str, fault: Fault) -> Measured {
-    let name = format!("matrix_{process}_{fault:?}");
+    let label = process
+        .split(" (")
+        .next()
+        .unwrap()
+        .trim_start_matches("the ");
+    let name = format!("matrix_{}_{fault:?}", label.replace(' ', "_"));
     let out = fresh_dir(&name);
     let prefix = format!("furrow_test_{name}_{}_", std::process::id());
+    // A device cell: the stack on the emulator's serial devices, one of them unplugged
+    // FAULT_AFTER_S after the start, for good.
+    let emu = DEVICES.iter().find(|d| d.0 == process).map(|&(_, unplug)| {
+        let at = format!("{FAULT_AFTER_S}:1000");
+        Emulator::start(CONFIG, &fresh_dir(&format!("{name}_emu")), &[unplug, &at])
+    });
+    let mut serial = Vec::new();
+    if let Some(e) = &emu {
+        serial = vec![
+            "hw.kind=serial".to_string(),
+            format!("hw.gps.port={}", e.gps),
+            format!("hw.motor.port={}", e.motor),
+        ];
+    }
     let child = Command::new(env!("CARGO_BIN_EXE_furrow"))
         .current_dir(common::root())
         .args([
@@ -134,14 +175,16 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
             "--set",
             "controller.kind=smc",
         ])
+        .args(serial.iter().flat_map(|s| ["--set", s]))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let t0 = Instant::now();
-    let pid = common::wait_pid(process, &prefix);
+    let pid = (fault != Fault::Unplug).then(|| common::wait_pid(process, &prefix));
     std::thread::sleep(Duration::from_secs_f64(FAULT_AFTER_S).saturating_sub(t0.elapsed()));
-    let fault_ns = now_ns();
+    let mut fault_ns = now_ns();
+    let pid = pid.unwrap_or(0);
     match fault {
         Fault::Kill => signal(pid, "-KILL"),
         Fault::Pause => {
@@ -150,10 +193,26 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
             signal(pid, "-CONT");
         }
         Fault::StopForGood => signal(pid, "-STOP"),
+        Fault::Unplug => {}
     }
     let o = child.wait_with_output().unwrap();
-    let end_s = (now_ns() - fault_ns) as f64 * 1e-9;
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    let ended_ns = now_ns();
+    let mut err = String::from_utf8_lossy(&o.stderr).to_string();
+    if let Some(e) = emu {
+        // The emulator says when it unplugged the port.
+        let (emu_err, _) = e.finish();
+        fault_ns = emu_err
+            .lines()
+            .find_map(|l| {
+                l.split_once("port unplugged at unix ")?
+                    .1
+                    .parse::<f64>()
+                    .ok()
+            })
+            .map_or(ended_ns, |s| (s * 1e9) as u64);
+        err += &format!("--- emulator:\n{emu_err}");
+    }
+    let end_s = ended_ns.saturating_sub(fault_ns) as f64 * 1e-9;
     let want = expect(process, fault);
     let mut failures = Vec::new();
     let mut fail = |what: String| failures.push(format!("{what}\n--- stderr:\n{err}"));
@@ -165,8 +224,10 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
             want.success
         ));
     }
-    if !err.contains(&want.says) {
-        fail(format!("stderr lacks '{}'", want.says));
+    for says in &want.says {
+        if !err.contains(says) {
+            fail(format!("stderr lacks '{says}'"));
+        }
     }
     // A failed run ends once detected (at once for a kill, after the stall timeout for a
     // hang) and stopped; a paused one runs to its end.
@@ -228,7 +289,7 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
         fail(format!("left in /dev/shm: {left:?}"));
     }
     Measured {
-        process: process.into(),
+        process: label.into(),
         fault,
         stop_s: stop_s.filter(|_| want.stop),
         end_s,
@@ -273,10 +334,13 @@ fn every_process_fault_stops_the_wheels_ends_the_run_and_keeps_the_log() {
             cells.push(run_cell(process, fault));
         }
     }
+    for (device, _) in DEVICES {
+        cells.push(run_cell(device, Fault::Unplug));
+    }
     let t = table(&cells);
     println!("{t}");
     if std::env::var_os("FURROW_WRITE_DOCS").is_some() {
-        std::fs::write(common::root().join("docs/fault-matrix.md"), format!("# Fault matrix\n\nWritten by `FURROW_WRITE_DOCS=1 cargo test --release --test fault_matrix`; the bounds are in that test's header. hw-io's cells show no wheel stop: the simulated robot is inside hw-io, and a real one's motor controller stops by its own watchdog (`watchdog_timeout_s`, [devices.md](devices.md)). A failing logger does not stop the robot: the run goes on without a log and ends with an error.\n\n{t}")).unwrap();
+        std::fs::write(common::root().join("docs/fault-matrix.md"), format!("# Fault matrix\n\nWritten by `FURROW_WRITE_DOCS=1 cargo test --release --test fault_matrix`; the bounds are in that test's header. hw-io's cells show no wheel stop: the simulated robot is inside hw-io, and a real one's motor controller stops by its own watchdog (`watchdog_timeout_s`, [devices.md](devices.md)). A failing logger does not stop the robot: the run goes on without a log and ends with an error. A device unplugged for good holds the wheels at zero at once and ends the run after `runtime.stall_timeout_s` (2 s), with the launcher's wait for the stop after it.\n\n{t}")).unwrap();
     }
     let failed: Vec<String> = cells
         .iter()
@@ -288,7 +352,8 @@ fn every_process_fault_stops_the_wheels_ends_the_run_and_keeps_the_log() {
         .collect();
     assert!(failed.is_empty(), "{}\n{}", t, failed.join("\n\n"));
     for c in &cells {
-        assert_no_shm(&format!("furrow_test_matrix_{}_{:?}_", c.process, c.fault));
+        let name = c.process.replace(' ', "_");
+        assert_no_shm(&format!("furrow_test_matrix_{name}_{:?}_", c.fault));
     }
 }
 

@@ -39,6 +39,8 @@ pub struct CommandWatchdog {
     state: WatchdogState,
     /// After a stop: ramping toward the commands until the wheels reach them.
     recovering: bool,
+    /// Held by [`CommandWatchdog::hold`].
+    held: bool,
     /// Times the watchdog fired.
     pub fired: u64,
     /// Commands rejected for NaN or infinite fields.
@@ -60,6 +62,7 @@ impl CommandWatchdog {
             applied: Twist::default(),
             state: WatchdogState::Waiting,
             recovering: false,
+            held: false,
             fired: 0,
             rejected_non_finite: 0,
             rejected_stale: 0,
@@ -73,7 +76,7 @@ impl CommandWatchdog {
             return false;
         }
         if let Some(fired) = self.fired_at_ns {
-            if cmd.publish_ns() <= fired {
+            if self.held || cmd.publish_ns() <= fired {
                 self.rejected_stale += 1;
                 return false;
             }
@@ -84,6 +87,20 @@ impl CommandWatchdog {
         self.last_arrival_ns = now_ns;
         self.state = WatchdogState::Running;
         true
+    }
+
+    /// Holds the wheels while `hold` (a device is gone), called every period: they ramp to zero
+    /// at once, with no timeout waited for, every command is refused, and afterwards only a
+    /// command published after the last held period restarts them, through the ramp.
+    pub fn hold(&mut self, hold: bool, now_ns: u64) {
+        if hold {
+            if !self.held && self.state == WatchdogState::Running {
+                self.state = WatchdogState::Stopped;
+                self.fired += 1;
+            }
+            self.fired_at_ns = Some(now_ns);
+        }
+        self.held = hold;
     }
 
     /// The twist to apply for the period starting at `now_ns`, of length `dt` (s).
@@ -206,6 +223,32 @@ mod tests {
             prev = cur;
         }
         assert_eq!(prev, (0.0, 0.0));
+    }
+
+    #[test]
+    fn a_hold_stops_at_once_and_only_commands_after_it_restart() {
+        // Driving at 1 m/s with a fresh command 1 ms into every period; held from 100 ms to
+        // 300 ms (a device gone, then back).
+        let mut w = CommandWatchdog::new(0.2, 0.6, Some(2.0));
+        let mut applied = Vec::new();
+        for k in 0..100u64 {
+            let now = k * 10 * MS;
+            w.hold((10..=30).contains(&k), now);
+            w.on_command(&cmd(1.0, 0.0, now + MS), now + MS);
+            applied.push(w.output(now, 0.01).0.v);
+        }
+        assert_eq!(w.fired, 1, "one stop, however many periods it lasted");
+        // From the trip the ramp goes down 0.02 m/s per period, with the command timeout not
+        // waited for; every command of the hold is refused.
+        assert_eq!(applied[9], 1.0);
+        for (i, &v) in applied[10..=30].iter().enumerate() {
+            let want = 1.0 - 0.02 * (i + 1) as f64;
+            assert!((v - want).abs() < 1e-12, "period {}: {v} vs {want}", 10 + i);
+        }
+        // Period 31's command is the first after the hold: back up by the ramp.
+        assert!((applied[31] - (applied[30] + 0.02)).abs() < 1e-12);
+        assert_eq!(w.rejected_stale, 21);
+        assert_eq!(applied[99], 1.0);
     }
 
     #[test]

@@ -40,6 +40,18 @@ pub trait Hardware {
         0
     }
 
+    /// Devices whose port is not open now (unplugged, refused, never opened): bits
+    /// `GPS_PORT_DOWN` and `MOTOR_PORT_DOWN` of [`furrow_control::msg::status_flags`].
+    fn ports_down(&self) -> u32 {
+        0
+    }
+
+    /// What the devices of `bits` (as [`Hardware::ports_down`]) are, for the operator:
+    /// `the GPS receiver (hw.gps.port = /dev/ttyACM0)`.
+    fn describe_ports(&self, _bits: u32) -> String {
+        String::new()
+    }
+
     /// The devices' counters, stamped `now_ns`; `None` without devices.
     fn device_status(&mut self, _now_ns: u64) -> Option<DeviceStatusMsg> {
         None

@@ -194,6 +194,8 @@ pub struct SerialHardware {
     superseded: u64,
     /// The last device error, for the log (cleared when read).
     pub last_error: Option<String>,
+    /// The receiver and the motor controller, as the config names them.
+    names: [String; 2],
 }
 
 impl SerialHardware {
@@ -203,30 +205,39 @@ impl SerialHardware {
         cfg.hw.validate(cfg.sim.control_period_s)?;
         let g = &cfg.hw.gps;
         let backoff = Backoff::default();
-        let input = if let Some(p) = g.port.as_ref().filter(|p| !p.trim().is_empty()) {
-            GpsInput::Serial(NmeaInput::new(
-                SerialConnector {
-                    path: p.into(),
-                    baud: g.baud,
-                },
-                backoff,
-            ))
+        let (input, gps_key) = if let Some(p) = g.port.as_ref().filter(|p| !p.trim().is_empty()) {
+            let c = SerialConnector {
+                path: p.into(),
+                baud: g.baud,
+            };
+            (
+                GpsInput::Serial(NmeaInput::new(c, backoff)),
+                format!("hw.gps.port = {p}"),
+            )
         } else if let Some(a) = g.tcp.as_ref().filter(|p| !p.trim().is_empty()) {
-            GpsInput::Tcp(NmeaInput::new(
-                TcpConnector {
-                    address: a.clone(),
-                    connect_timeout: Duration::from_millis(500),
-                },
-                backoff,
-            ))
+            let c = TcpConnector {
+                address: a.clone(),
+                connect_timeout: Duration::from_millis(500),
+            };
+            (
+                GpsInput::Tcp(NmeaInput::new(c, backoff)),
+                format!("hw.gps.tcp = {a}"),
+            )
         } else {
-            GpsInput::Udp(NmeaInput::new(
-                UdpConnector {
-                    bind: g.udp.clone().unwrap_or_default(),
-                },
-                backoff,
-            ))
+            let bind = g.udp.clone().unwrap_or_default();
+            let key = format!("hw.gps.udp = {bind}");
+            (
+                GpsInput::Udp(NmeaInput::new(UdpConnector { bind }, backoff)),
+                key,
+            )
         };
+        let names = [
+            format!("the GPS receiver ({gps_key})"),
+            format!(
+                "the motor controller (hw.motor.port = {})",
+                cfg.hw.motor.port.clone().unwrap_or_default()
+            ),
+        ];
         let (tx, fixes) = sync_channel(FIX_QUEUE);
         let gps_counters = Arc::new(SeqCell::default());
         let stop = Arc::new(AtomicBool::new(false));
@@ -298,6 +309,7 @@ impl SerialHardware {
             enables: 0,
             superseded: 0,
             last_error: None,
+            names,
         })
     }
 
@@ -464,17 +476,28 @@ impl SerialHardware {
         self.gps_seen.get()
     }
 
-    /// Flags of [`furrow_control::msg::status_flags`] for the devices now.
+    /// Bits `GPS_PORT_DOWN`, `MOTOR_PORT_DOWN` of the ports not open now.
+    pub fn ports_down(&self) -> u32 {
+        use furrow_control::msg::status_flags::{GPS_PORT_DOWN, MOTOR_PORT_DOWN};
+        let mut f = 0;
+        if !self.gps_now().up {
+            f |= GPS_PORT_DOWN;
+        }
+        if !self.motor.link_state().0 {
+            f |= MOTOR_PORT_DOWN;
+        }
+        f
+    }
+
+    /// Flags of [`furrow_control::msg::status_flags`] for the devices now: the ports down, a
+    /// silent receiver, a motor controller not armed.
     pub fn flags(&self, now_ns: u64) -> u32 {
         use furrow_control::msg::status_flags::{GPS_PORT_DOWN, GPS_SILENT, MOTOR_PORT_DOWN};
-        let g = self.gps_now();
-        let mut f = 0;
-        if !g.up {
-            f |= GPS_PORT_DOWN;
-        } else if now_ns.saturating_sub(self.last_fix_ns) > GPS_SILENT_NS {
+        let mut f = self.ports_down();
+        if f & GPS_PORT_DOWN == 0 && now_ns.saturating_sub(self.last_fix_ns) > GPS_SILENT_NS {
             f |= GPS_SILENT;
         }
-        if !self.motor.link_state().0 || !self.armed && !self.stop_sent {
+        if !self.armed && !self.stop_sent {
             f |= MOTOR_PORT_DOWN;
         }
         f
@@ -546,6 +569,23 @@ impl Hardware for SerialHardware {
 
     fn flags(&self, now_ns: u64) -> u32 {
         SerialHardware::flags(self, now_ns)
+    }
+
+    fn ports_down(&self) -> u32 {
+        SerialHardware::ports_down(self)
+    }
+
+    fn describe_ports(&self, bits: u32) -> String {
+        use furrow_control::msg::status_flags::{GPS_PORT_DOWN, MOTOR_PORT_DOWN};
+        [
+            (GPS_PORT_DOWN, &self.names[0]),
+            (MOTOR_PORT_DOWN, &self.names[1]),
+        ]
+        .iter()
+        .filter(|(b, _)| bits & b != 0)
+        .map(|(_, n)| n.as_str())
+        .collect::<Vec<_>>()
+        .join(" and ")
     }
 
     fn device_status(&mut self, now_ns: u64) -> Option<DeviceStatusMsg> {

@@ -1,6 +1,8 @@
 //! Helpers shared by the end-to-end tests of the `furrow` binary.
 #![allow(dead_code)]
 
+pub mod emulator;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -489,6 +489,7 @@ pub fn run(
         if unplugged && gps_port.is_some() {
             gps_port = None;
             summary.gps_unplugs += 1;
+            report_unplug("GPS");
         } else if !unplugged && gps_port.is_none() {
             match PtyDevice::create(&gps_link) {
                 Ok(p) => gps_port = Some(p),
@@ -709,6 +710,15 @@ fn add_noise(bytes: &mut Vec<u8>, p: f64, rng: &mut Rng, s: &mut Summary) {
     }
 }
 
+/// One line on stderr per unplug, with the wall time it happened (what a test measures a
+/// stop from).
+fn report_unplug(port: &str) {
+    let unix_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    eprintln!("emulate: {port} port unplugged at unix {unix_s:.6}");
+}
+
 /// The motor port: answers the ODrive protocol, unplugs and replugs on schedule.
 fn motor_loop(
     port: PtyDevice,
@@ -733,6 +743,7 @@ fn motor_loop(
         if gone && port.is_some() {
             port = None; // closes master and slave: the client sees a hang-up
             let _ = std::fs::remove_file(&link);
+            report_unplug("motor");
             splitter.reset_line();
             shared
                 .lock()

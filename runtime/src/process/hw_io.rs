@@ -198,6 +198,9 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
     let mut last_error: Option<String> = None;
     let mut missed = 0u64;
     let skip_after_ns = (cfg.runtime.command_timeout_s * 1e9) as u64;
+    let stall_ns = (cfg.runtime.stall_timeout_s * 1e9) as u64;
+    // Since when (monotonic) a device's port has been down.
+    let mut down_since: Option<u64> = None;
     let mut k = 0u64;
     while k < cfg.steps() {
         if node.bus.stop_requested() {
@@ -272,6 +275,10 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
                 ))
             }
         }
+        // A device gone stops the wheels at once, not after the command timeout: the motor
+        // controller cannot be commanded, and a pose without a receiver drifts unchecked.
+        let down = hw.ports_down();
+        watchdog.hold(down != 0, now);
         let latency = if realtime {
             let next_tick = start_mono + (k + 1) * dt_ns;
             Some(wait_command_realtime(
@@ -313,6 +320,23 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
             lat.watchdog = wst as u32;
             lat.publish_ns = realtime_ns();
             ports.latency.send(&lat)?;
+        }
+        if down == 0 {
+            down_since = None;
+        } else {
+            // Gone for the stall timeout: the run ends, once the wheels are at zero.
+            let mono = monotonic_ns();
+            let since = *down_since.get_or_insert(mono);
+            if mono - since >= stall_ns && tw.v == 0.0 && tw.omega == 0.0 {
+                let what = hw.describe_ports(down);
+                node.status.periods = k + 1;
+                finish(&mut node, &mut hw, &ports)?;
+                return Err(Error::Run(format!(
+                    "hw-io: {what} unavailable for {} s (runtime.stall_timeout_s): the wheels \
+                     are stopped and the run ends; check the device's cable and power",
+                    cfg.runtime.stall_timeout_s
+                )));
+            }
         }
         let device_flags = hw.flags(now);
         if let Some(e) = hw.take_error() {
