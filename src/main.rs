@@ -43,6 +43,9 @@ enum Command {
     Logger(cli::process::LoggerArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
     Report(cli::report::ReportArgs),
+    /// Plan a field job ([field]: passes and headland turns) and write DIR/route.geojson and
+    /// DIR/route.svg.
+    Plan(cli::plan::PlanArgs),
     /// Run the simulated robot behind pseudo-terminals that speak NMEA and the motor protocol.
     Emulate(cli::emulate::EmulateArgs),
     /// Benchmarks: IPC round trips against sockets, loop jitter, the stack end to end, sim and
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
         Command::Logger(a) => cli::process::logger(a),
         Command::Report(a) => cli::report::run(a),
         Command::Emulate(a) => cli::emulate::run(a),
+        Command::Plan(a) => cli::plan::run(a),
         Command::Bench(a) => cli::bench::run(a),
     };
     match result {

@@ -362,7 +362,12 @@ fn motor_port_unplugged_is_reported_and_reopened() {
     let unplug_s = run
         .emu_stderr
         .lines()
-        .find_map(|l| l.split_once("motor port unplugged at unix ")?.1.parse::<f64>().ok())
+        .find_map(|l| {
+            l.split_once("motor port unplugged at unix ")?
+                .1
+                .parse::<f64>()
+                .ok()
+        })
         .map(|s| run.t((s * 1e9) as u64))
         .expect("the emulator reports the unplug");
     let zero = run

@@ -41,6 +41,7 @@ pub mod msg;
 pub mod node;
 pub mod reference;
 pub mod rng;
+pub mod route;
 pub mod scenario;
 pub mod watchdog;
 

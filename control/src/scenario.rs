@@ -8,7 +8,7 @@ use crate::config::{self, Config};
 use crate::controller::AnyController;
 use crate::error::Error;
 use crate::kinematics::Limits;
-use crate::reference::{build_path, Path};
+use crate::reference::{build_scenario_path, Path};
 
 /// A validated scenario and what it describes.
 ///
@@ -69,7 +69,7 @@ impl Scenario {
     pub fn build(config: Config, origin: &str) -> Result<Self, Error> {
         let err = |e: Error| e.within(origin);
         let law = AnyController::from_config(&config.controller).map_err(err)?;
-        let path = build_path(&config.reference).map_err(err)?;
+        let path = build_scenario_path(&config).map_err(err)?;
         let limits = Limits::of(&config.robot);
         Ok(Scenario {
             config,

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod emulate;
+pub mod plan;
 pub mod process;
 pub mod report;
 pub mod run;

@@ -66,7 +66,8 @@ pub fn num(v: &serde_json::Value, pointer: &str) -> f64 {
         .unwrap_or_else(|| panic!("{pointer} missing in {v}"))
 }
 
-/// A Python interpreter with the third-party `mcap` reader and its protobuf support: a virtual
+/// A Python interpreter with the third-party `mcap` reader and its protobuf support, `shapely`
+/// and `geojson` (the readers the field plans are checked with): a virtual
 /// environment under cargo's temporary directory, created and filled from
 /// `tests/support/requirements.txt` on first use, so `cargo test` needs nothing installed but
 /// `python3` (with `venv`) and access to PyPI.
@@ -75,7 +76,7 @@ pub fn python_with_mcap() -> PathBuf {
     let py = venv.join("bin/python3");
     let ready = |py: &Path| {
         Command::new(py)
-            .args(["-c", "import mcap, mcap_protobuf"])
+            .args(["-c", "import mcap, mcap_protobuf, shapely, geojson"])
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false)
@@ -109,7 +110,10 @@ pub fn python_with_mcap() -> PathBuf {
             .arg(&req),
         "pip install -r tests/support/requirements.txt",
     );
-    assert!(ready(&py), "mcap still not importable after installing it");
+    assert!(
+        ready(&py),
+        "the Python packages still not importable after installing them"
+    );
     py
 }
 

@@ -11,6 +11,7 @@
 mod controller;
 mod estimator;
 mod events;
+mod field;
 mod gps;
 mod gyro;
 mod hw;
@@ -30,6 +31,7 @@ use std::path::Path;
 pub use controller::{ControllerConfig, ControllerKind, SwitchingKind};
 pub use estimator::{EstimatorConfig, EstimatorKind, MinFixQuality};
 pub use events::{EventConfig, GnssQuality, Trigger, MAX_EVENTS};
+pub use field::{FieldConfig, Side, TurnKind, MAX_PASSES};
 pub use gps::GpsConfig;
 pub use gyro::GyroConfig;
 pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};
@@ -78,6 +80,9 @@ pub struct Config {
     /// Scripted field conditions of the simulator (`[[events]]`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<EventConfig>,
+    /// The field job of `reference.kind = "route"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<FieldConfig>,
     /// The simulated gyro; left out of the resolved config while all defaults.
     #[serde(default, skip_serializing_if = "GyroConfig::is_default")]
     pub gyro: GyroConfig,
@@ -232,6 +237,16 @@ impl Config {
             ));
         }
         self.gyro.validate()?;
+        match (&self.field, self.reference.kind) {
+            (Some(f), _) => f.validate()?,
+            (None, ReferenceKind::Route) => {
+                return Err(Error::invalid(
+                    "reference.kind = \"route\" needs a [field] section (field.a_m, field.b_m, \
+                     field.passes, field.implement_width_m, field.headland_m)",
+                ))
+            }
+            (None, _) => {}
+        }
         let (sl, sr, _) = self.plant.slip();
         events::validate(
             &self.events,

@@ -13,6 +13,8 @@ pub enum ReferenceKind {
     Sine,
     Line,
     Polyline,
+    /// The passes and headland turns of `[field]`.
+    Route,
 }
 
 /// How the reference moves along the path.
@@ -79,6 +81,7 @@ impl ReferenceKind {
             ReferenceKind::Sine => "sine",
             ReferenceKind::Line => "line",
             ReferenceKind::Polyline => "polyline",
+            ReferenceKind::Route => "route",
         }
     }
 }

@@ -7,9 +7,21 @@
 use std::sync::Arc;
 
 use super::{polyline, sine, Circle, Line, Path, ReferenceGenerator, SpeedLimit, Timing};
-use crate::config::{Direction, ReferenceConfig, ReferenceKind, TimingKind};
+use crate::config::{Config, Direction, ReferenceConfig, ReferenceKind, TimingKind};
 use crate::error::Error;
 use crate::kinematics::Limits;
+
+/// The path a scenario drives: its `[reference]`, or for `kind = "route"` the route planned
+/// for its `[field]` and `[robot]`.
+pub fn build_scenario_path(c: &Config) -> Result<Arc<dyn Path>, Error> {
+    match (&c.field, c.reference.kind) {
+        (Some(f), ReferenceKind::Route) => {
+            let plan = crate::route::ab::plan(f, &c.robot, c.reference.correction_margin)?;
+            Ok(Arc::new(plan.route))
+        }
+        _ => build_path(&c.reference),
+    }
+}
 
 /// The path a `[reference]` section describes.
 pub fn build_path(r: &ReferenceConfig) -> Result<Arc<dyn Path>, Error> {
@@ -64,6 +76,12 @@ pub fn build_path(r: &ReferenceConfig) -> Result<Arc<dyn Path>, Error> {
             let pts: Vec<(f64, f64)> = pts.iter().map(|&[x, y]| (x, y)).collect();
             let closed = r.closed.unwrap_or(false);
             Arc::new(polyline(&pts, closed).map_err(|e| e.within("reference.waypoints"))?)
+        }
+        ReferenceKind::Route => {
+            return Err(Error::invalid(
+                "reference.kind = \"route\" is planned from the scenario's [field] section \
+                 (reference::build_scenario_path)",
+            ))
         }
     })
 }

@@ -220,7 +220,7 @@ impl ReferenceGenerator {
     /// `v_r` at `s` under the speed limit, `dt` after the last sample (module doc); records
     /// whether it was slowed.
     fn limited_speed(&mut self, s: f64, dt: f64) -> f64 {
-        let nominal = self.speed.abs();
+        let nominal = self.speed.abs().min(self.path.speed_cap(s));
         let v = match &self.limit {
             None => nominal,
             Some(l) => {

@@ -32,7 +32,7 @@ pub mod speed_limit;
 use crate::geometry::PathPoint;
 
 pub use circle::Circle;
-pub use from_config::{build_generator, build_limited_generator, build_path};
+pub use from_config::{build_generator, build_limited_generator, build_path, build_scenario_path};
 pub use generator::{ReferenceGenerator, Timing};
 pub use line::Line;
 pub use parametric::{Curve, CurvePoint, ParametricPath};
@@ -77,6 +77,12 @@ pub trait Path: Send + Sync {
     /// For open paths the result may be `< 0` or `> length` (the extrapolated ends), so that a
     /// robot before the start or past the end still gets a sensible cross-track error.
     fn project(&self, x: f64, y: f64, s_hint: Option<f64>) -> f64;
+
+    /// The speed the path itself allows at `s` (m/s): a route slows for its turns ahead of
+    /// them. Unlimited by default.
+    fn speed_cap(&self, _s: f64) -> f64 {
+        f64::INFINITY
+    }
 }
 
 /// Signed lateral distance of `(x, y)` from the path point at `s`, positive to the LEFT of the

@@ -1,0 +1,99 @@
+//! `[field]`: the field job a `reference.kind = "route"` drives (`control/src/route`).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check, finite, positive, Error};
+
+/// Which side of the A-B line the passes are laid on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Side {
+    #[default]
+    Left,
+    Right,
+}
+
+/// The headland turn's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TurnKind {
+    /// `u` where the spacing allows it (≥ twice the turn radius), else `omega`.
+    #[default]
+    Auto,
+    U,
+    Omega,
+}
+
+/// The most passes a field may have (each is a few pieces of the route).
+pub const MAX_PASSES: u32 = 10_000;
+
+/// `[field]`: passes parallel to an A-B line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FieldConfig {
+    /// Point A of the A-B line (m, local frame): where the first pass starts.
+    pub a_m: [f64; 2],
+    /// Point B: where the first pass ends; the headland lies beyond A and B.
+    pub b_m: [f64; 2],
+    /// Number of passes.
+    pub passes: u32,
+    /// The implement's working width (m).
+    pub implement_width_m: f64,
+    /// Overlap of adjacent passes (m, < the width).
+    #[serde(default)]
+    pub overlap_m: f64,
+    /// Offset of every pass from the A-B line, towards `side` (m; the implement's offset).
+    #[serde(default)]
+    pub offset_m: f64,
+    /// Side of the A-B line the passes go to, seen from A towards B.
+    #[serde(default)]
+    pub side: Side,
+    /// Headland width beyond A and B (m): every turn must stay inside it.
+    pub headland_m: f64,
+    /// Speed the turn radius is planned for (m/s): the radius at which the outer wheel has
+    /// the reference's correction margin left at this speed.
+    #[serde(default = "default_turn_speed")]
+    pub turn_speed_mps: f64,
+    /// The turn radius (m), instead of the one from `turn_speed_mps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_radius_m: Option<f64>,
+    /// Turn shape.
+    #[serde(default)]
+    pub turn: TurnKind,
+}
+
+fn default_turn_speed() -> f64 {
+    0.5
+}
+
+impl FieldConfig {
+    /// Checks each number alone; whether the turns fit is checked when the route is planned.
+    pub fn validate(&self) -> Result<(), Error> {
+        for (k, v) in [("field.a_m", self.a_m), ("field.b_m", self.b_m)] {
+            finite(k, v[0])?;
+            finite(k, v[1])?;
+        }
+        check(
+            (1..=MAX_PASSES).contains(&self.passes),
+            "field.passes",
+            &format!("an integer in [1, {MAX_PASSES}]"),
+            self.passes as f64,
+        )?;
+        positive("field.implement_width_m", self.implement_width_m)?;
+        check(
+            self.overlap_m.is_finite()
+                && self.overlap_m >= 0.0
+                && self.overlap_m < self.implement_width_m,
+            "field.overlap_m",
+            "in [0, field.implement_width_m)",
+            self.overlap_m,
+        )?;
+        finite("field.offset_m", self.offset_m)?;
+        positive("field.headland_m", self.headland_m)?;
+        positive("field.turn_speed_mps", self.turn_speed_mps)?;
+        if let Some(r) = self.turn_radius_m {
+            positive("field.turn_radius_m", r)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,298 @@
+//! Passes parallel to an A-B line, as AgOpenGPS lays them: pass `i` (0 = the A-B line itself,
+//! shifted by the offset) lies at `o_i = i·(w − overlap) + offset` to the chosen side of the
+//! line, `w` the implement's width; each runs the length of A-B, the headland beyond A and B
+//! holds the turns. Boustrophedon order: even passes drive A→B, odd ones B→A.
+//!
+//! ```text
+//!   side          pass 2  ───────────►  ┐
+//!    ▲                                   │ turn (in the headland beyond B)
+//!    │            pass 1  ◄───────────  ┘
+//!    │       ┌ ─ ─ ─ ─ ─ ─ ─ ─ ─ ─ ─ ─ ─
+//!    │       └ pass 0  A ───────────► B
+//! ```
+
+use super::piece::Turtle;
+use super::turn::{min_radius, TurnShape};
+use super::{Route, SegmentKind};
+use crate::config::{FieldConfig, RobotConfig, Side, TurnKind};
+use crate::error::Error;
+
+/// Lateral offset of pass `i` from the A-B line (m): `i·(width − overlap) + offset`.
+pub fn pass_offset(i: usize, width: f64, overlap: f64, offset: f64) -> f64 {
+    i as f64 * (width - overlap) + offset
+}
+
+/// A planned A-B job: the route and what it was planned with.
+#[derive(Debug, Clone)]
+pub struct AbPlan {
+    pub route: Route,
+    /// Distance between adjacent passes (m).
+    pub spacing: f64,
+    /// The turn radius (m) and shape.
+    pub radius: f64,
+    pub shape: TurnShape,
+    /// Each pass's start and end, in driving order.
+    pub passes: Vec<([f64; 2], [f64; 2])>,
+}
+
+/// Plans `field` for `robot`, the reference's correction margin `margin` applied to the
+/// wheel limit at the turn speed. Errors name the `field.` key to change.
+pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbPlan, Error> {
+    let [ax, ay] = field.a_m;
+    let [bx, by] = field.b_m;
+    let len = (bx - ax).hypot(by - ay);
+    if !(len > 0.0) {
+        return Err(Error::invalid(
+            "field.a_m and field.b_m are the same point: the A-B line needs two distinct points",
+        ));
+    }
+    let (ux, uy) = ((bx - ax) / len, (by - ay) / len);
+    let sg = match field.side {
+        Side::Left => 1.0,
+        Side::Right => -1.0,
+    };
+    let (nx, ny) = (-uy * sg, ux * sg);
+    let spacing = field.implement_width_m - field.overlap_m;
+    let radius = match field.turn_radius_m {
+        Some(r) => r,
+        None => min_radius(
+            robot.track_width_m,
+            robot.max_wheel_speed_mps,
+            margin,
+            field.turn_speed_mps,
+        )
+        .ok_or_else(|| {
+            Error::invalid(format!(
+                "field.turn_speed_mps = {} leaves the wheels ({} m/s, less the reference's \
+                 correction margin {margin}) nothing to turn with: lower it",
+                field.turn_speed_mps,
+                robot.max_wheel_speed_mps.unwrap_or(f64::INFINITY)
+            ))
+        })?,
+    };
+    let shape = match field.turn {
+        TurnKind::Auto => TurnShape::for_spacing(spacing, radius),
+        TurnKind::U if spacing < 2.0 * radius => {
+            return Err(Error::invalid(format!(
+                "field.turn = \"u\" needs a pass spacing of at least twice the turn radius \
+                 (2 × {radius:.3} m), got {spacing:.3} m: use \"omega\" or \"auto\""
+            )))
+        }
+        TurnKind::U => TurnShape::U,
+        TurnKind::Omega => TurnShape::Omega,
+    };
+    let reach = shape.reach(spacing, radius) + 0.5 * robot.track_width_m;
+    if field.passes > 1 && reach > field.headland_m {
+        return Err(Error::invalid(format!(
+            "field.headland_m = {} m is too narrow for the turn after pass 0: the {} turn of \
+             radius {radius:.3} m reaches {reach:.3} m beyond the pass end (with half the \
+             track width); set field.headland_m >= {reach:.3}, or a smaller turn radius \
+             (field.turn_speed_mps, field.turn_radius_m)",
+            field.headland_m,
+            shape.name()
+        )));
+    }
+    let mut stretches = Vec::new();
+    let mut passes = Vec::new();
+    for i in 0..field.passes as usize {
+        let o = pass_offset(i, field.implement_width_m, field.overlap_m, field.offset_m);
+        let (a, b) = ([ax + o * nx, ay + o * ny], [bx + o * nx, by + o * ny]);
+        let (from, to) = if i % 2 == 0 { (a, b) } else { (b, a) };
+        let h = (to[1] - from[1]).atan2(to[0] - from[0]);
+        let mut t = Turtle::new(from[0], from[1], h);
+        t.line(len);
+        stretches.push((SegmentKind::Pass, i, t.pieces));
+        passes.push((from, to));
+        if i + 1 < field.passes as usize {
+            // The next pass is on `side` of the A-B line: to the left of an A→B pass when the
+            // side is left, to its right when driving back.
+            let left = (i % 2 == 0) == (field.side == Side::Left);
+            let mut t = Turtle::new(to[0], to[1], h);
+            shape.append(&mut t, spacing, radius, left);
+            stretches.push((SegmentKind::Turn(shape), i, t.pieces));
+        }
+    }
+    // Braking for the turns at what the wheels give, less the correction margin.
+    let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
+    Ok(AbPlan {
+        route: Route::new(stretches)?.with_turn_speed(field.turn_speed_mps, decel),
+        spacing,
+        radius,
+        shape,
+        passes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::{cross_track, Path};
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    fn robot() -> RobotConfig {
+        RobotConfig {
+            name: "r".into(),
+            track_width_m: 0.6,
+            wheel_radius_m: 0.2,
+            max_wheel_speed_mps: Some(2.0),
+            max_wheel_accel_mps2: Some(2.0),
+        }
+    }
+
+    fn field(passes: u32, width: f64, headland: f64) -> FieldConfig {
+        FieldConfig {
+            a_m: [0.0, 0.0],
+            b_m: [0.0, 60.0],
+            passes,
+            implement_width_m: width,
+            overlap_m: 0.0,
+            offset_m: 0.0,
+            side: Side::Right,
+            headland_m: headland,
+            turn_speed_mps: 0.5,
+            turn_radius_m: None,
+            turn: TurnKind::Auto,
+        }
+    }
+
+    /// AgOpenGPS lays pass n at n·(width − overlap) + offset: 3 m implement, 0.2 m overlap,
+    /// 0.1 m offset gives 0.1, 2.9, 5.7, 8.5 m.
+    #[test]
+    fn pass_offsets_are_agopengps_s() {
+        let o: Vec<f64> = (0..4).map(|i| pass_offset(i, 3.0, 0.2, 0.1)).collect();
+        for (a, b) in o.iter().zip([0.1, 2.9, 5.7, 8.5]) {
+            assert!((a - b).abs() < 1e-12, "{o:?}");
+        }
+    }
+
+    /// A rectangle's boustrophedon route: n passes of L, n − 1 U turns of πr + d − 2r.
+    #[test]
+    fn a_boustrophedon_route_has_the_closed_form_length() {
+        let mut f = field(12, 1.5, 4.0);
+        f.turn_radius_m = Some(0.7);
+        let p = plan(&f, &robot(), 0.1).unwrap();
+        assert_eq!(p.shape, TurnShape::U);
+        let want = 12.0 * 60.0 + 11.0 * (PI * 0.7 + 1.5 - 1.4);
+        assert!(
+            (p.route.length() - want).abs() < 1e-9,
+            "{}",
+            p.route.length()
+        );
+        assert_eq!(p.route.segments().len(), 23);
+        // Passes to the right of A→B (east of a northbound line), alternately north and south.
+        assert_eq!(p.passes[1], ([1.5, 60.0], [1.5, 0.0]));
+        assert_eq!(p.passes[11].1[0], 16.5);
+    }
+
+    #[test]
+    fn a_headland_too_narrow_for_the_turn_is_refused_with_the_width_it_needs() {
+        // 1.5 m spacing at r = 0.3·0.5/(1.8 − 0.5) = 0.115 → b/2 = 0.3 m: a U turn reaching
+        // 0.3 m, 0.6 m with half the track.
+        let e = plan(&field(3, 1.5, 0.5), &robot(), 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("field.headland_m = 0.5 m is too narrow for the turn after pass 0")
+                && e.contains("reaches 0.600 m")
+                && e.contains("set field.headland_m >= 0.600"),
+            "{e}"
+        );
+        let mut f = field(3, 1.0, 4.0);
+        f.turn_radius_m = Some(1.0);
+        f.turn = TurnKind::U;
+        let e = plan(&f, &robot(), 0.1).unwrap_err().to_string();
+        assert!(
+            e.contains("field.turn = \"u\" needs a pass spacing of at least"),
+            "{e}"
+        );
+        let mut f = field(3, 1.0, 4.0);
+        f.turn_speed_mps = 1.9;
+        let e = plan(&f, &robot(), 0.1).unwrap_err().to_string();
+        assert!(e.contains("field.turn_speed_mps = 1.9"), "{e}");
+    }
+
+    proptest! {
+        /// On any A-B line, for any spacing and radius: each pass is straight, parallel to
+        /// A-B and at its AgOpenGPS offset to 1 mm (measured by projecting its points on the
+        /// first pass); every piece within the turn radius's curvature; every turn inside
+        /// the headland (no point farther than the headland beyond the A or B end, less half
+        /// the track).
+        #[test]
+        fn passes_are_parallel_at_their_spacing_and_turns_stay_in_the_headland(
+            ax in -100.0f64..100.0, ay in -100.0f64..100.0, ang in -3.1f64..3.1,
+            len in 5.0f64..200.0, passes in 2u32..12, width in 0.3f64..12.0,
+            overlap_frac in 0.0f64..0.3, offset in -2.0f64..2.0, r in 0.3f64..6.0,
+            left: bool,
+        ) {
+            let f = FieldConfig {
+                a_m: [ax, ay],
+                b_m: [ax + len * ang.cos(), ay + len * ang.sin()],
+                passes,
+                implement_width_m: width,
+                overlap_m: overlap_frac * width,
+                offset_m: offset,
+                side: if left { Side::Left } else { Side::Right },
+                headland_m: 100.0,
+                turn_speed_mps: 0.5,
+                turn_radius_m: Some(r),
+                turn: TurnKind::Auto,
+            };
+            let p = plan(&f, &robot(), 0.1).unwrap();
+            let ab = crate::reference::Line::new(ax, ay, f.b_m[0], f.b_m[1]).unwrap();
+            let side = if left { 1.0 } else { -1.0 };
+            for g in p.route.segments() {
+                let n = 20;
+                for k in 0..n {
+                    let s = g.s_start + (g.s_end - g.s_start) * (k as f64 + 0.5) / n as f64;
+                    let q = p.route.at(s);
+                    let along = ab.project(q.x, q.y, None);
+                    match g.kind {
+                        SegmentKind::Pass => {
+                            let want = pass_offset(g.index, width, f.overlap_m, offset);
+                            let lat = side * cross_track(&ab, q.x, q.y, along);
+                            prop_assert!((lat - want).abs() < 1e-3, "pass {} at {lat}", g.index);
+                            prop_assert!(q.curvature == 0.0);
+                        }
+                        SegmentKind::Turn(shape) => {
+                            let beyond = (-along).max(along - len);
+                            let reach = shape.reach(p.spacing, r);
+                            prop_assert!(beyond <= reach + 1e-9, "turn {} {beyond}", g.index);
+                            prop_assert!(reach + 0.3 <= f.headland_m);
+                            prop_assert!(q.curvature.abs() <= 1.0 / r + 1e-12);
+                        }
+                    }
+                }
+            }
+            // Continuous: points 0.25 m apart along the route are at most 0.25 m apart.
+            let mut prev = p.route.at(0.0);
+            let mut s = 0.0;
+            while s < p.route.length() {
+                s += 0.25;
+                let q = p.route.at(s);
+                prop_assert!((q.x - prev.x).hypot(q.y - prev.y) <= 0.25 + 1e-9);
+                prev = q;
+            }
+        }
+
+        /// A hinted projection of the route's own points returns their arc length, all along.
+        #[test]
+        fn projecting_along_the_route_follows_it(
+            width in 0.3f64..6.0, r in 0.3f64..3.0, lat in -0.1f64..0.1,
+        ) {
+            let mut f = field(4, width, 100.0);
+            f.turn_radius_m = Some(r);
+            let p = plan(&f, &robot(), 0.1).unwrap();
+            let mut hint = Some(0.0);
+            let mut s = 0.0;
+            while s < p.route.length() {
+                let q = p.route.at(s);
+                let (x, y) = (q.x - lat * q.heading.sin(), q.y + lat * q.heading.cos());
+                let got = p.route.project(x, y, hint);
+                prop_assert!((got - s).abs() < 1e-6 + 2.0 * lat.abs(), "at {s}: {got}");
+                hint = Some(got);
+                s += 0.05;
+            }
+        }
+    }
+}

@@ -1,0 +1,178 @@
+//! A planned field job as files others open: GeoJSON (RFC 7946: WGS84 longitude, latitude;
+//! QGIS or any web map) and an SVG picture, both as text (the caller writes them).
+//!
+//! Features, each with a `kind` property: `worked_area` (the strip the passes cover, inside
+//! the headland, with `area_m2`), `headland` (the worked area and the headland beyond A and B,
+//! with `area_m2`), one `pass` per pass (`index`, `offset_m`, `length_m`) and one `turn` per
+//! turn (`after_pass`, `shape`, `radius_m`, `length_m`), in driving order. Areas are computed in
+//! the local metric frame; the rings are counter-clockwise (RFC 7946 §3.1.6).
+
+use super::ab::{pass_offset, AbPlan};
+use super::{SegmentKind, TurnShape};
+use crate::config::{FieldConfig, Side};
+use crate::geodesy::LocalFrame;
+use crate::reference::Path;
+use nalgebra::Vector3;
+use serde_json::{json, Value};
+
+/// Turns are drawn as polylines of points this far apart along them (m).
+const TURN_STEP_M: f64 = 0.05;
+
+/// The worked strip and the headland strip as counter-clockwise rings (local m), closed.
+pub fn areas(field: &FieldConfig) -> ([[f64; 2]; 5], [[f64; 2]; 5]) {
+    let [ax, ay] = field.a_m;
+    let [bx, by] = field.b_m;
+    let len = (bx - ax).hypot(by - ay);
+    let (ux, uy) = ((bx - ax) / len, (by - ay) / len);
+    let sg = if field.side == Side::Left { 1.0 } else { -1.0 };
+    let (nx, ny) = (-uy * sg, ux * sg);
+    let w = field.implement_width_m;
+    let first = pass_offset(0, w, field.overlap_m, field.offset_m) - 0.5 * w;
+    let last = pass_offset(
+        field.passes as usize - 1,
+        w,
+        field.overlap_m,
+        field.offset_m,
+    ) + 0.5 * w;
+    let ring = |before: f64, after: f64| {
+        let p = |along: f64, lat: f64| [ax + along * ux + lat * nx, ay + along * uy + lat * ny];
+        let mut r = [
+            p(-before, first),
+            p(len + after, first),
+            p(len + after, last),
+            p(-before, last),
+            p(-before, first),
+        ];
+        if ring_area(&r) < 0.0 {
+            r.reverse();
+        }
+        r
+    };
+    (ring(0.0, 0.0), ring(field.headland_m, field.headland_m))
+}
+
+/// Signed area of a closed ring (shoelace; positive counter-clockwise).
+pub fn ring_area(r: &[[f64; 2]]) -> f64 {
+    0.5 * r
+        .windows(2)
+        .map(|w| w[0][0] * w[1][1] - w[1][0] * w[0][1])
+        .sum::<f64>()
+}
+
+/// The plan as a GeoJSON FeatureCollection, local coordinates placed at `frame`'s origin.
+pub fn geojson(plan: &AbPlan, field: &FieldConfig, frame: &LocalFrame) -> Value {
+    let ll = |p: [f64; 2]| {
+        let (lat, lon, _) = frame.from_enu(&Vector3::new(p[0], p[1], 0.0));
+        json!([lon, lat])
+    };
+    let ring = |r: &[[f64; 2]]| Value::Array(r.iter().map(|&p| ll(p)).collect());
+    let (worked, headland) = areas(field);
+    let mut features = vec![
+        feature(
+            json!({"type": "Polygon", "coordinates": [ring(&worked)]}),
+            json!({"kind": "worked_area", "area_m2": ring_area(&worked)}),
+        ),
+        feature(
+            json!({"type": "Polygon", "coordinates": [ring(&headland)]}),
+            json!({"kind": "headland", "area_m2": ring_area(&headland)}),
+        ),
+    ];
+    let route = &plan.route;
+    for g in route.segments() {
+        let props = match g.kind {
+            SegmentKind::Pass => json!({
+                "kind": "pass",
+                "index": g.index,
+                "offset_m": pass_offset(g.index, field.implement_width_m, field.overlap_m, field.offset_m),
+                "length_m": g.s_end - g.s_start,
+            }),
+            SegmentKind::Turn(shape) => json!({
+                "kind": "turn",
+                "after_pass": g.index,
+                "shape": TurnShape::name(shape),
+                "radius_m": plan.radius,
+                "length_m": g.s_end - g.s_start,
+            }),
+        };
+        let pts: Vec<Value> = segment_points(route, g)
+            .into_iter()
+            .map(|(x, y)| ll([x, y]))
+            .collect();
+        features.push(feature(
+            json!({"type": "LineString", "coordinates": pts}),
+            props,
+        ));
+    }
+    json!({"type": "FeatureCollection", "features": features})
+}
+
+/// A pass's two ends, or a turn's points every [`TURN_STEP_M`]; the end taken just inside
+/// the segment (the next one starts there).
+fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64)> {
+    let n = match g.kind {
+        SegmentKind::Pass => 1,
+        SegmentKind::Turn(_) => (((g.s_end - g.s_start) / TURN_STEP_M).ceil() as usize).max(1),
+    };
+    (0..=n)
+        .map(|k| {
+            let s = g.s_start + (g.s_end - g.s_start) * k as f64 / n as f64;
+            let q = route.at(s.min(g.s_end - 1e-9));
+            (q.x, q.y)
+        })
+        .collect()
+}
+
+fn feature(geometry: Value, properties: Value) -> Value {
+    json!({"type": "Feature", "geometry": geometry, "properties": properties})
+}
+
+/// The plan as an SVG picture in local metres (north up): headland, worked area, passes
+/// (blue) and turns (orange), the start marked.
+pub fn svg(plan: &AbPlan, field: &FieldConfig) -> String {
+    let (worked, headland) = areas(field);
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in headland {
+        (x0, y0, x1, y1) = (x0.min(p[0]), y0.min(p[1]), x1.max(p[0]), y1.max(p[1]));
+    }
+    let pad = 1.0;
+    let (w, h) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad);
+    // y flipped: SVG's y grows downwards.
+    let pt = |x: f64, y: f64| format!("{:.3},{:.3}", x - x0 + pad, y1 - y + pad);
+    let poly = |r: &[[f64; 2]], style: &str| {
+        let pts: Vec<String> = r.iter().map(|p| pt(p[0], p[1])).collect();
+        format!("<polygon points=\"{}\" {style}/>\n", pts.join(" "))
+    };
+    let scale = (1000.0 / w.max(h)).max(1.0);
+    let mut out = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{:.0}\" height=\"{:.0}\" viewBox=\"0 0 {w:.3} {h:.3}\">\n",
+        w * scale,
+        h * scale
+    );
+    out += &poly(
+        &headland,
+        "fill=\"#f3ead6\" stroke=\"#8a6d3b\" stroke-width=\"0.05\"",
+    );
+    out += &poly(&worked, "fill=\"#dcefd2\" stroke=\"none\"");
+    let route = &plan.route;
+    for g in route.segments() {
+        let colour = match g.kind {
+            SegmentKind::Pass => "#1f5fbf",
+            SegmentKind::Turn(_) => "#e07b00",
+        };
+        let pts: Vec<String> = segment_points(route, g)
+            .into_iter()
+            .map(|(x, y)| pt(x, y))
+            .collect();
+        out += &format!(
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"0.08\"/>\n",
+            pts.join(" ")
+        );
+    }
+    let s = route.at(0.0);
+    out += &format!(
+        "<circle cx=\"{:.3}\" cy=\"{:.3}\" r=\"0.3\" fill=\"#c0392b\"/>\n</svg>\n",
+        s.x - x0 + pad,
+        y1 - s.y + pad
+    );
+    out
+}

@@ -1,0 +1,237 @@
+//! Field jobs as one path: the passes of a field and the headland turns between them, in the
+//! order they are driven (a route), which the reference follows like any [`Path`].
+//!
+//! - [`piece`]: the lines and arcs a route is made of, in closed form;
+//! - [`turn`]: headland turns (`u`, `omega`) and the radius the wheels allow;
+//! - [`ab`]: passes parallel to an A-B line at the implement's spacing, boustrophedon order;
+//! - [`export`]: the plan as GeoJSON and SVG.
+//!
+//! A route is open: it starts at the first pass's start and ends at the last pass's end. Its
+//! [`Route::segments`] say which part of it is a pass and which a turn, for the report.
+
+pub mod ab;
+pub mod export;
+pub mod piece;
+pub mod turn;
+
+use crate::error::Error;
+use crate::geometry::PathPoint;
+use crate::reference::Path;
+use piece::Piece;
+pub use turn::TurnShape;
+
+/// What a stretch of a route is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SegmentKind {
+    /// A working pass (implement down).
+    Pass,
+    /// A headland turn of this shape.
+    Turn(TurnShape),
+}
+
+/// A stretch of a route: a pass or a turn, `[s_start, s_end)` of its arc length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub kind: SegmentKind,
+    /// The pass's number (0 = first driven), or the number of the pass a turn leaves.
+    pub index: usize,
+    pub s_start: f64,
+    pub s_end: f64,
+}
+
+/// Passes and turns as one continuous path of lines and arcs.
+#[derive(Debug, Clone)]
+pub struct Route {
+    pieces: Vec<Piece>,
+    /// Arc length at the start of each piece.
+    starts: Vec<f64>,
+    segments: Vec<Segment>,
+    length: f64,
+    /// Speed in the turns (m/s) and the deceleration that reaches it before each (m/s²).
+    turn_speed: f64,
+    decel: f64,
+}
+
+/// Two consecutive pieces may be this far apart (m, rad) and still join.
+const JOIN_TOLERANCE: f64 = 1e-6;
+
+impl Route {
+    /// A route of `stretches` (kind, index, pieces), in driving order; each must start where
+    /// the last ended, in position and heading.
+    pub fn new(stretches: Vec<(SegmentKind, usize, Vec<Piece>)>) -> Result<Route, Error> {
+        let mut r = Route {
+            pieces: Vec::new(),
+            starts: Vec::new(),
+            segments: Vec::new(),
+            length: 0.0,
+            turn_speed: f64::INFINITY,
+            decel: f64::INFINITY,
+        };
+        for (kind, index, pieces) in stretches {
+            let s_start = r.length;
+            for p in pieces {
+                if let Some(last) = r.pieces.last() {
+                    let e = last.end();
+                    let gap = (e.x - p.x0).hypot(e.y - p.y0);
+                    let turn = crate::angle::wrap(e.heading - p.h0).abs();
+                    if gap > JOIN_TOLERANCE || turn > JOIN_TOLERANCE {
+                        return Err(Error::invalid(format!(
+                            "route: piece {} does not start where piece {} ends ({gap:.3e} m, \
+                             {turn:.3e} rad apart)",
+                            r.pieces.len(),
+                            r.pieces.len() - 1
+                        )));
+                    }
+                }
+                r.starts.push(r.length);
+                r.length += p.len;
+                r.pieces.push(p);
+            }
+            r.segments.push(Segment {
+                kind,
+                index,
+                s_start,
+                s_end: r.length,
+            });
+        }
+        if r.pieces.is_empty() {
+            return Err(Error::invalid("route: no passes"));
+        }
+        Ok(r)
+    }
+
+    /// The same route driving its turns at `speed` (m/s), reached from a pass's speed at
+    /// `decel` (m/s²) before each turn.
+    pub fn with_turn_speed(self, speed: f64, decel: f64) -> Route {
+        Route {
+            turn_speed: speed,
+            decel,
+            ..self
+        }
+    }
+
+    /// The passes and turns in driving order.
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+
+    /// The lines and arcs, in driving order.
+    pub fn pieces(&self) -> &[Piece] {
+        &self.pieces
+    }
+
+    /// The segment at arc length `s` (the first before the start, the last after the end).
+    pub fn segment_at(&self, s: f64) -> &Segment {
+        let i = self.segments.partition_point(|g| g.s_end <= s);
+        &self.segments[i.min(self.segments.len() - 1)]
+    }
+
+    /// The piece holding `s` and its local arc length (extrapolated beyond the ends).
+    fn locate(&self, s: f64) -> (usize, f64) {
+        let i = self.starts.partition_point(|&a| a <= s).saturating_sub(1);
+        (i, s - self.starts[i])
+    }
+
+    /// Nearest point over pieces `lo..hi` (the first and last extended beyond the route's
+    /// ends): its arc length.
+    fn nearest_in(&self, x: f64, y: f64, lo: usize, hi: usize) -> f64 {
+        let mut best = (f64::INFINITY, 0.0);
+        for i in lo..hi {
+            let p = &self.pieces[i];
+            let (mut s, mut d2) = p.nearest(x, y);
+            // Before the start or past the end: along the end tangents.
+            let extend = |t: f64| {
+                let q = p.at(t);
+                (t, (q.x - x).powi(2) + (q.y - y).powi(2))
+            };
+            if i == 0 && s == 0.0 && p.curvature == 0.0 {
+                let (sn, cs) = p.h0.sin_cos();
+                (s, d2) = extend(((x - p.x0) * cs + (y - p.y0) * sn).min(0.0));
+            }
+            if i + 1 == self.pieces.len() && s == p.len && p.curvature == 0.0 {
+                let (sn, cs) = p.h0.sin_cos();
+                (s, d2) = extend(((x - p.x0) * cs + (y - p.y0) * sn).max(p.len));
+            }
+            if d2 < best.0 {
+                best = (d2, self.starts[i] + s);
+            }
+        }
+        best.1
+    }
+}
+
+/// Pieces either side of the hint's that a hinted projection looks at: a turn has at most
+/// three, so the next pass is within reach from the last of them, and the neighbouring pass
+/// (a spacing away, four pieces along) is not.
+const HINT_WINDOW: usize = 2;
+
+impl Path for Route {
+    fn length(&self) -> f64 {
+        self.length
+    }
+
+    fn is_closed(&self) -> bool {
+        false
+    }
+
+    fn at(&self, s: f64) -> PathPoint {
+        let s = if s.is_nan() { 0.0 } else { s };
+        let (i, t) = self.locate(s);
+        let p = &self.pieces[i];
+        if s > self.length && p.curvature != 0.0 {
+            // Past the end of a final arc: straight along its end tangent.
+            let e = p.end();
+            let d = s - self.length;
+            return PathPoint {
+                x: e.x + d * e.heading.cos(),
+                y: e.y + d * e.heading.sin(),
+                heading: e.heading,
+                curvature: 0.0,
+            };
+        }
+        if s < 0.0 && p.curvature != 0.0 {
+            let a = p.at(0.0);
+            return PathPoint {
+                x: a.x + s * a.heading.cos(),
+                y: a.y + s * a.heading.sin(),
+                heading: a.heading,
+                curvature: 0.0,
+            };
+        }
+        p.at(t)
+    }
+
+    /// In a turn its speed; before one, `√(v_t² + 2·a·(s_t − s))`, the speed from which
+    /// braking at `a` reaches the turn's `v_t` at its start `s_t`.
+    fn speed_cap(&self, s: f64) -> f64 {
+        let i = self.segments.partition_point(|g| g.s_end <= s);
+        let Some(g) = self.segments.get(i) else {
+            return f64::INFINITY;
+        };
+        let next_turn = match g.kind {
+            SegmentKind::Turn(_) => return self.turn_speed,
+            SegmentKind::Pass => self.segments.get(i + 1),
+        };
+        match next_turn {
+            Some(t) => {
+                (self.turn_speed.powi(2) + 2.0 * self.decel * (t.s_start - s).max(0.0)).sqrt()
+            }
+            None => f64::INFINITY,
+        }
+    }
+
+    fn project(&self, x: f64, y: f64, s_hint: Option<f64>) -> f64 {
+        if !(x.is_finite() && y.is_finite()) {
+            return s_hint.filter(|s| s.is_finite()).unwrap_or(0.0);
+        }
+        match s_hint.filter(|s| s.is_finite()) {
+            Some(h) => {
+                let (i, _) = self.locate(h);
+                let lo = i.saturating_sub(HINT_WINDOW);
+                let hi = (i + HINT_WINDOW + 1).min(self.pieces.len());
+                self.nearest_in(x, y, lo, hi)
+            }
+            None => self.nearest_in(x, y, 0, self.pieces.len()),
+        }
+    }
+}

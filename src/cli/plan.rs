@@ -1,0 +1,69 @@
+//! `furrow plan CONFIG [--out DIR] [--set K=V]...`: the route of a field job as files.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use furrow_control::config::ReferenceKind;
+use furrow_control::geodesy::LocalFrame;
+use furrow_control::reference::Path;
+use furrow_control::route::{ab, export, SegmentKind};
+
+/// Arguments of `furrow plan`.
+#[derive(clap::Args)]
+pub struct PlanArgs {
+    /// The scenario (TOML) with a [field] section, e.g. configs/field-ab.toml.
+    config: PathBuf,
+    /// Output directory (created if missing): route.geojson, route.svg.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Override a config field, e.g. --set field.passes=6 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+/// Runs `furrow plan`.
+pub fn run(a: PlanArgs) -> anyhow::Result<()> {
+    let origin = a.config.display().to_string();
+    let cfg = furrow_control::config::load(&a.config, &a.set)?;
+    let field = cfg.field.as_ref().ok_or_else(|| {
+        anyhow::anyhow!("{origin}: no [field] section to plan (see docs/config.md, [field])")
+    })?;
+    let plan = ab::plan(field, &cfg.robot, cfg.reference.correction_margin)
+        .map_err(|e| e.within(origin.as_str()))?;
+    if cfg.reference.kind != ReferenceKind::Route {
+        eprintln!(
+            "note: {origin} has reference.kind = \"{}\"; set it to \"route\" to drive this plan",
+            cfg.reference.kind.name()
+        );
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create the output directory {}", a.out.display()))?;
+    let frame = LocalFrame::new(
+        cfg.gps.origin_lat_deg,
+        cfg.gps.origin_lon_deg,
+        cfg.gps.origin_alt_m,
+    );
+    let gj = a.out.join("route.geojson");
+    let text = format!("{:#}\n", export::geojson(&plan, field, &frame));
+    std::fs::write(&gj, text).with_context(|| format!("cannot write {}", gj.display()))?;
+    let svg = a.out.join("route.svg");
+    std::fs::write(&svg, export::svg(&plan, field))
+        .with_context(|| format!("cannot write {}", svg.display()))?;
+    let turns = plan
+        .route
+        .segments()
+        .iter()
+        .filter(|g| matches!(g.kind, SegmentKind::Turn(_)))
+        .count();
+    println!(
+        "{} passes {:.3} m apart, {turns} {} turns of radius {:.3} m; route {:.1} m; wrote {} and {}",
+        plan.passes.len(),
+        plan.spacing,
+        plan.shape.name(),
+        plan.radius,
+        plan.route.length(),
+        gj.display(),
+        svg.display()
+    );
+    Ok(())
+}

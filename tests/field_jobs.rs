@@ -1,0 +1,170 @@
+//! Field jobs end to end: `furrow plan` on `configs/field-ab.toml` read back by third-party
+//! GeoJSON readers, the route driven in `furrow sim`, and the errors of fields that cannot
+//! be driven.
+
+mod common;
+use common::{fails_with, fresh_dir, furrow, num, sim};
+use std::f64::consts::PI;
+
+const CONFIG: &str = "configs/field-ab.toml";
+/// The field of CONFIG: 12 passes of 40 m, 1.5 m apart, a 4 m headland, U turns of the
+/// track's half (0.3 m: the turn speed leaves the wheels a smaller radius).
+const PASSES: f64 = 12.0;
+const LEN: f64 = 40.0;
+const WIDTH: f64 = 1.5;
+const HEADLAND: f64 = 4.0;
+const R: f64 = 0.3;
+
+/// The Python readers' check: the file is valid GeoJSON (the `geojson` package), each polygon
+/// valid and counter-clockwise (shapely), every pass and turn inside the headland polygon,
+/// the worked area inside it; and each polygon's area in m² from its lon/lat, by the WGS84
+/// meridian and prime-vertical radii at its centroid (independent of our local frame).
+const CHECK: &str = r#"
+import json, math, sys, geojson
+from shapely.geometry import shape
+text = open(sys.argv[1]).read()
+doc = geojson.loads(text)
+assert doc.is_valid, doc.errors()
+# The shapes from the plain JSON: the geojson package rounds coordinates to 1e-6 degrees.
+feats = json.loads(text)["features"]
+by = lambda k: [f for f in feats if f["properties"]["kind"] == k]
+head = shape(by("headland")[0]["geometry"])
+worked = shape(by("worked_area")[0]["geometry"])
+a, e2 = 6378137.0, 6.69437999014e-3
+def m2(poly):
+    phi = math.radians(poly.centroid.y)
+    s = 1 - e2 * math.sin(phi) ** 2
+    m, n = a * (1 - e2) / s ** 1.5, a / math.sqrt(s)
+    return poly.area * math.radians(1) ** 2 * m * n * math.cos(phi)
+out = {
+    "valid": head.is_valid and worked.is_valid,
+    "ccw": head.exterior.is_ccw and worked.exterior.is_ccw,
+    "worked_in_headland": head.buffer(1e-9).contains(worked),
+    "lines_in_headland": all(head.buffer(1e-9).contains(shape(f["geometry"])) for f in by("pass") + by("turn")),
+    "passes": len(by("pass")), "turns": len(by("turn")),
+    "areas": [[m2(head), by("headland")[0]["properties"]["area_m2"]],
+              [m2(worked), by("worked_area")[0]["properties"]["area_m2"]]],
+}
+print(json.dumps(out))
+"#;
+
+#[test]
+fn the_plan_opens_in_shapely_with_our_areas() {
+    let dir = fresh_dir("field_plan");
+    let o = furrow(&["plan", CONFIG, "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("12 passes 1.500 m apart, 11 u turns of radius 0.300 m; route 500.3 m"),
+        "{said}"
+    );
+    let py = common::python_with_mcap();
+    let r = std::process::Command::new(py)
+        .args(["-c", CHECK])
+        .arg(dir.join("route.geojson"))
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    for k in ["valid", "ccw", "worked_in_headland", "lines_in_headland"] {
+        assert_eq!(v[k], true, "{k}: {v}");
+    }
+    assert_eq!(v["passes"], 12);
+    assert_eq!(v["turns"], 11);
+    // Ours, in closed form: the worked strip n·w by L, the headland 4 m longer at each end.
+    let closed = [
+        PASSES * WIDTH * (LEN + 2.0 * HEADLAND),
+        PASSES * WIDTH * LEN,
+    ];
+    for (i, want) in closed.iter().enumerate() {
+        let (theirs, ours) = (
+            num(&v, &format!("/areas/{i}/0")),
+            num(&v, &format!("/areas/{i}/1")),
+        );
+        assert!((ours - want).abs() < 1e-6 * want, "ours {ours} vs {want}");
+        assert!(
+            (theirs - ours).abs() < 1e-6 * ours,
+            "shapely's {theirs} m² vs ours {ours} m²"
+        );
+    }
+    let svg = std::fs::read_to_string(dir.join("route.svg")).unwrap();
+    assert_eq!(
+        svg.matches("<polyline").count(),
+        23,
+        "a line per pass and turn"
+    );
+}
+
+/// smc drives the whole route on wet ground with 5 Hz RTK: the route's closed-form length
+/// (12 passes of 40 m, 11 U turns of πr + 1.5 − 2r), cross-track p95 within 2 cm and max within
+/// 10 cm over the whole run (the issue's bounds for a pass's p95 and a turn's max, here over
+/// passes and turns together).
+#[test]
+fn the_ab_field_is_driven_to_its_end_within_2cm() {
+    let s = sim(CONFIG, &fresh_dir("field_ab"), &[]);
+    let length = PASSES * LEN + (PASSES - 1.0) * (PI * R + WIDTH - 2.0 * R);
+    let progress = num(&s, "/path_progress_m");
+    assert!((progress - length).abs() < 0.05, "{progress} m of {length}");
+    let p95 = num(&s, "/cross_track_error_m/p95");
+    let max = num(&s, "/cross_track_error_m/max");
+    eprintln!("field-ab smc: p95 {p95} m, max {max} m, {progress} m");
+    assert!(p95 <= 0.02, "cross-track p95 {p95}");
+    assert!(max <= 0.10, "cross-track max {max}");
+}
+
+#[test]
+fn fields_that_cannot_be_driven_fail_before_anything_runs() {
+    let out = fresh_dir("field_bad");
+    let o = out.to_str().unwrap();
+    fails_with(
+        &["sim", CONFIG, "--out", o, "--set", "field.headland_m=0.5"],
+        &[
+            "configs/field-ab.toml: field.headland_m = 0.5 m is too narrow for the turn after pass 0",
+            "set field.headland_m >= 0.600",
+        ],
+    );
+    assert!(!out.join("run.mcap").exists(), "nothing ran");
+    fails_with(
+        &["plan", CONFIG, "--out", o, "--set", "field.overlap_m=1.5"],
+        &[
+            "configs/field-ab.toml",
+            "field.overlap_m",
+            "in [0, field.implement_width_m)",
+        ],
+    );
+    fails_with(
+        &["plan", CONFIG, "--out", o, "--set", "field.b_m=[0.0, 0.0]"],
+        &[
+            "configs/field-ab.toml",
+            "field.a_m and field.b_m are the same point",
+        ],
+    );
+    fails_with(
+        &[
+            "plan",
+            CONFIG,
+            "--out",
+            o,
+            "--set",
+            "field.turn=\"u\"",
+            "--set",
+            "field.turn_radius_m=1",
+        ],
+        &["field.turn = \"u\" needs a pass spacing of at least twice the turn radius"],
+    );
+    fails_with(
+        &["plan", "configs/paper-circle.toml", "--out", o],
+        &["configs/paper-circle.toml: no [field] section to plan"],
+    );
+    fails_with(
+        &[
+            "sim",
+            "configs/paper-circle.toml",
+            "--out",
+            o,
+            "--set",
+            "reference.kind=\"route\"",
+        ],
+        &["reference.kind = \"route\" needs a [field] section"],
+    );
+}
