@@ -96,12 +96,16 @@ fn the_plan_opens_in_shapely_with_our_areas() {
 }
 
 /// smc drives the whole route on wet ground with 5 Hz RTK: the route's closed-form length
-/// (12 passes of 40 m, 11 U turns of πr + 1.5 − 2r), cross-track p95 within 2 cm and max within
-/// 10 cm over the whole run (the bounds for a pass's p95 and a turn's max, here over
-/// passes and turns together).
+/// (12 passes of 40 m, 11 U turns of πr + 1.5 − 2r), and the field job's measures from
+/// `furrow report` on the log: every pass within 2 cm (cross-track p95: the RTK fix's 1 cm
+/// noise and the slip), adjacent passes within 2.5 cm of their spacing (p95), every turn
+/// within 10 cm of its path and saturating the wheels for at most a fifth of its time, and
+/// at least 99 % of the worked strip covered (the plan has no overlap, so a pass 1 cm off its
+/// neighbour leaves a 1 cm gap).
 #[test]
 fn the_ab_field_is_driven_to_its_end_within_2cm() {
-    let s = sim(CONFIG, &fresh_dir("field_ab"), &[]);
+    let dir = fresh_dir("field_ab");
+    let s = sim(CONFIG, &dir, &[]);
     let length = PASSES * LEN + (PASSES - 1.0) * (PI * R + WIDTH - 2.0 * R);
     let progress = num(&s, "/path_progress_m");
     assert!((progress - length).abs() < 0.05, "{progress} m of {length}");
@@ -110,6 +114,62 @@ fn the_ab_field_is_driven_to_its_end_within_2cm() {
     eprintln!("field-ab smc: p95 {p95} m, max {max} m, {progress} m");
     assert!(p95 <= 0.02, "cross-track p95 {p95}");
     assert!(max <= 0.10, "cross-track max {max}");
+
+    let report = dir.join("report");
+    let o = furrow(&[
+        "report",
+        dir.join("run.mcap").to_str().unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap())
+            .unwrap();
+    let j = &r["tracking"]["field_job"];
+    let passes = j["passes"].as_array().expect("per-pass statistics");
+    let turns = j["turns"].as_array().expect("per-turn statistics");
+    assert_eq!((passes.len(), turns.len()), (12, 11), "{j}");
+    for p in passes {
+        let p95 = num(p, "/cross_track_m/p95_abs");
+        assert!(p95 <= 0.02, "pass {}: p95 {p95}", p["index"]);
+    }
+    for t in turns {
+        let (dev, sat) = (num(t, "/max_deviation_m"), num(t, "/saturated_fraction"));
+        assert!(dev <= 0.10, "turn after pass {}: {dev} m", t["after_pass"]);
+        assert!(
+            sat <= 0.2,
+            "turn after pass {}: saturated {sat}",
+            t["after_pass"]
+        );
+    }
+    let p2p = num(j, "/pass_to_pass_m/p95_abs");
+    // 11 pairs of passes, 400 stations each, less the settle time's few metres.
+    assert!(num(j, "/pass_to_pass_m/n") > 0.9 * 11.0 * 400.0);
+    let covered = num(j, "/coverage/covered_pct");
+    eprintln!("field-ab smc: pass to pass p95 {p2p} m, covered {covered} %");
+    assert!(p2p <= 0.025, "pass to pass p95 {p2p}");
+    assert!(covered >= 99.0, "covered {covered} %");
+    // The gaps on the map: one polygon each, their areas adding up to the coverage's.
+    let map: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("field.geojson")).unwrap())
+            .unwrap();
+    let gaps: Vec<f64> = map["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["properties"]["kind"] == "gap")
+        .map(|f| num(f, "/properties/area_m2"))
+        .collect();
+    assert_eq!(gaps.len(), j["coverage"]["gaps"].as_array().unwrap().len());
+    let gap_m2 = num(j, "/coverage/gap_m2");
+    assert!((gaps.iter().sum::<f64>() - gap_m2).abs() < 1e-6 * gap_m2.max(1.0));
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Field job") || md.contains("### Field job"),
+        "report.md"
+    );
 }
 
 #[test]

@@ -3,10 +3,12 @@
 //! - [`align`]: pose, reference and command sample by sample, and the errors of each sample;
 //! - [`error_stats`]: bias, std, RMS, |e| p50/p95/max of one error;
 //! - [`groups`]: the same per lap (closed paths) and per segment (polylines);
-//! - [`settling`]: the settling time of the cross-track error.
+//! - [`settling`]: the settling time of the cross-track error;
+//! - [`field_job`]: per pass and per turn, pass-to-pass error and coverage of a field job.
 
 pub mod align;
 pub mod error_stats;
+pub mod field_job;
 pub mod groups;
 pub mod settling;
 
@@ -52,6 +54,9 @@ pub struct Tracking {
     pub laps: Vec<Group>,
     /// Per waypoint segment of a polyline, else empty.
     pub segments: Vec<Group>,
+    /// A field job's passes, turns, pass-to-pass error and coverage (routes only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_job: Option<field_job::FieldJob>,
     /// Band of the settling time (m).
     pub settle_band_m: f64,
     /// First time after which |cross-track| stays under the band; `null` if it never does.
@@ -75,6 +80,7 @@ pub fn tracking(
             .map(|l| groups::by_lap(a, &after, l))
             .unwrap_or_default(),
         segments: groups::by_segment(a, &after, segment_starts, lap_length),
+        field_job: None,
         settle_band_m: band,
         settling_time_s: settling::settling_time(&a.t, &a.cross_track, band),
     }

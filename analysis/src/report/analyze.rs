@@ -138,7 +138,9 @@ pub fn analyze(
         .collect();
     let summary = summarize(&info, &samples);
     let lap = run.path.is_closed().then(|| run.path.length());
-    let tracking = metrics::tracking(&aligned, settle_s, opts.band_m, lap, &segment_starts(&run));
+    let mut tracking =
+        metrics::tracking(&aligned, settle_s, opts.band_m, lap, &segment_starts(&run));
+    tracking.field_job = metrics::field_job::of(&aligned, cfg, settle_s);
     // The fits use the GPS intervals after the settle time, like the statistics.
     // A log without usable GPS or wheel channels still gets its tracking metrics.
     let mut intervals = gps_intervals::intervals(&log).unwrap_or_else(|e| {

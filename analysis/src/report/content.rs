@@ -7,6 +7,7 @@ use crate::fits::lsq::LinearFit;
 use crate::fits::{lateral_slip, Outcome};
 use crate::frame::{f64s, u64s};
 use crate::metrics::error_stats::ErrorStats;
+use crate::metrics::field_job::{self, FieldJob};
 use crate::metrics::groups::Group;
 use crate::metrics::ErrorSet;
 use furrow_control::config::ControllerConfig;
@@ -122,6 +123,86 @@ fn group_table(what: &str, g: &[Group]) -> Block {
             })
             .collect(),
     }
+}
+
+/// The field job's section: coverage and pass-to-pass facts, a row per pass and per turn.
+fn field_job_blocks(level: u8, j: &FieldJob, out: &mut Vec<Block>) {
+    let c = &j.coverage;
+    let p = &j.pass_to_pass_m;
+    out.push(Block::Heading(level, "Field job".into()));
+    out.push(Block::List(vec![
+        format!(
+            "coverage of the worked strip ({} m²): {} % covered, {} % overlapped ({} % planned), {} m² of gaps in {} pieces",
+            num(c.field_m2),
+            num(c.covered_pct),
+            num(c.overlapped_pct),
+            num(c.planned_overlap_pct),
+            num(c.gap_m2),
+            c.gaps.len()
+        ),
+        format!(
+            "pass to pass (driven minus planned spacing, every {} m): bias {} m, std {} m, |e| p95 {} m, max {} m over {} stations",
+            field_job::STATION_M,
+            num(p.bias),
+            num(p.std),
+            num(p.p95_abs),
+            num(p.max_abs),
+            p.n
+        ),
+    ]));
+    out.push(Block::Table {
+        header: [
+            "pass",
+            "from (s)",
+            "to (s)",
+            "cross-track bias",
+            "std",
+            "abs p95",
+            "abs max",
+        ]
+        .map(s)
+        .to_vec(),
+        rows: j
+            .passes
+            .iter()
+            .map(|p| {
+                let e = &p.cross_track_m;
+                vec![
+                    p.index.to_string(),
+                    num(p.t_start_s),
+                    num(p.t_end_s),
+                    num(e.bias),
+                    num(e.std),
+                    num(e.p95_abs),
+                    num(e.max_abs),
+                ]
+            })
+            .collect(),
+    });
+    out.push(Block::Table {
+        header: [
+            "turn after pass",
+            "shape",
+            "duration (s)",
+            "max deviation (m)",
+            "saturated",
+        ]
+        .map(s)
+        .to_vec(),
+        rows: j
+            .turns
+            .iter()
+            .map(|t| {
+                vec![
+                    t.after_pass.to_string(),
+                    s(t.shape),
+                    num(t.duration_s),
+                    num(t.max_deviation_m),
+                    format!("{} %", num(100.0 * t.saturated_fraction)),
+                ]
+            })
+            .collect(),
+    });
 }
 
 fn fit_rows(name: &str, f: &LinearFit, rows: &mut Vec<Vec<String>>) {
@@ -441,6 +522,9 @@ pub fn run_blocks(r: &RunReport, level: u8, with_plots: bool) -> Vec<Block> {
             "Per segment (waypoint i to i + 1)".into(),
         ));
         out.push(group_table("segment", &r.tracking.segments));
+    }
+    if let Some(j) = &r.tracking.field_job {
+        field_job_blocks(level + 1, j, &mut out);
     }
     let mut fits = Vec::new();
     fits_blocks(r, &mut fits);

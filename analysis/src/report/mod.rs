@@ -58,6 +58,17 @@ pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Error
     put("report.md", doc::markdown(&md_blocks))?;
     put("report.html", doc::html(&title, &html_blocks))?;
     put("summary.json", json::summary_json(runs))?;
+    // A field job's plan with the gaps the implement left, for a map.
+    for (i, r) in runs.iter().enumerate() {
+        if let Some(doc) = field_geojson(r) {
+            let name = if runs.len() == 1 {
+                "field.geojson".to_string()
+            } else {
+                format!("field-{}.geojson", i + 1)
+            };
+            put(&name, format!("{doc:#}\n"))?;
+        }
+    }
     for r in runs {
         let dir = parquet::run_dir(Path::new(""), r);
         for f in parquet::write_run(out, r)? {
@@ -65,4 +76,21 @@ pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Error
         }
     }
     Ok(written)
+}
+
+/// The plan of a field job's run as GeoJSON with its coverage gaps (`kind = "gap"`).
+fn field_geojson(r: &RunReport) -> Option<serde_json::Value> {
+    let job = r.tracking.field_job.as_ref()?;
+    let cfg = &r.run.config;
+    let field = cfg.field.as_ref()?;
+    let plan =
+        furrow_control::route::ab::plan(field, &cfg.robot, cfg.reference.correction_margin).ok()?;
+    let frame = furrow_control::geodesy::LocalFrame::new(
+        cfg.gps.origin_lat_deg,
+        cfg.gps.origin_lon_deg,
+        cfg.gps.origin_alt_m,
+    );
+    let mut doc = furrow_control::route::export::geojson(&plan, field, &frame);
+    furrow_control::route::export::add_gaps(&mut doc, &job.coverage.gaps, &frame);
+    Some(doc)
 }

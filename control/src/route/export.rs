@@ -4,7 +4,8 @@
 //! Features, each with a `kind` property: `worked_area` (the strip the passes cover, inside
 //! the headland, with `area_m2`), `headland` (the worked area and the headland beyond A and B,
 //! with `area_m2`), one `pass` per pass (`index`, `offset_m`, `length_m`) and one `turn` per
-//! turn (`after_pass`, `shape`, `radius_m`, `length_m`), in driving order. Areas are computed in
+//! turn (`after_pass`, `shape`, `radius_m`, `length_m`), in driving order; a report adds the
+//! coverage gaps (`gap`, with `area_m2`). Areas are computed in
 //! the local metric frame; the rings are counter-clockwise (RFC 7946 §3.1.6).
 
 use super::ab::{pass_offset, AbPlan};
@@ -61,10 +62,7 @@ pub fn ring_area(r: &[[f64; 2]]) -> f64 {
 
 /// The plan as a GeoJSON FeatureCollection, local coordinates placed at `frame`'s origin.
 pub fn geojson(plan: &AbPlan, field: &FieldConfig, frame: &LocalFrame) -> Value {
-    let ll = |p: [f64; 2]| {
-        let (lat, lon, _) = frame.from_enu(&Vector3::new(p[0], p[1], 0.0));
-        json!([lon, lat])
-    };
+    let ll = |p: [f64; 2]| lon_lat(frame, p);
     let ring = |r: &[[f64; 2]]| Value::Array(r.iter().map(|&p| ll(p)).collect());
     let (worked, headland) = areas(field);
     let mut features = vec![
@@ -120,6 +118,32 @@ fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64)> {
             (q.x, q.y)
         })
         .collect()
+}
+
+/// Appends `gaps` (closed rings, local m) to a FeatureCollection as `gap` polygons with their
+/// areas, counter-clockwise.
+pub fn add_gaps(doc: &mut Value, gaps: &[Vec<[f64; 2]>], frame: &LocalFrame) {
+    let Some(features) = doc.get_mut("features").and_then(Value::as_array_mut) else {
+        return;
+    };
+    for g in gaps {
+        let area = ring_area(g);
+        let ring: Vec<Value> = if area < 0.0 {
+            g.iter().rev().map(|&p| lon_lat(frame, p)).collect()
+        } else {
+            g.iter().map(|&p| lon_lat(frame, p)).collect()
+        };
+        features.push(feature(
+            json!({"type": "Polygon", "coordinates": [ring]}),
+            json!({"kind": "gap", "area_m2": area.abs()}),
+        ));
+    }
+}
+
+/// `[longitude, latitude]` of a local point.
+fn lon_lat(frame: &LocalFrame, p: [f64; 2]) -> Value {
+    let (lat, lon, _) = frame.from_enu(&Vector3::new(p[0], p[1], 0.0));
+    json!([lon, lat])
 }
 
 fn feature(geometry: Value, properties: Value) -> Value {
