@@ -109,20 +109,25 @@ fn group_table(what: &str, g: &[Group]) -> Block {
             .iter()
             .map(|g| {
                 let e = &g.errors;
-                vec![
-                    g.index.to_string(),
-                    num(g.t_start_s),
-                    num(g.t_end_s),
-                    num(e.cross_track_m.bias),
-                    num(e.cross_track_m.std),
-                    num(e.cross_track_m.p95_abs),
-                    num(e.cross_track_m.max_abs),
-                    num(e.heading_rad.rms),
-                    num(e.along_track_m.bias),
-                ]
+                let mut row = span_row(g.index, g.t_start_s, g.t_end_s, &e.cross_track_m);
+                row.extend([num(e.heading_rad.rms), num(e.along_track_m.bias)]);
+                row
             })
             .collect(),
     }
+}
+
+/// A lap's, segment's or pass's row: its number, time span and cross-track statistics.
+fn span_row(index: impl ToString, t0: f64, t1: f64, e: &ErrorStats) -> Vec<String> {
+    vec![
+        index.to_string(),
+        num(t0),
+        num(t1),
+        num(e.bias),
+        num(e.std),
+        num(e.p95_abs),
+        num(e.max_abs),
+    ]
 }
 
 /// The field job's section: coverage and pass-to-pass facts, a row per pass and per turn.
@@ -165,18 +170,7 @@ fn field_job_blocks(level: u8, j: &FieldJob, out: &mut Vec<Block>) {
         rows: j
             .passes
             .iter()
-            .map(|p| {
-                let e = &p.cross_track_m;
-                vec![
-                    p.index.to_string(),
-                    num(p.t_start_s),
-                    num(p.t_end_s),
-                    num(e.bias),
-                    num(e.std),
-                    num(e.p95_abs),
-                    num(e.max_abs),
-                ]
-            })
+            .map(|p| span_row(p.index, p.t_start_s, p.t_end_s, &p.cross_track_m))
             .collect(),
     });
     out.push(Block::Table {
