@@ -55,7 +55,7 @@ fn the_plan_opens_in_shapely_with_our_areas() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(
-        said.contains("12 passes 1.500 m apart, 11 u turns of radius 0.300 m; route 500.3 m"),
+        said.contains("12 passes 1.500 m apart, turns of radius 0.300 m (11 u); route 500.3 m"),
         "{said}"
     );
     let py = common::python_with_mcap();
@@ -170,6 +170,45 @@ fn the_ab_field_is_driven_to_its_end_within_2cm() {
         md.contains("## Field job") || md.contains("### Field job"),
         "report.md"
     );
+}
+
+/// The same field in snake order (0, 2, …, 10, 11, 9, …, 1): 10 turns of twice the spacing
+/// and one of the spacing, so the route is 10·1.5 = 15 m longer; pass-to-pass pairs passes
+/// side by side in the field, not one after the other in driving order, so it measures the
+/// same 4400 stations and finds the same accuracy (p95 within 2.5 cm, coverage ≥ 99 %).
+#[test]
+fn a_snake_order_is_measured_by_field_neighbours() {
+    let dir = fresh_dir("field_snake");
+    let s = sim(
+        CONFIG,
+        &dir,
+        &["field.order=\"snake\"", "sim.duration_s=700"],
+    );
+    let length = PASSES * LEN + (PASSES - 1.0) * (PI * R - 2.0 * R) + 21.0 * WIDTH;
+    assert!((num(&s, "/path_progress_m") - length).abs() < 0.05);
+    let report = dir.join("report");
+    let o = furrow(&[
+        "report",
+        dir.join("run.mcap").to_str().unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap())
+            .unwrap();
+    let j = &r["tracking"]["field_job"];
+    let order: Vec<u64> = j["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["index"].as_u64().unwrap())
+        .collect();
+    assert_eq!(order, [0, 2, 4, 6, 8, 10, 11, 9, 7, 5, 3, 1]);
+    assert_eq!(num(j, "/pass_to_pass_m/n"), 4400.0);
+    assert!(num(j, "/pass_to_pass_m/p95_abs") <= 0.025, "{j}");
+    assert!(num(j, "/coverage/covered_pct") >= 99.0);
 }
 
 #[test]

@@ -49,18 +49,23 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     let svg = a.out.join("route.svg");
     std::fs::write(&svg, export::svg(&plan, field))
         .with_context(|| format!("cannot write {}", svg.display()))?;
-    let turns = plan
-        .route
-        .segments()
-        .iter()
-        .filter(|g| matches!(g.kind, SegmentKind::Turn(_)))
-        .count();
+    let mut shapes = std::collections::BTreeMap::new();
+    for g in plan.route.segments() {
+        if let SegmentKind::Turn(shape) = g.kind {
+            *shapes.entry(shape.name()).or_insert(0) += 1;
+        }
+    }
+    let turns: Vec<String> = shapes.iter().map(|(k, n)| format!("{n} {k}")).collect();
     println!(
-        "{} passes {:.3} m apart, {turns} {} turns of radius {:.3} m; route {:.1} m; wrote {} and {}",
+        "{} passes {:.3} m apart, turns of radius {:.3} m ({}); route {:.1} m; wrote {} and {}",
         plan.passes.len(),
         plan.spacing,
-        plan.shape.name(),
         plan.radius,
+        if turns.is_empty() {
+            "none".to_string()
+        } else {
+            turns.join(", ")
+        },
         plan.route.length(),
         gj.display(),
         svg.display()

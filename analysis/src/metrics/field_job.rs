@@ -28,7 +28,7 @@ pub const STATION_M: f64 = 0.1;
 /// One pass.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PassStats {
-    /// Pass number (0 = first driven).
+    /// Pass number across the field (0 = the A-B line's).
     pub index: usize,
     pub t_start_s: f64,
     pub t_end_s: f64,
@@ -129,18 +129,22 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     let n_st = ((frame.len / STATION_M).ceil() as usize).max(1);
     let step = frame.len / n_st as f64;
     let stations: Vec<f64> = (0..n_st).map(|k| (k as f64 + 0.5) * step).collect();
-    // Each pass's lateral position at each station it drove over.
-    let lateral: Vec<Vec<Option<f64>>> = segments
+    // Each pass's lateral position at each station it drove over, passes side by side (in
+    // the field's order, whatever the driving order).
+    let mut lateral: Vec<(usize, Vec<Option<f64>>)> = segments
         .iter()
         .zip(&members)
         .filter(|(g, _)| g.kind == SegmentKind::Pass)
-        .map(|(_, idx)| {
+        .map(|(g, idx)| {
             let mut pts: Vec<(f64, f64)> =
                 idx.iter().map(|&i| frame.local(a.x[i], a.y[i])).collect();
             pts.sort_by(|p, q| p.0.total_cmp(&q.0));
-            stations.iter().map(|&s| interpolate(&pts, s)).collect()
+            let at = stations.iter().map(|&s| interpolate(&pts, s)).collect();
+            (g.index, at)
         })
         .collect();
+    lateral.sort_by_key(|l| l.0);
+    let lateral: Vec<Vec<Option<f64>>> = lateral.into_iter().map(|l| l.1).collect();
     let mut p2p = Vec::new();
     for w in lateral.windows(2) {
         for (l0, l1) in w[0].iter().zip(&w[1]) {

@@ -24,6 +24,17 @@ pub enum TurnKind {
     Omega,
 }
 
+/// The order the passes are driven in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PassOrder {
+    /// 0, 1, 2, …: each pass beside the last.
+    #[default]
+    Boustrophedon,
+    /// 0, 2, 4, …, 5, 3, 1: every other pass out, the skipped ones on the way back.
+    Snake,
+}
+
 /// The most passes a field may have (each is a few pieces of the route).
 pub const MAX_PASSES: u32 = 10_000;
 
@@ -60,6 +71,9 @@ pub struct FieldConfig {
     /// Turn shape.
     #[serde(default)]
     pub turn: TurnKind,
+    /// Pass order.
+    #[serde(default)]
+    pub order: PassOrder,
 }
 
 fn default_turn_speed() -> f64 {

@@ -31,7 +31,7 @@ use std::path::Path;
 pub use controller::{ControllerConfig, ControllerKind, SwitchingKind};
 pub use estimator::{EstimatorConfig, EstimatorKind, MinFixQuality};
 pub use events::{EventConfig, GnssQuality, Trigger, MAX_EVENTS};
-pub use field::{FieldConfig, Side, TurnKind, MAX_PASSES};
+pub use field::{FieldConfig, PassOrder, Side, TurnKind, MAX_PASSES};
 pub use gps::GpsConfig;
 pub use gyro::GyroConfig;
 pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};

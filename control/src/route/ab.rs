@@ -1,7 +1,7 @@
 //! Passes parallel to an A-B line, as AgOpenGPS lays them: pass `i` (0 = the A-B line itself,
 //! shifted by the offset) lies at `o_i = i·(w − overlap) + offset` to the chosen side of the
 //! line, `w` the implement's width; each runs the length of A-B, the headland beyond A and B
-//! holds the turns. Boustrophedon order: even passes drive A→B, odd ones B→A.
+//! holds the turns. Driven in `field.order` ([`pass_order`]), alternately A→B and B→A.
 //!
 //! ```text
 //!   side          pass 2  ───────────►  ┐
@@ -14,7 +14,7 @@
 use super::piece::Turtle;
 use super::turn::{min_radius, TurnShape};
 use super::{Route, SegmentKind};
-use crate::config::{FieldConfig, RobotConfig, Side, TurnKind};
+use crate::config::{FieldConfig, PassOrder, RobotConfig, Side, TurnKind};
 use crate::error::Error;
 
 /// Lateral offset of pass `i` from the A-B line (m): `i·(width − overlap) + offset`.
@@ -28,9 +28,8 @@ pub struct AbPlan {
     pub route: Route,
     /// Distance between adjacent passes (m).
     pub spacing: f64,
-    /// The turn radius (m) and shape.
+    /// The turn radius (m).
     pub radius: f64,
-    pub shape: TurnShape,
     /// Each pass's start and end, in driving order.
     pub passes: Vec<([f64; 2], [f64; 2])>,
 }
@@ -70,47 +69,49 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbP
             ))
         })?,
     };
-    let shape = match field.turn {
-        TurnKind::Auto => TurnShape::for_spacing(spacing, radius),
-        TurnKind::U if spacing < 2.0 * radius => {
-            return Err(Error::invalid(format!(
-                "field.turn = \"u\" needs a pass spacing of at least twice the turn radius \
-                 (2 × {radius:.3} m), got {spacing:.3} m: use \"omega\" or \"auto\""
-            )))
-        }
-        TurnKind::U => TurnShape::U,
-        TurnKind::Omega => TurnShape::Omega,
-    };
-    let reach = shape.reach(spacing, radius) + 0.5 * robot.track_width_m;
-    if field.passes > 1 && reach > field.headland_m {
-        return Err(Error::invalid(format!(
-            "field.headland_m = {} m is too narrow for the turn after pass 0: the {} turn of \
-             radius {radius:.3} m reaches {reach:.3} m beyond the pass end (with half the \
-             track width); set field.headland_m >= {reach:.3}, or a smaller turn radius \
-             (field.turn_speed_mps, field.turn_radius_m)",
-            field.headland_m,
-            shape.name()
-        )));
-    }
+    let order = pass_order(field.passes as usize, field.order);
+    let o = |i: usize| pass_offset(i, field.implement_width_m, field.overlap_m, field.offset_m);
     let mut stretches = Vec::new();
     let mut passes = Vec::new();
-    for i in 0..field.passes as usize {
-        let o = pass_offset(i, field.implement_width_m, field.overlap_m, field.offset_m);
-        let (a, b) = ([ax + o * nx, ay + o * ny], [bx + o * nx, by + o * ny]);
-        let (from, to) = if i % 2 == 0 { (a, b) } else { (b, a) };
+    for (k, &i) in order.iter().enumerate() {
+        let (a, b) = (
+            [ax + o(i) * nx, ay + o(i) * ny],
+            [bx + o(i) * nx, by + o(i) * ny],
+        );
+        // Driving directions alternate, so every turn reverses the heading.
+        let forward = k % 2 == 0;
+        let (from, to) = if forward { (a, b) } else { (b, a) };
         let h = (to[1] - from[1]).atan2(to[0] - from[0]);
         let mut t = Turtle::new(from[0], from[1], h);
         t.line(len);
         stretches.push((SegmentKind::Pass, i, t.pieces));
         passes.push((from, to));
-        if i + 1 < field.passes as usize {
-            // The next pass is on `side` of the A-B line: to the left of an A→B pass when the
-            // side is left, to its right when driving back.
-            let left = (i % 2 == 0) == (field.side == Side::Left);
-            let mut t = Turtle::new(to[0], to[1], h);
-            shape.append(&mut t, spacing, radius, left);
-            stretches.push((SegmentKind::Turn(shape), i, t.pieces));
+        let Some(&j) = order.get(k + 1) else { break };
+        let d = (o(j) - o(i)).abs();
+        let shape = turn_shape(field.turn, d, radius, i)?;
+        let reach = shape.reach(d, radius) + 0.5 * robot.track_width_m;
+        if reach > field.headland_m {
+            return Err(Error::invalid(format!(
+                "field.headland_m = {} m is too narrow for the turn after pass {i}: the {} turn \
+                 of radius {radius:.3} m to pass {j}, {d:.3} m away, reaches {reach:.3} m beyond \
+                 the pass end (with half the track width); set field.headland_m >= {reach:.3}, \
+                 or a smaller turn radius (field.turn_speed_mps, field.turn_radius_m)",
+                field.headland_m,
+                shape.name()
+            )));
         }
+        // Towards the next pass: to the left when driving A→B with it on the left side of A-B
+        // (or B→A with it on the right).
+        let towards_side = o(j) > o(i);
+        let left = forward == towards_side;
+        let left = if field.side == Side::Left {
+            left
+        } else {
+            !left
+        };
+        let mut t = Turtle::new(to[0], to[1], h);
+        shape.append(&mut t, d, radius, left);
+        stretches.push((SegmentKind::Turn(shape), i, t.pieces));
     }
     // Braking for the turns at what the wheels give, less the correction margin.
     let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
@@ -118,8 +119,32 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbP
         route: Route::new(stretches)?.with_turn_speed(field.turn_speed_mps, decel),
         spacing,
         radius,
-        shape,
         passes,
+    })
+}
+
+/// The passes in driving order: `boustrophedon` 0, 1, 2, …; `snake` every other pass out and
+/// the skipped ones on the way back, 0, 2, 4, …, 5, 3, 1 (turns of twice the spacing, for
+/// spacings under twice the turn radius).
+pub fn pass_order(n: usize, order: PassOrder) -> Vec<usize> {
+    match order {
+        PassOrder::Boustrophedon => (0..n).collect(),
+        PassOrder::Snake => (0..n).step_by(2).chain((1..n).step_by(2).rev()).collect(),
+    }
+}
+
+/// The turn's shape for `field.turn` at spacing `d`; `after` names the pass in the error.
+fn turn_shape(kind: TurnKind, d: f64, radius: f64, after: usize) -> Result<TurnShape, Error> {
+    Ok(match kind {
+        TurnKind::Auto => TurnShape::for_spacing(d, radius),
+        TurnKind::U if d < 2.0 * radius => {
+            return Err(Error::invalid(format!(
+                "field.turn = \"u\" needs a pass spacing of at least twice the turn radius \
+                 (2 × {radius:.3} m), got {d:.3} m after pass {after}: use \"omega\" or \"auto\""
+            )))
+        }
+        TurnKind::U => TurnShape::U,
+        TurnKind::Omega => TurnShape::Omega,
     })
 }
 
@@ -153,6 +178,7 @@ mod tests {
             turn_speed_mps: 0.5,
             turn_radius_m: None,
             turn: TurnKind::Auto,
+            order: PassOrder::Boustrophedon,
         }
     }
 
@@ -172,7 +198,11 @@ mod tests {
         let mut f = field(12, 1.5, 4.0);
         f.turn_radius_m = Some(0.7);
         let p = plan(&f, &robot(), 0.1).unwrap();
-        assert_eq!(p.shape, TurnShape::U);
+        assert!(p
+            .route
+            .segments()
+            .iter()
+            .all(|g| matches!(g.kind, SegmentKind::Pass | SegmentKind::Turn(TurnShape::U))));
         let want = 12.0 * 60.0 + 11.0 * (PI * 0.7 + 1.5 - 1.4);
         assert!(
             (p.route.length() - want).abs() < 1e-9,
@@ -183,6 +213,42 @@ mod tests {
         // Passes to the right of A→B (east of a northbound line), alternately north and south.
         assert_eq!(p.passes[1], ([1.5, 60.0], [1.5, 0.0]));
         assert_eq!(p.passes[11].1[0], 16.5);
+    }
+
+    /// Snake order: evens out, odds back; 2d turns are U turns at r = 1 m (3 m ≥ 2 m), the one
+    /// d turn between the two ends is an omega (1.5 m < 2 m), of length r(π + 4α) with
+    /// cos α = (d/2 + r)/(2r).
+    #[test]
+    fn a_snake_route_visits_every_pass_once_with_the_closed_form_length() {
+        assert_eq!(pass_order(5, PassOrder::Snake), [0, 2, 4, 3, 1]);
+        assert_eq!(pass_order(4, PassOrder::Snake), [0, 2, 3, 1]);
+        let mut f = field(12, 1.5, 4.0);
+        f.turn_radius_m = Some(1.0);
+        f.order = PassOrder::Snake;
+        let p = plan(&f, &robot(), 0.1).unwrap();
+        let alpha = (0.875f64).acos();
+        let want = 12.0 * 60.0 + 10.0 * (PI + 3.0 - 2.0) + (PI + 4.0 * alpha);
+        assert!(
+            (p.route.length() - want).abs() < 1e-9,
+            "{}",
+            p.route.length()
+        );
+        let omegas: Vec<usize> = p
+            .route
+            .segments()
+            .iter()
+            .filter(|g| g.kind == SegmentKind::Turn(TurnShape::Omega))
+            .map(|g| g.index)
+            .collect();
+        assert_eq!(omegas, [10], "the omega leaves pass 10 for pass 11");
+        // Its U turns reach r + b/2 = 1.3 m, the omega r(1 + 2 sin α) + b/2 = 2.27 m: a 2.2 m
+        // headland takes the U turns and refuses the omega, by name.
+        f.headland_m = 2.2;
+        let e = plan(&f, &robot(), 0.1).unwrap_err().to_string();
+        assert!(
+            e.contains("too narrow for the turn after pass 10: the omega turn"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -223,7 +289,7 @@ mod tests {
             ax in -100.0f64..100.0, ay in -100.0f64..100.0, ang in -3.1f64..3.1,
             len in 5.0f64..200.0, passes in 2u32..12, width in 0.3f64..12.0,
             overlap_frac in 0.0f64..0.3, offset in -2.0f64..2.0, r in 0.3f64..6.0,
-            left: bool,
+            left: bool, snake: bool,
         ) {
             let f = FieldConfig {
                 a_m: [ax, ay],
@@ -237,6 +303,7 @@ mod tests {
                 turn_speed_mps: 0.5,
                 turn_radius_m: Some(r),
                 turn: TurnKind::Auto,
+                order: if snake { PassOrder::Snake } else { PassOrder::Boustrophedon },
             };
             let p = plan(&f, &robot(), 0.1).unwrap();
             let ab = crate::reference::Line::new(ax, ay, f.b_m[0], f.b_m[1]).unwrap();
@@ -256,7 +323,9 @@ mod tests {
                         }
                         SegmentKind::Turn(shape) => {
                             let beyond = (-along).max(along - len);
-                            let reach = shape.reach(p.spacing, r);
+                            // Snake turns span two spacings, one at the far end.
+                            let reach = [1.0, 2.0].map(|m| shape.reach(m * p.spacing, r));
+                            let reach = reach[0].max(reach[1]);
                             prop_assert!(beyond <= reach + 1e-9, "turn {} {beyond}", g.index);
                             prop_assert!(reach + 0.3 <= f.headland_m);
                             prop_assert!(q.curvature.abs() <= 1.0 / r + 1e-12);

@@ -33,7 +33,8 @@ pub enum SegmentKind {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
     pub kind: SegmentKind,
-    /// The pass's number (0 = first driven), or the number of the pass a turn leaves.
+    /// The pass's number across the field (0 = the A-B line's, whatever the driving order),
+    /// or the number of the pass a turn leaves.
     pub index: usize,
     pub s_start: f64,
     pub s_end: f64,
