@@ -48,6 +48,22 @@ out = {
 print(json.dumps(out))
 "#;
 
+/// `furrow report DIR/run.mcap --out REPORT`: its `tracking.field_job`.
+fn field_job_report(dir: &std::path::Path, report: &std::path::Path) -> serde_json::Value {
+    let o = furrow(&[
+        "report",
+        dir.join("run.mcap").to_str().unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap())
+            .unwrap();
+    r["tracking"]["field_job"].clone()
+}
+
 #[test]
 fn the_plan_opens_in_shapely_with_our_areas() {
     let dir = fresh_dir("field_plan");
@@ -116,18 +132,7 @@ fn the_ab_field_is_driven_to_its_end_within_2cm() {
     assert!(max <= 0.10, "cross-track max {max}");
 
     let report = dir.join("report");
-    let o = furrow(&[
-        "report",
-        dir.join("run.mcap").to_str().unwrap(),
-        "--out",
-        report.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap())
-            .unwrap();
-    let j = &r["tracking"]["field_job"];
+    let j = &field_job_report(&dir, &report);
     let passes = j["passes"].as_array().expect("per-pass statistics");
     let turns = j["turns"].as_array().expect("per-turn statistics");
     assert_eq!((passes.len(), turns.len()), (12, 11), "{j}");
@@ -187,18 +192,7 @@ fn a_snake_order_is_measured_by_field_neighbours() {
     let length = PASSES * LEN + (PASSES - 1.0) * (PI * R - 2.0 * R) + 21.0 * WIDTH;
     assert!((num(&s, "/path_progress_m") - length).abs() < 0.05);
     let report = dir.join("report");
-    let o = furrow(&[
-        "report",
-        dir.join("run.mcap").to_str().unwrap(),
-        "--out",
-        report.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap())
-            .unwrap();
-    let j = &r["tracking"]["field_job"];
+    let j = &field_job_report(&dir, &report);
     let order: Vec<u64> = j["passes"]
         .as_array()
         .unwrap()
