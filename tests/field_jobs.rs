@@ -109,7 +109,40 @@ fn the_plan_opens_in_shapely_with_our_areas() {
         23,
         "a line per pass and turn"
     );
+    // The Foxglove scene, decoded by the Python mcap reader through the schema in the file:
+    // one SceneUpdate with the two areas and a line per pass and turn, the passes' ends where
+    // the plan puts them.
+    let r = std::process::Command::new(common::python_with_mcap())
+        .args(["-c", SCENE])
+        .arg(dir.join("route.mcap"))
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(v["messages"], 1, "{v}");
+    assert_eq!(v["schema"], "foxglove.SceneUpdate");
+    assert_eq!(v["lines"], 25);
+    // Pass 1 (driven second, back from B) is the fifth line, after the two areas, pass 0 and
+    // the first turn: from B + 1.5 m east to A + 1.5 m (its end taken 1e-9 m inside).
+    assert_eq!(
+        v["pass1"],
+        serde_json::json!([[1.5, 40.0], [1.5, 0.0]]),
+        "{v}"
+    );
 }
+
+/// Reads the scene of `furrow plan` with the `mcap` package and its protobuf decoder.
+const SCENE: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+r = make_reader(open(sys.argv[1], "rb"), decoder_factories=[DecoderFactory()])
+msgs = [(s.name, m) for s, c, _, m in r.iter_decoded_messages(topics=["/foxglove/route"])]
+lines = msgs[0][1].entities[0].lines
+p = lines[4].points
+print(json.dumps({"messages": len(msgs), "schema": msgs[0][0], "lines": len(lines),
+                  "pass1": [[round(q.x, 6), round(q.y, 6)] for q in (p[0], p[-1])]}))
+"#;
 
 /// smc drives the whole route on wet ground with 5 Hz RTK: the route's closed-form length
 /// (12 passes of 40 m, 11 U turns of πr + 1.5 − 2r), and the field job's measures from

@@ -64,6 +64,84 @@ pub fn location_fix(g: &GpsFixMsg) -> LocationFix {
     }
 }
 
+/// `foxglove.SceneUpdate` of a planned field job: the headland and the worked area as loops
+/// (brown, green), each pass (blue) and turn (orange) as a line strip, one entity, `route`.
+pub fn route_scene(
+    plan: &furrow_control::route::ab::AbPlan,
+    field: &furrow_control::config::FieldConfig,
+    ns: u64,
+) -> SceneUpdate {
+    use furrow_control::route::{export, SegmentKind};
+    let color = |r: f64, g: f64, b: f64| Color { r, g, b, a: 1.0 };
+    let line = |kind: line_primitive::Type, pts: Vec<(f64, f64)>, c: Color, thickness: f64| {
+        LinePrimitive {
+            r#type: kind as i32,
+            pose: Some(planar_pose(0.0, 0.0, 0.0)),
+            thickness,
+            scale_invariant: false,
+            points: pts
+                .into_iter()
+                .map(|(x, y)| Point3 { x, y, z: 0.0 })
+                .collect(),
+            color: Some(c),
+            colors: vec![],
+            indices: vec![],
+        }
+    };
+    let (worked, headland) = export::areas(field);
+    let ring = |r: [[f64; 2]; 5]| r[..4].iter().map(|p| (p[0], p[1])).collect();
+    let mut lines = vec![
+        line(
+            line_primitive::Type::LineLoop,
+            ring(headland),
+            color(0.54, 0.43, 0.23),
+            0.05,
+        ),
+        line(
+            line_primitive::Type::LineLoop,
+            ring(worked),
+            color(0.3, 0.7, 0.3),
+            0.05,
+        ),
+    ];
+    for g in plan.route.segments() {
+        let c = match g.kind {
+            SegmentKind::Pass => color(0.12, 0.37, 0.75),
+            SegmentKind::Turn(_) => color(0.88, 0.48, 0.0),
+        };
+        let pts = export::segment_points(&plan.route, g);
+        lines.push(line(line_primitive::Type::LineStrip, pts, c, 0.08));
+    }
+    SceneUpdate {
+        deletions: vec![],
+        entities: vec![SceneEntity {
+            timestamp: Some(stamp(ns)),
+            frame_id: FRAME.into(),
+            id: "route".into(),
+            lifetime: None,
+            frame_locked: true,
+            lines,
+            ..Default::default()
+        }],
+    }
+}
+
+/// Where [`write_route_scene`] puts the scene.
+pub const ROUTE_TOPIC: &str = "/foxglove/route";
+
+/// Writes an MCAP file at `path` with the [`route_scene`] on [`ROUTE_TOPIC`], at `ns`.
+pub fn write_route_scene(
+    path: &std::path::Path,
+    plan: &furrow_control::route::ab::AbPlan,
+    field: &furrow_control::config::FieldConfig,
+    ns: u64,
+) -> Result<(), crate::Error> {
+    let mut w = crate::LogWriter::create(path, true)?;
+    let mut ch = w.channel::<SceneUpdate>(ROUTE_TOPIC)?;
+    w.write(&mut ch, ns, ns, &route_scene(plan, field, ns))?;
+    w.finish()
+}
+
 /// `foxglove.SceneUpdate` drawing the path as a line strip (a loop for closed paths), sampled
 /// every 5 cm or 2000 points at most; open paths are drawn over `[s0, s1]`.
 pub fn path_scene(path: &dyn Path, s0: f64, s1: f64, ns: u64) -> SceneUpdate {

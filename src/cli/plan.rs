@@ -13,7 +13,7 @@ use furrow_control::route::{ab, export, SegmentKind};
 pub struct PlanArgs {
     /// The scenario (TOML) with a [field] section, e.g. configs/field-ab.toml.
     config: PathBuf,
-    /// Output directory (created if missing): route.geojson, route.svg.
+    /// Output directory (created if missing): route.geojson, route.svg, route.mcap.
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Override a config field, e.g. --set field.passes=6 (repeatable).
@@ -49,6 +49,10 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     let svg = a.out.join("route.svg");
     std::fs::write(&svg, export::svg(&plan, field))
         .with_context(|| format!("cannot write {}", svg.display()))?;
+    // The Foxglove scene: one message, at the config's epoch.
+    let scene_path = a.out.join("route.mcap");
+    let ns = cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000);
+    furrow_log::views::write_route_scene(&scene_path, &plan, field, ns)?;
     let mut shapes = std::collections::BTreeMap::new();
     for g in plan.route.segments() {
         if let SegmentKind::Turn(shape) = g.kind {
@@ -57,7 +61,7 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     }
     let turns: Vec<String> = shapes.iter().map(|(k, n)| format!("{n} {k}")).collect();
     println!(
-        "{} passes {:.3} m apart, turns of radius {:.3} m ({}); route {:.1} m; wrote {} and {}",
+        "{} passes {:.3} m apart, turns of radius {:.3} m ({}); route {:.1} m; wrote {}, {} and {}",
         plan.passes.len(),
         plan.spacing,
         plan.radius,
@@ -68,7 +72,8 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         },
         plan.route.length(),
         gj.display(),
-        svg.display()
+        svg.display(),
+        scene_path.display()
     );
     Ok(())
 }

@@ -106,7 +106,7 @@ pub fn geojson(plan: &AbPlan, field: &FieldConfig, frame: &LocalFrame) -> Value 
 
 /// A pass's two ends, or a turn's points every [`TURN_STEP_M`]; the end taken just inside
 /// the segment (the next one starts there).
-fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64)> {
+pub fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64)> {
     let n = match g.kind {
         SegmentKind::Pass => 1,
         SegmentKind::Turn(_) => (((g.s_end - g.s_start) / TURN_STEP_M).ceil() as usize).max(1),
