@@ -439,12 +439,12 @@ fn a_second_run_of_the_robot_is_refused_and_a_killed_launchers_run_is_cleaned_by
     .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    if !left.is_empty() {
-        assert!(
-            err.contains("an earlier run"),
-            "left {left:?}, yet no clean-up said: {err}"
-        );
-    }
+    // A launcher killed with -9 cannot remove its own node: something is always left.
+    assert!(!left.is_empty(), "the killed launcher left nothing?");
+    assert!(
+        err.contains("an earlier run"),
+        "left {left:?}, yet no clean-up said: {err}"
+    );
     let after = left_under(&prefix);
     assert!(after.is_empty(), "left after the next run: {after:?}");
 }

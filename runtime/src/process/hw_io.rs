@@ -221,6 +221,8 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
                     late_ns / 1_000_000
                 );
                 k = due;
+                // On /status now, not only at the end: an operator watching sees the overrun.
+                node.status.dropped = missed;
                 if k >= cfg.steps() {
                     break;
                 }

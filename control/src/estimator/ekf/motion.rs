@@ -51,7 +51,9 @@ pub struct Twist3 {
 /// `β = −k_β·|v|·ω` clamped to ±[`MAX_SIDE_SLIP_RAD`].
 pub fn twist(x: &State, u: &Input, b: f64) -> Twist3 {
     let (gl, gr) = (1.0 - x[SL], 1.0 - x[SR]);
-    let v = 0.5 * (gl * u.v_left + gr * u.v_right);
+    // The wheels' ground speeds, once slip is taken off.
+    let ground = crate::kinematics::twist_from_wheels(gl * u.v_left, gr * u.v_right, b);
+    let v = ground.v;
     let mut ds = SMatrix::<f64, 3, N>::zeros();
     let mut di = SMatrix::<f64, 3, NU>::zeros();
     ds[(0, SL)] = -0.5 * u.v_left;
@@ -67,7 +69,7 @@ pub fn twist(x: &State, u: &Input, b: f64) -> Twist3 {
         ds[(1, SR)] = -u.v_right / b;
         di[(1, 0)] = -gl / b;
         di[(1, 1)] = gr / b;
-        (gr * u.v_right - gl * u.v_left) / b
+        ground.omega
     };
     let raw = -x[KB] * v.abs() * w;
     let beta = raw.clamp(-MAX_SIDE_SLIP_RAD, MAX_SIDE_SLIP_RAD);
