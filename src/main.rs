@@ -43,8 +43,8 @@ enum Command {
     Logger(cli::process::LoggerArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
     Report(cli::report::ReportArgs),
-    /// Plan a field job ([field]: passes and headland turns) and write DIR/route.geojson and
-    /// DIR/route.svg.
+    /// Plan a field job ([field]: passes and headland turns) and write DIR/route.geojson,
+    /// DIR/route.svg and DIR/route.mcap (a Foxglove scene).
     Plan(cli::plan::PlanArgs),
     /// Run the simulated robot behind pseudo-terminals that speak NMEA and the motor protocol.
     Emulate(cli::emulate::EmulateArgs),

@@ -380,6 +380,13 @@ fn motor_port_unplugged_is_reported_and_reopened() {
         "at zero {} s after the unplug",
         zero.0 - unplug_s
     );
+    // And kept there while the port is gone (1 s; the reopen then takes its backoff).
+    let moved: Vec<(f64, f64)> = run
+        .applied()
+        .into_iter()
+        .filter(|&(t, v)| t >= zero.0 && t <= unplug_s + 1.0 && v.abs() > 1e-9)
+        .collect();
+    assert!(moved.is_empty(), "moving while unplugged: {moved:?}");
 }
 
 #[test]

@@ -5,7 +5,8 @@
 //! Each cell asserts, from the log and the launcher's exit:
 //! - the wheels are commanded to zero within `command_timeout_s` plus the ramp down from full
 //!   speed (plus two periods: the watchdog acts at a period boundary, and the last command
-//!   before the fault is one period old) — where the robot is to stop;
+//!   before the fault is one period old) — where the robot is to stop; a device gone within
+//!   the ramp and the two periods alone (hw-io holds the wheels at once);
 //! - the run ends with the expected exit status and a message naming the process, within the
 //!   stall timeout plus the time the launcher gives the watchdog and the ramp, plus 1 s;
 //! - the log is readable up to at most 1 s before the fault (a chunk is closed every second);
@@ -209,7 +210,8 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
                     .parse::<f64>()
                     .ok()
             })
-            .map_or(ended_ns, |s| (s * 1e9) as u64);
+            .map(|s| (s * 1e9) as u64)
+            .unwrap_or_else(|| panic!("the emulator reports no unplug: {emu_err}"));
         err += &format!("--- emulator:\n{emu_err}");
     }
     let end_s = ended_ns.saturating_sub(fault_ns) as f64 * 1e-9;
@@ -274,7 +276,13 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
         .iter()
         .find(|&&(t, v, w)| t > fault_ns && v.abs() < 1e-9 && w.abs() < 1e-9)
         .map(|&(t, _, _)| (t - fault_ns) as f64 * 1e-9);
-    let stop_bound = COMMAND_TIMEOUT_S + RAMP_S + 2.0 * PERIOD_S;
+    // A device gone holds the wheels at once: no command timeout is waited for.
+    let timeout = if fault == Fault::Unplug {
+        0.0
+    } else {
+        COMMAND_TIMEOUT_S
+    };
+    let stop_bound = timeout + RAMP_S + 2.0 * PERIOD_S;
     if want.stop {
         match stop_s {
             Some(s) if s <= stop_bound => {}

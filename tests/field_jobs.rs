@@ -183,8 +183,9 @@ fn the_ab_field_is_driven_to_its_end_within_2cm() {
         );
     }
     let p2p = num(j, "/pass_to_pass_m/p95_abs");
-    // 11 pairs of passes, 400 stations each, less the settle time's few metres.
-    assert!(num(j, "/pass_to_pass_m/n") > 0.9 * 11.0 * 400.0);
+    // 11 pairs of passes, 400 stations each (over the whole run: the settle time is for the
+    // controller's statistics, the implement works from the start).
+    assert_eq!(num(j, "/pass_to_pass_m/n"), 11.0 * 400.0);
     let covered = num(j, "/coverage/covered_pct");
     eprintln!("field-ab smc: pass to pass p95 {p2p} m, covered {covered} %");
     assert!(p2p <= 0.025, "pass to pass p95 {p2p}");
@@ -246,7 +247,7 @@ fn fields_that_cannot_be_driven_fail_before_anything_runs() {
         &["sim", CONFIG, "--out", o, "--set", "field.headland_m=0.5"],
         &[
             "configs/field-ab.toml: field.headland_m = 0.5 m is too narrow for the turn after pass 0",
-            "set field.headland_m >= 0.600",
+            "set field.headland_m >= 1.050",
         ],
     );
     assert!(!out.join("run.mcap").exists(), "nothing ran");

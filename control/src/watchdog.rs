@@ -89,9 +89,10 @@ impl CommandWatchdog {
         true
     }
 
-    /// Holds the wheels while `hold` (a device is gone), called every period: they ramp to zero
-    /// at once, with no timeout waited for, every command is refused, and afterwards only a
-    /// command published after the last held period restarts them, through the ramp.
+    /// Holds the wheels while `hold` (a device is gone), called every period at its start: the
+    /// ramp to zero starts at once, with no timeout waited for, every command is refused, and
+    /// afterwards only a command published after the start of the last held period restarts
+    /// them, through the ramp.
     pub fn hold(&mut self, hold: bool, now_ns: u64) {
         if hold {
             if !self.held && self.state == WatchdogState::Running {

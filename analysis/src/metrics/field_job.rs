@@ -25,6 +25,13 @@ use serde::Serialize;
 /// Spacing of the stations along the A-B line (m).
 pub const STATION_M: f64 = 0.1;
 
+/// Most (pass, station) cells the coverage keeps: 10 M, 160 MB.
+const MAX_CELLS: usize = 10_000_000;
+
+/// A pass's samples farther apart than this along A-B leave the stations between them
+/// undriven (a 100 Hz log at field speeds has them centimetres apart; a metre is a hole).
+const MAX_SAMPLE_GAP_M: f64 = 1.0;
+
 /// One pass.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PassStats {
@@ -126,7 +133,14 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     }
     // The A-B frame: along from A towards B, lateral towards the field's side.
     let frame = AbFrame::of(field.a_m, field.b_m, field.side);
-    let n_st = ((frame.len / STATION_M).ceil() as usize).max(1);
+    let driven = segments
+        .iter()
+        .zip(&members)
+        .filter(|(g, idx)| g.kind == SegmentKind::Pass && !idx.is_empty())
+        .count();
+    // Stations every STATION_M, fewer on a field so large that passes × stations would pass
+    // MAX_CELLS (memory is bounded whatever the config says).
+    let n_st = ((frame.len / STATION_M).ceil() as usize).clamp(1, MAX_CELLS / driven.max(1));
     let step = frame.len / n_st as f64;
     let stations: Vec<f64> = (0..n_st).map(|k| (k as f64 + 0.5) * step).collect();
     // Each pass's lateral position at each station it drove over, passes side by side (in
@@ -134,7 +148,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     let mut lateral: Vec<(usize, Vec<Option<f64>>)> = segments
         .iter()
         .zip(&members)
-        .filter(|(g, _)| g.kind == SegmentKind::Pass)
+        .filter(|(g, idx)| g.kind == SegmentKind::Pass && !idx.is_empty())
         .map(|(g, idx)| {
             let mut pts: Vec<(f64, f64)> =
                 idx.iter().map(|&i| frame.local(a.x[i], a.y[i])).collect();
@@ -144,10 +158,10 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         })
         .collect();
     lateral.sort_by_key(|l| l.0);
-    let lateral: Vec<Vec<Option<f64>>> = lateral.into_iter().map(|l| l.1).collect();
     let mut p2p = Vec::new();
-    for w in lateral.windows(2) {
-        for (l0, l1) in w[0].iter().zip(&w[1]) {
+    // Neighbours only: a pass not driven leaves its two sides unpaired.
+    for w in lateral.windows(2).filter(|w| w[1].0 == w[0].0 + 1) {
+        for (l0, l1) in w[0].1.iter().zip(&w[1].1) {
             if let (Some(l0), Some(l1)) = (l0, l1) {
                 p2p.push(l1 - l0 - plan.spacing);
             }
@@ -163,7 +177,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     for (k, &s) in stations.iter().enumerate() {
         let mut swept: Vec<(f64, f64)> = lateral
             .iter()
-            .filter_map(|l| l[k])
+            .filter_map(|l| l.1[k])
             .map(|l| (l - 0.5 * width, l + 0.5 * width))
             .collect();
         swept.sort_by(|p, q| p.0.total_cmp(&q.0));
@@ -233,14 +247,14 @@ impl AbFrame {
 }
 
 /// Lateral position at `s` of points sorted by `s`, linear between neighbours; `None` outside
-/// them or across a hole of more than a metre (the pass was not driven there).
+/// them or across a hole of more than [`MAX_SAMPLE_GAP_M`] (the pass was not driven there).
 fn interpolate(pts: &[(f64, f64)], s: f64) -> Option<f64> {
     let j = pts.partition_point(|p| p.0 < s);
     if j == 0 || j == pts.len() {
         return None;
     }
     let (p, q) = (pts[j - 1], pts[j]);
-    if q.0 - p.0 > 1.0 {
+    if q.0 - p.0 > MAX_SAMPLE_GAP_M {
         return None;
     }
     let f = if q.0 > p.0 {

@@ -37,6 +37,14 @@ pub enum PassOrder {
 
 /// The most passes a field may have (each is a few pieces of the route).
 pub const MAX_PASSES: u32 = 10_000;
+/// Bounds that keep a plan, its drawings and its report's coverage stations finite and small:
+/// A and B within 1000 km of the origin (the local frame's flat-earth reach is far less), an
+/// A-B line, headland or turn radius of at most 10 km, an implement of at most 100 m, a turn
+/// radius of at least 1 cm.
+pub const MAX_COORD_M: f64 = 1e6;
+pub const MAX_LENGTH_M: f64 = 1e4;
+pub const MAX_WIDTH_M: f64 = 100.0;
+pub const MIN_TURN_RADIUS_M: f64 = 0.01;
 
 /// `[field]`: passes parallel to an A-B line.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -84,16 +92,34 @@ impl FieldConfig {
     /// Checks each number alone; whether the turns fit is checked when the route is planned.
     pub fn validate(&self) -> Result<(), Error> {
         for (k, v) in [("field.a_m", self.a_m), ("field.b_m", self.b_m)] {
-            finite(k, v[0])?;
-            finite(k, v[1])?;
+            for c in v {
+                check(
+                    c.is_finite() && c.abs() <= MAX_COORD_M,
+                    k,
+                    &format!("within ±{MAX_COORD_M} m of the local origin"),
+                    c,
+                )?;
+            }
         }
+        let len = (self.b_m[0] - self.a_m[0]).hypot(self.b_m[1] - self.a_m[1]);
+        check(
+            len <= MAX_LENGTH_M,
+            "the A-B line (field.a_m to field.b_m)",
+            &format!("at most {MAX_LENGTH_M} m long"),
+            len,
+        )?;
         check(
             (1..=MAX_PASSES).contains(&self.passes),
             "field.passes",
             &format!("an integer in [1, {MAX_PASSES}]"),
             self.passes as f64,
         )?;
-        positive("field.implement_width_m", self.implement_width_m)?;
+        check(
+            self.implement_width_m > 0.0 && self.implement_width_m <= MAX_WIDTH_M,
+            "field.implement_width_m",
+            &format!("in (0, {MAX_WIDTH_M}] m"),
+            self.implement_width_m,
+        )?;
         check(
             self.overlap_m.is_finite()
                 && self.overlap_m >= 0.0
@@ -103,10 +129,20 @@ impl FieldConfig {
             self.overlap_m,
         )?;
         finite("field.offset_m", self.offset_m)?;
-        positive("field.headland_m", self.headland_m)?;
+        check(
+            self.headland_m > 0.0 && self.headland_m <= MAX_LENGTH_M,
+            "field.headland_m",
+            &format!("in (0, {MAX_LENGTH_M}] m"),
+            self.headland_m,
+        )?;
         positive("field.turn_speed_mps", self.turn_speed_mps)?;
         if let Some(r) = self.turn_radius_m {
-            positive("field.turn_radius_m", r)?;
+            check(
+                (MIN_TURN_RADIUS_M..=MAX_LENGTH_M).contains(&r),
+                "field.turn_radius_m",
+                &format!("in [{MIN_TURN_RADIUS_M}, {MAX_LENGTH_M}] m"),
+                r,
+            )?;
         }
         Ok(())
     }

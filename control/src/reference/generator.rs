@@ -183,7 +183,9 @@ impl ReferenceGenerator {
         }
         let (s, moving) = match self.timing {
             Timing::Time => {
-                if self.limit.is_some() && self.v_last.is_finite() && dt.is_finite() {
+                // Whatever slows the reference (the wheel limits, the path's own cap) delays
+                // the schedule.
+                if self.v_last.is_finite() && dt.is_finite() {
                     // laġ = speed − v_r over the last period (0 while the cap does not bind).
                     self.lag += (self.speed.abs() - self.v_last) * dt;
                 }

@@ -40,7 +40,7 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbP
     let [ax, ay] = field.a_m;
     let [bx, by] = field.b_m;
     let len = (bx - ax).hypot(by - ay);
-    if !(len > 0.0) {
+    if !(len > 0.0 && len.is_finite()) {
         return Err(Error::invalid(
             "field.a_m and field.b_m are the same point: the A-B line needs two distinct points",
         ));
@@ -69,6 +69,9 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbP
             ))
         })?,
     };
+    // At a turn's apex the robot is across the pass direction: its track, or the implement
+    // across it, reaches this far beyond its centre.
+    let half_width = 0.5 * robot.track_width_m.max(field.implement_width_m);
     let order = pass_order(field.passes as usize, field.order);
     let o = |i: usize| pass_offset(i, field.implement_width_m, field.overlap_m, field.offset_m);
     let mut stretches = Vec::new();
@@ -89,13 +92,14 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbP
         let Some(&j) = order.get(k + 1) else { break };
         let d = (o(j) - o(i)).abs();
         let shape = turn_shape(field.turn, d, radius, i)?;
-        let reach = shape.reach(d, radius) + 0.5 * robot.track_width_m;
+        let reach = shape.reach(d, radius) + half_width;
         if reach > field.headland_m {
             return Err(Error::invalid(format!(
                 "field.headland_m = {} m is too narrow for the turn after pass {i}: the {} turn \
                  of radius {radius:.3} m to pass {j}, {d:.3} m away, reaches {reach:.3} m beyond \
-                 the pass end (with half the track width); set field.headland_m >= {reach:.3}, \
-                 or a smaller turn radius (field.turn_speed_mps, field.turn_radius_m)",
+                 the pass end (with half the robot's or the implement's width, whichever is \
+                 wider); set field.headland_m >= {reach:.3}, or a smaller turn radius \
+                 (field.turn_speed_mps, field.turn_radius_m)",
                 field.headland_m,
                 shape.name()
             )));
@@ -144,6 +148,12 @@ fn turn_shape(kind: TurnKind, d: f64, radius: f64, after: usize) -> Result<TurnS
             )))
         }
         TurnKind::U => TurnShape::U,
+        TurnKind::Omega if d >= 2.0 * radius => {
+            return Err(Error::invalid(format!(
+                "field.turn = \"omega\" needs a pass spacing under twice the turn radius \
+                 (2 × {radius:.3} m), got {d:.3} m after pass {after}: use \"u\" or \"auto\""
+            )))
+        }
         TurnKind::Omega => TurnShape::Omega,
     })
 }
@@ -241,8 +251,9 @@ mod tests {
             .map(|g| g.index)
             .collect();
         assert_eq!(omegas, [10], "the omega leaves pass 10 for pass 11");
-        // Its U turns reach r + b/2 = 1.3 m, the omega r(1 + 2 sin α) + b/2 = 2.27 m: a 2.2 m
-        // headland takes the U turns and refuses the omega, by name.
+        // With half the 1.5 m implement its U turns reach r + 0.75 = 1.75 m, the omega
+        // r(1 + 2 sin α) + 0.75 = 2.72 m: a 2.2 m headland takes the U turns and refuses the
+        // omega, by name.
         f.headland_m = 2.2;
         let e = plan(&f, &robot(), 0.1).unwrap_err().to_string();
         assert!(
@@ -254,14 +265,22 @@ mod tests {
     #[test]
     fn a_headland_too_narrow_for_the_turn_is_refused_with_the_width_it_needs() {
         // 1.5 m spacing at r = 0.3·0.5/(1.8 − 0.5) = 0.115 → b/2 = 0.3 m: a U turn reaching
-        // 0.3 m, 0.6 m with half the track.
+        // 0.3 m, 1.05 m with half the 1.5 m implement across it at the apex.
         let e = plan(&field(3, 1.5, 0.5), &robot(), 0.1)
             .unwrap_err()
             .to_string();
         assert!(
             e.contains("field.headland_m = 0.5 m is too narrow for the turn after pass 0")
-                && e.contains("reaches 0.600 m")
-                && e.contains("set field.headland_m >= 0.600"),
+                && e.contains("reaches 1.050 m")
+                && e.contains("set field.headland_m >= 1.050"),
+            "{e}"
+        );
+        let mut f = field(3, 3.0, 4.0);
+        f.turn_radius_m = Some(1.0);
+        f.turn = TurnKind::Omega;
+        let e = plan(&f, &robot(), 0.1).unwrap_err().to_string();
+        assert!(
+            e.contains("field.turn = \"omega\" needs a pass spacing under twice"),
             "{e}"
         );
         let mut f = field(3, 1.0, 4.0);
@@ -327,12 +346,28 @@ mod tests {
                             let reach = [1.0, 2.0].map(|m| shape.reach(m * p.spacing, r));
                             let reach = reach[0].max(reach[1]);
                             prop_assert!(beyond <= reach + 1e-9, "turn {} {beyond}", g.index);
-                            prop_assert!(reach + 0.3 <= f.headland_m);
                             prop_assert!(q.curvature.abs() <= 1.0 / r + 1e-12);
                         }
                     }
                 }
             }
+            // The headland check: the widest turn's reach (its spacing from the passes either
+            // side of it) plus half the wider of robot and implement is exactly what it takes.
+            let segs = p.route.segments();
+            let need = segs
+                .windows(3)
+                .filter_map(|w| match w[1].kind {
+                    SegmentKind::Turn(shape) => {
+                        let o = |i| pass_offset(i, width, f.overlap_m, offset);
+                        Some(shape.reach((o(w[2].index) - o(w[0].index)).abs(), r))
+                    }
+                    SegmentKind::Pass => None,
+                })
+                .fold(0.0, f64::max)
+                + 0.5 * width.max(0.6);
+            let with = |h: f64| plan(&FieldConfig { headland_m: h, ..f.clone() }, &robot(), 0.1);
+            prop_assert!(with(need + 1e-9).is_ok());
+            prop_assert!(with(need - 1e-6).is_err());
             // Continuous: points 0.25 m apart along the route are at most 0.25 m apart.
             let mut prev = p.route.at(0.0);
             let mut s = 0.0;
@@ -358,7 +393,8 @@ mod tests {
                 let q = p.route.at(s);
                 let (x, y) = (q.x - lat * q.heading.sin(), q.y + lat * q.heading.cos());
                 let got = p.route.project(x, y, hint);
-                prop_assert!((got - s).abs() < 1e-6 + 2.0 * lat.abs(), "at {s}: {got}");
+                // Exact: an offset along the normal projects back to its point (|lat| < r).
+                prop_assert!((got - s).abs() < 1e-6, "at {s}: {got}");
                 hint = Some(got);
                 s += 0.05;
             }

@@ -16,8 +16,8 @@ use crate::reference::Path;
 use nalgebra::Vector3;
 use serde_json::{json, Value};
 
-/// Turns are drawn as polylines of points this far apart along them (m).
-const TURN_STEP_M: f64 = 0.05;
+/// Arcs are drawn as polylines turning this much per point (rad): 5°.
+const ARC_STEP_RAD: f64 = 0.087;
 
 /// The worked strip and the headland strip as counter-clockwise rings (local m), closed.
 pub fn areas(field: &FieldConfig) -> ([[f64; 2]; 5], [[f64; 2]; 5]) {
@@ -104,20 +104,23 @@ pub fn geojson(plan: &AbPlan, field: &FieldConfig, frame: &LocalFrame) -> Value 
     json!({"type": "FeatureCollection", "features": features})
 }
 
-/// A pass's two ends, or a turn's points every [`TURN_STEP_M`]; the end taken just inside
-/// the segment (the next one starts there).
+/// The points that draw `g`: each line's ends, each arc every [`ARC_STEP_RAD`] (so a drawing
+/// has a few points per piece, whatever the field's size).
 pub fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64)> {
-    let n = match g.kind {
-        SegmentKind::Pass => 1,
-        SegmentKind::Turn(_) => (((g.s_end - g.s_start) / TURN_STEP_M).ceil() as usize).max(1),
-    };
-    (0..=n)
-        .map(|k| {
-            let s = g.s_start + (g.s_end - g.s_start) * k as f64 / n as f64;
-            let q = route.at(s.min(g.s_end - 1e-9));
-            (q.x, q.y)
-        })
-        .collect()
+    let mut out = Vec::new();
+    for (_, p) in route.pieces_of(g) {
+        let n = if p.curvature == 0.0 {
+            1
+        } else {
+            ((p.len * p.curvature.abs() / ARC_STEP_RAD).ceil() as usize).clamp(1, 64)
+        };
+        let first = usize::from(!out.is_empty());
+        for k in first..=n {
+            let q = p.at(p.len * k as f64 / n as f64);
+            out.push((q.x, q.y));
+        }
+    }
+    out
 }
 
 /// Appends `gaps` (closed rings, local m) to a FeatureCollection as `gap` polygons with their

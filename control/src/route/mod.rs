@@ -75,7 +75,8 @@ impl Route {
                     let e = last.end();
                     let gap = (e.x - p.x0).hypot(e.y - p.y0);
                     let turn = crate::angle::wrap(e.heading - p.h0).abs();
-                    if gap > JOIN_TOLERANCE || turn > JOIN_TOLERANCE {
+                    // Written so that NaN fails too.
+                    if !(gap <= JOIN_TOLERANCE && turn <= JOIN_TOLERANCE) {
                         return Err(Error::invalid(format!(
                             "route: piece {} does not start where piece {} ends ({gap:.3e} m, \
                              {turn:.3e} rad apart)",
@@ -119,6 +120,15 @@ impl Route {
     /// The lines and arcs, in driving order.
     pub fn pieces(&self) -> &[Piece] {
         &self.pieces
+    }
+
+    /// The pieces of `g`, each with the route's arc length at its start.
+    pub fn pieces_of<'a>(&'a self, g: &'a Segment) -> impl Iterator<Item = (f64, &'a Piece)> + 'a {
+        self.starts
+            .iter()
+            .zip(&self.pieces)
+            .filter(move |(&s, _)| s >= g.s_start && s < g.s_end)
+            .map(|(&s, p)| (s, p))
     }
 
     /// The segment at arc length `s` (the first before the start, the last after the end).
@@ -203,7 +213,8 @@ impl Path for Route {
     }
 
     /// In a turn its speed; before one, `√(v_t² + 2·a·(s_t − s))`, the speed from which
-    /// braking at `a` reaches the turn's `v_t` at its start `s_t`.
+    /// braking at `a` reaches the turn's `v_t` at its start `s_t` (forward driving; `a` is the
+    /// wheels' limit less the margin, without a slip-compensating controller's wheel gains).
     fn speed_cap(&self, s: f64) -> f64 {
         let i = self.segments.partition_point(|g| g.s_end <= s);
         let Some(g) = self.segments.get(i) else {

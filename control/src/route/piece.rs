@@ -107,16 +107,23 @@ impl Turtle {
 
     /// A straight piece of `len` (nothing for `len` ≤ 1 µm).
     pub fn line(&mut self, len: f64) -> &mut Self {
-        self.push(len, 0.0)
+        if len > 1e-6 {
+            self.push(len, 0.0);
+        }
+        self
     }
 
-    /// An arc of radius `r` turning by `angle` (rad, positive left).
+    /// An arc of radius `r` turning by `angle` (rad, positive left); nothing for no turn
+    /// (however short, an arc that turns is kept: its heading change matters).
     pub fn arc(&mut self, r: f64, angle: f64) -> &mut Self {
-        self.push(r * angle.abs(), angle.signum() / r)
+        if angle.abs() > 1e-12 && r * angle.abs() > 0.0 {
+            self.push(r * angle.abs(), angle.signum() / r);
+        }
+        self
     }
 
     fn push(&mut self, len: f64, curvature: f64) -> &mut Self {
-        if len > 1e-6 {
+        {
             let p = Piece {
                 x0: self.x,
                 y0: self.y,

@@ -22,6 +22,9 @@ use crate::error::{Error, Result};
 use crate::ipc::{Port, Receiver, Sender};
 use crate::wakeup::PeriodicWait;
 
+/// The devices whose loss ends a run, each timed on its own.
+const DEVICE_BITS: [u32; 2] = [status_flags::GPS_PORT_DOWN, status_flags::MOTOR_PORT_DOWN];
+
 /// How far (periods) hw-io may run ahead of the logger in lockstep; below `ipc::BUFFER`.
 const LOG_WINDOW: u64 = 256;
 
@@ -199,8 +202,8 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
     let mut missed = 0u64;
     let skip_after_ns = (cfg.runtime.command_timeout_s * 1e9) as u64;
     let stall_ns = (cfg.runtime.stall_timeout_s * 1e9) as u64;
-    // Since when (monotonic) a device's port has been down.
-    let mut down_since: Option<u64> = None;
+    // Since when (monotonic) each device's port has been down: GPS, motor.
+    let mut down_since: [Option<u64>; 2] = [None, None];
     let mut k = 0u64;
     while k < cfg.steps() {
         if node.bus.stop_requested() {
@@ -323,14 +326,17 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
             lat.publish_ns = realtime_ns();
             ports.latency.send(&lat)?;
         }
-        if down == 0 {
-            down_since = None;
-        } else {
-            // Gone for the stall timeout: the run ends, once the wheels are at zero.
-            let mono = monotonic_ns();
-            let since = *down_since.get_or_insert(mono);
-            if mono - since >= stall_ns && tw.v == 0.0 && tw.omega == 0.0 {
-                let what = hw.describe_ports(down);
+        // A device gone for the stall timeout ends the run, once the wheels are at zero. Each
+        // has its own clock, so the message names the one that has been gone that long.
+        let mono = monotonic_ns();
+        for (since, bit) in down_since.iter_mut().zip(DEVICE_BITS) {
+            if down & bit == 0 {
+                *since = None;
+                continue;
+            }
+            let t0 = *since.get_or_insert(mono);
+            if mono - t0 >= stall_ns && tw.v == 0.0 && tw.omega == 0.0 {
+                let what = hw.describe_ports(bit);
                 node.status.periods = k + 1;
                 finish(&mut node, &mut hw, &ports)?;
                 return Err(Error::Run(format!(
