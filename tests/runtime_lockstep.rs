@@ -99,11 +99,16 @@ fn thirty_lockstep_runs_with_the_truth_port_first_lose_nothing() {
             "--set",
             "sim.duration_s=10",
         ]);
-        assert!(
-            o.status.success(),
-            "run {i}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "run {i}: {err}");
+        // A loss fails below; the processes' own account of it first, for the diagnosis.
+        let lost = &common::summary_json(&run)["messages_lost_by_channel"];
+        if lost
+            .as_object()
+            .is_some_and(|m| m.values().any(|n| n.as_u64() != Some(0)))
+        {
+            eprintln!("run {i} lost {lost}; its stderr:\n{err}");
+        }
         let s = common::lockstep_summary(&run);
         assert_eq!(s["steps"], 10_000, "run {i}: every period recorded");
         assert_no_shm(&prefix);
