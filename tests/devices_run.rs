@@ -47,11 +47,8 @@ fn serial_run(name: &str, duration_s: f64, emu_args: &[&str], sets: &[&str]) -> 
             "--prefix",
             &prefix,
         ])
-        .args(["--quiet", "--set", "hw.kind=serial"])
-        .arg("--set")
-        .arg(format!("hw.gps.port={}", emu.gps))
-        .arg("--set")
-        .arg(format!("hw.motor.port={}", emu.motor))
+        .arg("--quiet")
+        .args(emu.hw_sets().iter().flat_map(|s| ["--set", s]))
         .arg("--set")
         .arg(format!("sim.duration_s={duration_s}"));
     for s in sets {

@@ -152,11 +152,7 @@ fn run_cell(process: &str, fault: Fault) -> Measured {
     });
     let mut serial = Vec::new();
     if let Some(e) = &emu {
-        serial = vec![
-            "hw.kind=serial".to_string(),
-            format!("hw.gps.port={}", e.gps),
-            format!("hw.motor.port={}", e.motor),
-        ];
+        serial = e.hw_sets().to_vec();
     }
     let child = Command::new(env!("CARGO_BIN_EXE_furrow"))
         .current_dir(common::root())

@@ -388,6 +388,20 @@ mod tests {
 
     const CHILD_ENV: &str = "FURROW_IPC_TEST_PREFIX";
 
+    /// This test binary running only its ignored test `ipc::tests::<name>`, with `prefix` in
+    /// `env`: the far end of a cross-process test.
+    fn child_test(name: &str, env: &str, prefix: &str) -> Command {
+        let mut c = Command::new(std::env::current_exe().unwrap());
+        c.args([
+            "--ignored",
+            "--exact",
+            &format!("ipc::tests::{name}"),
+            "--nocapture",
+        ])
+        .env(env, prefix);
+        c
+    }
+
     fn cleanup(prefix: &str) {
         for dir in ["/dev/shm", "/tmp/iceoryx2"] {
             if let Ok(rd) = std::fs::read_dir(dir) {
@@ -431,14 +445,7 @@ mod tests {
         let bus = Bus::new("r1", "parent", Some(&prefix)).unwrap();
         let tx = bus.sender::<PoseMsg>("pose").unwrap();
         let rx = bus.receiver::<PoseMsg>("pose_echo").unwrap();
-        let mut child = Command::new(std::env::current_exe().unwrap())
-            .args([
-                "--ignored",
-                "--exact",
-                "ipc::tests::echo_child",
-                "--nocapture",
-            ])
-            .env(CHILD_ENV, &prefix)
+        let mut child = child_test("echo_child", CHILD_ENV, &prefix)
             .stdout(std::process::Stdio::null())
             .spawn()
             .unwrap();
@@ -542,14 +549,7 @@ mod tests {
     #[test]
     fn a_receiver_the_sender_could_not_connect_to_is_an_error() {
         let prefix = format!("furrow_ipc_noconnect_{}_", std::process::id());
-        let o = Command::new(std::env::current_exe().unwrap())
-            .args([
-                "--ignored",
-                "--exact",
-                "ipc::tests::unconnected_child",
-                "--nocapture",
-            ])
-            .env(NOCONNECT_ENV, &prefix)
+        let o = child_test("unconnected_child", NOCONNECT_ENV, &prefix)
             .output()
             .unwrap();
         cleanup(&prefix);

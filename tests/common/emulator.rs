@@ -43,6 +43,15 @@ impl Emulator {
         }
     }
 
+    /// The `--set`s that point a run's hw-io at this emulator's devices.
+    pub fn hw_sets(&self) -> [String; 3] {
+        [
+            "hw.kind=serial".to_string(),
+            format!("hw.gps.port={}", self.gps),
+            format!("hw.motor.port={}", self.motor),
+        ]
+    }
+
     /// Stops it; its summary line (stderr) and the truth rows (unix s, x, y).
     pub fn finish(self) -> (String, Vec<(f64, f64, f64)>) {
         // SAFETY: kill(2) on our own child.

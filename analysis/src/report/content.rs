@@ -92,19 +92,7 @@ fn error_table(e: &ErrorSet) -> Block {
 
 fn group_table(what: &str, g: &[Group]) -> Block {
     Block::Table {
-        header: [
-            what,
-            "from (s)",
-            "to (s)",
-            "cross-track bias",
-            "std",
-            "abs p95",
-            "abs max",
-            "heading RMS",
-            "along-track bias",
-        ]
-        .map(s)
-        .to_vec(),
+        header: span_header(what, &["heading RMS", "along-track bias"]),
         rows: g
             .iter()
             .map(|g| {
@@ -115,6 +103,23 @@ fn group_table(what: &str, g: &[Group]) -> Block {
             })
             .collect(),
     }
+}
+
+/// The header of [`span_row`]s, with `more` columns after them.
+fn span_header(what: &str, more: &[&str]) -> Vec<String> {
+    let cols = [
+        "from (s)",
+        "to (s)",
+        "cross-track bias",
+        "std",
+        "abs p95",
+        "abs max",
+    ];
+    std::iter::once(what)
+        .chain(cols)
+        .chain(more.iter().copied())
+        .map(s)
+        .collect()
 }
 
 /// A lap's, segment's or pass's row: its number, time span and cross-track statistics.
@@ -156,17 +161,7 @@ fn field_job_blocks(level: u8, j: &FieldJob, out: &mut Vec<Block>) {
         ),
     ]));
     out.push(Block::Table {
-        header: [
-            "pass",
-            "from (s)",
-            "to (s)",
-            "cross-track bias",
-            "std",
-            "abs p95",
-            "abs max",
-        ]
-        .map(s)
-        .to_vec(),
+        header: span_header("pass", &[]),
         rows: j
             .passes
             .iter()
