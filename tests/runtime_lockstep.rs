@@ -82,7 +82,10 @@ fn the_comparison_detects_a_difference() {
 /// was put down to the order its ports were created in. The cause was elsewhere: before hw-io
 /// paced itself by the logger's progress, a logger more than a channel's buffer (1024 periods)
 /// behind had the oldest messages overwritten (safe overflow). Thirty runs with the truth port
-/// created first, 10 000 periods each, lose nothing now, by channel.
+/// created first, 10 000 periods each, lose nothing now, by channel. A rarer loss (one period,
+/// `/reference` twice and `/wheels` once, seen once in CI) had a second cause: a message still
+/// on its way while its answer had arrived (`furrow_runtime::process::node::IN_FLIGHT`, and the
+/// logger's test that reproduces it).
 #[test]
 fn thirty_lockstep_runs_with_the_truth_port_first_lose_nothing() {
     for i in 0..30 {

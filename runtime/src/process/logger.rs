@@ -287,3 +287,142 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ipc::{Bus, Port, Sender};
+    use furrow_control::msg::Stamped;
+    use std::sync::mpsc;
+
+    const PERIODS: u64 = 10;
+
+    /// A stamped message of period `k` (1 ms periods, published when valid).
+    fn at<T: Stamped + Default>(k: u64) -> T {
+        let mut m = T::default();
+        m.stamp(k, (k + 1) * 1_000_000, (k + 1) * 1_000_000);
+        m
+    }
+
+    /// The senders of the other processes, as the logger's peers, each connected to it.
+    struct Peers {
+        truth: Sender<PoseMsg>,
+        wheels: Sender<WheelsMsg>,
+        pose: Sender<PoseMsg>,
+        reference: Sender<ReferenceMsg>,
+        error: Sender<TrackingErrorMsg>,
+        command: Sender<CommandMsg>,
+        status: Sender<StatusMsg>,
+    }
+
+    /// Runs the real logger (lockstep, `PERIODS` periods) against peers on a bus of its own,
+    /// `late` being the period whose reference is sent only 100 ms after its command, or never:
+    /// what the logger sees when the reference process is preempted between its delivery to the
+    /// controller and its delivery to the logger. Returns the run's summary.
+    fn run_with_reference_late(name: &str, late: u64, never: bool) -> serde_json::Value {
+        let prefix = format!("furrow_test_logger_{name}_{}_", std::process::id());
+        let dir = std::env::temp_dir().join(&prefix);
+        let _ = std::fs::remove_dir_all(&dir);
+        let opts = NodeOptions {
+            config: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../configs/paper-circle.toml"),
+            set: vec![
+                format!("sim.duration_s={}", PERIODS as f64 * 1e-3),
+                "metrics.settle_s=0".into(),
+            ],
+            clock: ClockMode::Lockstep,
+            prefix: Some(prefix.clone()),
+            origin_ns: Some(0),
+            resume_pose: None,
+        };
+        let robot = furrow_control::Scenario::load(&opts.config, &opts.set)
+            .unwrap()
+            .config
+            .robot
+            .name;
+        let bus = Bus::new(&robot, "peers", Some(&prefix)).unwrap();
+        let peers = Peers {
+            truth: bus.sender(topic::POSE_TRUTH).unwrap(),
+            wheels: bus.sender(topic::WHEELS).unwrap(),
+            pose: bus.sender(topic::POSE).unwrap(),
+            reference: bus.sender(topic::REFERENCE).unwrap(),
+            error: bus.sender(topic::TRACKING_ERROR).unwrap(),
+            command: bus.sender(topic::COMMAND).unwrap(),
+            status: bus.sender(topic::STATUS).unwrap(),
+        };
+        let (done_tx, done_rx) = mpsc::channel();
+        let (o, d) = (opts.clone(), dir.clone());
+        std::thread::spawn(move || done_tx.send(run(&o, &d).map_err(|e| e.to_string())));
+        let ports: [&dyn Port; 7] = [
+            &peers.truth,
+            &peers.wheels,
+            &peers.pose,
+            &peers.reference,
+            &peers.error,
+            &peers.command,
+            &peers.status,
+        ];
+        for p in ports {
+            while p.receivers() < 1 {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            p.connect(1).unwrap();
+        }
+        for k in 0..PERIODS {
+            peers.wheels.send(&at(k)).unwrap();
+            peers.truth.send(&at(k)).unwrap();
+            peers.pose.send(&at(k)).unwrap();
+            if k != late {
+                peers.reference.send(&at(k)).unwrap();
+            }
+            peers.error.send(&at(k)).unwrap();
+            peers.command.send(&at(k)).unwrap();
+            if k == late && !never {
+                std::thread::sleep(Duration::from_millis(100));
+                peers.reference.send(&at(k)).unwrap();
+            }
+        }
+        // hw-io's end, which ends a logger still short of the last period.
+        let stopping = StatusMsg {
+            process: Process::HwIo as u32,
+            state: state::STOPPING,
+            ..Default::default()
+        };
+        peers.status.send(&stopping).unwrap();
+        let ended = done_rx.recv_timeout(Duration::from_secs(20));
+        drop(peers);
+        drop(bus);
+        crate::ipc::remove_prefix_files(&prefix);
+        ended
+            .expect("the logger ends")
+            .expect("the logger succeeds");
+        let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        serde_json::from_str(&text).unwrap()
+    }
+
+    /// The root cause of the lockstep runs that lost `/reference` twice and `/wheels` once: the
+    /// logger took a period's command while that period's reference was still on its way (see
+    /// [`super::super::node::IN_FLIGHT`]), counted the reference missing, skipped the period,
+    /// then counted the late reference as skipped and the period's wheels as overwritten.
+    #[test]
+    fn a_reference_that_arrives_after_its_command_is_logged() {
+        let s = run_with_reference_late("late", 4, false);
+        assert_eq!(s["steps"], PERIODS, "{s}");
+        let lost = s["messages_lost_by_channel"].as_object().unwrap();
+        assert!(lost.values().all(|n| n == 0), "{lost:?}");
+        assert!(s.get("ended_early").is_none_or(|e| e.is_null()), "{s}");
+    }
+
+    /// A reference that never comes (its sender died mid-send) costs its period, counted on its
+    /// channel, and does not hang the logger.
+    #[test]
+    fn a_reference_that_never_arrives_is_counted_lost() {
+        let s = run_with_reference_late("never", 4, true);
+        assert_eq!(s["steps"], PERIODS - 1, "{s}");
+        let lost = s["messages_lost_by_channel"].as_object().unwrap();
+        assert_eq!(lost["/reference"], 1, "{lost:?}");
+        // The period's wheels are taken with the next period's, the older one overwritten.
+        assert_eq!(lost["/wheels"], 1, "{lost:?}");
+    }
+}

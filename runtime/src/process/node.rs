@@ -1,7 +1,7 @@
 //! What every process shares: its options, scenario, bus, clock and status reporting.
 
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use furrow_control::msg::{state, topic, Process, Stamped, StatusMsg};
 use furrow_control::Scenario;
@@ -198,20 +198,38 @@ impl Node {
     }
 }
 
+/// How long the message of a period already answered downstream may still be on its way.
+/// A sender delivers to its receivers one after another (iceoryx2 writes the sample into each
+/// connection's queue in turn), so when it is preempted between two deliveries, the receiver
+/// served first can answer, and its answer reach a third process, before the message itself
+/// reaches that third process: the controller's command of period k can be in the logger's
+/// queue before the reference of period k is. A preempted sender runs again within a few
+/// scheduler slices; a message not there after this long is not coming (its sender died
+/// mid-send).
+pub const IN_FLIGHT: Duration = Duration::from_millis(250);
+
 /// Drains `rx` until a message with `seq` is found (older ones are skipped and counted);
-/// `pending` keeps a newer message for the next call.
+/// `pending` keeps a newer message for the next call. The caller knows that `seq` was sent
+/// (an answer to it arrived), so an empty channel is waited on for up to [`IN_FLIGHT`].
 pub fn take_seq<T: Copy + std::fmt::Debug + Stamped + ZeroCopySend>(
     rx: &Receiver<T>,
     pending: &mut Option<T>,
     seq: u64,
     skipped: &mut u64,
 ) -> Result<Option<T>> {
+    let mut deadline = None;
     loop {
         let m = match pending.take() {
             Some(m) => m,
             None => match rx.try_recv()? {
                 Some(m) => m,
-                None => return Ok(None),
+                None => {
+                    let until = *deadline.get_or_insert_with(|| Instant::now() + IN_FLIGHT);
+                    match rx.wait(until.saturating_duration_since(Instant::now()))? {
+                        Some(m) => m,
+                        None => return Ok(None),
+                    }
+                }
             },
         };
         if m.seq() == seq {
