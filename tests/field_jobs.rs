@@ -40,13 +40,31 @@ out = {
     "valid": head.is_valid and worked.is_valid,
     "ccw": head.exterior.is_ccw and worked.exterior.is_ccw,
     "worked_in_headland": head.buffer(1e-9).contains(worked),
-    "lines_in_headland": all(head.buffer(1e-9).contains(shape(f["geometry"])) for f in by("pass") + by("turn")),
-    "passes": len(by("pass")), "turns": len(by("turn")),
+    "lines_in_headland": all(head.buffer(1e-9).contains(shape(f["geometry"])) for f in by("pass") + by("turn") + by("bypass")),
+    "passes": len(by("pass")), "turns": len(by("turn")), "bypasses": len(by("bypass")),
     "areas": [[m2(head), by("headland")[0]["properties"]["area_m2"]],
               [m2(worked), by("worked_area")[0]["properties"]["area_m2"]]],
 }
 print(json.dumps(out))
 "#;
+
+/// `furrow plan CONFIG --out DIR`, its GeoJSON through [`CHECK`], whose four yes-or-no
+/// checks must hold: what the plan printed, and the check's answer.
+fn plan_checked(config: &str, dir: &std::path::Path) -> (String, serde_json::Value) {
+    let o = furrow(&["plan", config, "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = std::process::Command::new(common::python_with_mcap())
+        .args(["-c", CHECK])
+        .arg(dir.join("route.geojson"))
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    for k in ["valid", "ccw", "worked_in_headland", "lines_in_headland"] {
+        assert_eq!(v[k], true, "{config} {k}: {v}");
+    }
+    (String::from_utf8_lossy(&o.stdout).into_owned(), v)
+}
 
 /// `furrow report DIR/run.mcap --out REPORT`: its `tracking.field_job`.
 fn field_job_report(dir: &std::path::Path, report: &std::path::Path) -> serde_json::Value {
@@ -67,24 +85,11 @@ fn field_job_report(dir: &std::path::Path, report: &std::path::Path) -> serde_js
 #[test]
 fn the_plan_opens_in_shapely_with_our_areas() {
     let dir = fresh_dir("field_plan");
-    let o = furrow(&["plan", CONFIG, "--out", dir.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let said = String::from_utf8_lossy(&o.stdout);
+    let (said, v) = plan_checked(CONFIG, &dir);
     assert!(
         said.contains("12 passes 1.500 m apart, turns of radius 0.300 m (11 u); route 500.3 m"),
         "{said}"
     );
-    let py = common::python_with_mcap();
-    let r = std::process::Command::new(py)
-        .args(["-c", CHECK])
-        .arg(dir.join("route.geojson"))
-        .output()
-        .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
-    for k in ["valid", "ccw", "worked_in_headland", "lines_in_headland"] {
-        assert_eq!(v[k], true, "{k}: {v}");
-    }
     assert_eq!(v["passes"], 12);
     assert_eq!(v["turns"], 11);
     // Ours, in closed form: the worked strip n·w by L, the headland 4 m longer at each end.
@@ -294,4 +299,54 @@ fn fields_that_cannot_be_driven_fail_before_anything_runs() {
         ],
         &["reference.kind = \"route\" needs a [field] section"],
     );
+}
+
+/// `configs/field-polygon.toml`: the boundary field of `configs/fields/irregular-with-well.geojson`.
+const POLYGON: &str = "configs/field-polygon.toml";
+
+/// The boundary field's plan opens in the Python readers: valid, counter-clockwise, every
+/// pass, turn and bypass inside the field (out of the well head), and the field's area (its
+/// four corners' shoelace, 1479 m², less the 3 × 2.5 m well head: 1471.5 m², to the 1e-3
+/// that the corners' WGS84 rounding and the file writer's flat-earth radii leave) agrees
+/// with shapely's to 1e-6.
+#[test]
+fn the_polygon_plan_opens_in_shapely_with_our_areas() {
+    let (_, v) = plan_checked(POLYGON, &fresh_dir("field_polygon_plan"));
+    assert!(
+        num(&v, "/bypasses") >= 1.0,
+        "the passes across the well head go around it: {v}"
+    );
+    let field = num(&v, "/areas/0/1");
+    assert!((field - 1471.5).abs() < 1e-3 * 1471.5, "{field}");
+    for i in 0..2 {
+        let (theirs, ours) = (
+            num(&v, &format!("/areas/{i}/0")),
+            num(&v, &format!("/areas/{i}/1")),
+        );
+        assert!(
+            (theirs - ours).abs() < 1e-6 * ours,
+            "shapely's {theirs} m² vs ours {ours} m²"
+        );
+    }
+}
+
+/// smc drives the boundary field's whole route (the length `furrow plan` gives) on wet
+/// ground with 5 Hz RTK, never more than 10 cm off it, turns and bypasses included (the
+/// bound the field-ab turns meet).
+#[test]
+fn the_polygon_field_is_driven_to_its_end() {
+    let plan = fresh_dir("field_polygon_route");
+    let o = furrow(&["plan", POLYGON, "--out", plan.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&o.stdout).to_string();
+    let length: f64 = said
+        .split("route ")
+        .nth(1)
+        .and_then(|r| r.split(" m").next())
+        .and_then(|m| m.parse().ok())
+        .unwrap_or_else(|| panic!("{said}"));
+    let s = sim(POLYGON, &fresh_dir("field_polygon_sim"), &[]);
+    let progress = num(&s, "/path_progress_m");
+    assert!((progress - length).abs() < 0.1, "{progress} m of {length}");
+    let max = num(&s, "/cross_track_error_m/max");
+    assert!(max <= 0.10, "cross-track max {max} m");
 }

@@ -66,11 +66,7 @@ pub fn location_fix(g: &GpsFixMsg) -> LocationFix {
 
 /// `foxglove.SceneUpdate` of a planned field job: the headland and the worked area as loops
 /// (brown, green), each pass (blue) and turn (orange) as a line strip, one entity, `route`.
-pub fn route_scene(
-    plan: &furrow_control::route::ab::AbPlan,
-    field: &furrow_control::config::FieldConfig,
-    ns: u64,
-) -> SceneUpdate {
+pub fn route_scene(plan: &furrow_control::route::ab::FieldPlan, ns: u64) -> SceneUpdate {
     use furrow_control::route::{export, SegmentKind};
     let color = |r: f64, g: f64, b: f64| Color { r, g, b, a: 1.0 };
     let line = |kind: line_primitive::Type, pts: Vec<(f64, f64)>, c: Color, thickness: f64| {
@@ -88,26 +84,38 @@ pub fn route_scene(
             indices: vec![],
         }
     };
-    let (worked, headland) = export::areas(field);
-    let ring = |r: [[f64; 2]; 5]| r[..4].iter().map(|p| (p[0], p[1])).collect();
-    let mut lines = vec![
-        line(
+    // Closed rings drawn as loops: the closing point is the loop's.
+    let ring = |r: &[[f64; 2]]| {
+        r[..r.len().saturating_sub(1)]
+            .iter()
+            .map(|p| (p[0], p[1]))
+            .collect()
+    };
+    let mut lines: Vec<LinePrimitive> = plan
+        .outline
+        .iter()
+        .map(|r| {
+            line(
+                line_primitive::Type::LineLoop,
+                ring(r),
+                color(0.54, 0.43, 0.23),
+                0.05,
+            )
+        })
+        .collect();
+    for r in plan.worked.iter().flatten() {
+        lines.push(line(
             line_primitive::Type::LineLoop,
-            ring(headland),
-            color(0.54, 0.43, 0.23),
-            0.05,
-        ),
-        line(
-            line_primitive::Type::LineLoop,
-            ring(worked),
+            ring(r),
             color(0.3, 0.7, 0.3),
             0.05,
-        ),
-    ];
+        ));
+    }
     for g in plan.route.segments() {
         let c = match g.kind {
             SegmentKind::Pass => color(0.12, 0.37, 0.75),
             SegmentKind::Turn(_) => color(0.88, 0.48, 0.0),
+            SegmentKind::Bypass => color(0.56, 0.27, 0.68),
         };
         let pts = export::segment_points(&plan.route, g);
         lines.push(line(line_primitive::Type::LineStrip, pts, c, 0.08));
@@ -132,13 +140,12 @@ pub const ROUTE_TOPIC: &str = "/foxglove/route";
 /// Writes an MCAP file at `path` with the [`route_scene`] on [`ROUTE_TOPIC`], at `ns`.
 pub fn write_route_scene(
     path: &std::path::Path,
-    plan: &furrow_control::route::ab::AbPlan,
-    field: &furrow_control::config::FieldConfig,
+    plan: &furrow_control::route::ab::FieldPlan,
     ns: u64,
 ) -> Result<(), crate::Error> {
     let mut w = crate::LogWriter::create(path, true)?;
     let mut ch = w.channel::<SceneUpdate>(ROUTE_TOPIC)?;
-    w.write(&mut ch, ns, ns, &route_scene(plan, field, ns))?;
+    w.write(&mut ch, ns, ns, &route_scene(plan, ns))?;
     w.finish()
 }
 

@@ -44,24 +44,28 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         cfg.gps.origin_alt_m,
     );
     let gj = a.out.join("route.geojson");
-    let text = format!("{:#}\n", export::geojson(&plan, field, &frame));
+    let text = format!("{:#}\n", export::geojson(&plan, &frame));
     std::fs::write(&gj, text).with_context(|| format!("cannot write {}", gj.display()))?;
     let svg = a.out.join("route.svg");
-    std::fs::write(&svg, export::svg(&plan, field))
+    std::fs::write(&svg, export::svg(&plan))
         .with_context(|| format!("cannot write {}", svg.display()))?;
     // The Foxglove scene: one message, at the config's epoch.
     let scene_path = a.out.join("route.mcap");
     let ns = cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000);
-    furrow_log::views::write_route_scene(&scene_path, &plan, field, ns)?;
+    furrow_log::views::write_route_scene(&scene_path, &plan, ns)?;
     let mut shapes = std::collections::BTreeMap::new();
     for g in plan.route.segments() {
-        if let SegmentKind::Turn(shape) = g.kind {
-            *shapes.entry(shape.name()).or_insert(0) += 1;
+        match g.kind {
+            SegmentKind::Turn(shape) => *shapes.entry(shape.name()).or_insert(0) += 1,
+            SegmentKind::Bypass => *shapes.entry("bypass").or_insert(0) += 1,
+            SegmentKind::Pass => {}
         }
     }
     let turns: Vec<String> = shapes.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    let start = plan.route.at(0.0);
     println!(
-        "{} passes {:.3} m apart, turns of radius {:.3} m ({}); route {:.1} m; wrote {}, {} and {}",
+        "{} passes {:.3} m apart, turns of radius {:.3} m ({}); route {:.1} m from ({:.3}, {:.3}) \
+         heading {:.2} deg ([start]); wrote {}, {} and {}",
         plan.passes.len(),
         plan.spacing,
         plan.radius,
@@ -71,6 +75,9 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
             turns.join(", ")
         },
         plan.route.length(),
+        start.x,
+        start.y,
+        start.heading.to_degrees(),
         gj.display(),
         svg.display(),
         scene_path.display()

@@ -90,6 +90,9 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     if cfg.reference.kind != ReferenceKind::Route {
         return None;
     }
+    // Pass-to-pass and coverage are measured in an A-B line's frame (a boundary field's
+    // job is not measured yet).
+    let (a_m, b_m, n_passes) = (field.a_m?, field.b_m?, field.passes?);
     let plan = ab::plan(field, &cfg.robot, cfg.reference.correction_margin).ok()?;
     let segments = plan.route.segments();
     let seg_of = |s: f64| {
@@ -121,9 +124,13 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
                 t_end_s: t1,
                 cross_track_m: ErrorStats::of(&e),
             }),
-            SegmentKind::Turn(shape) => turns.push(TurnStats {
+            // A bypass (around an obstacle, within its pass) is measured like a turn.
+            SegmentKind::Turn(_) | SegmentKind::Bypass => turns.push(TurnStats {
                 after_pass: g.index,
-                shape: shape.name(),
+                shape: match g.kind {
+                    SegmentKind::Turn(shape) => shape.name(),
+                    _ => "bypass",
+                },
                 duration_s: t1 - t0,
                 max_deviation_m: e.iter().fold(0.0, |m: f64, x| m.max(x.abs())),
                 saturated_fraction: settled.iter().filter(|&&i| a.saturated[i]).count() as f64
@@ -132,7 +139,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         }
     }
     // The A-B frame: along from A towards B, lateral towards the field's side.
-    let frame = AbFrame::of(field.a_m, field.b_m, field.side);
+    let frame = AbFrame::of(a_m, b_m, field.side);
     let driven = segments
         .iter()
         .zip(&members)
@@ -169,10 +176,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     }
     let width = field.implement_width_m;
     let o = |i: usize| ab::pass_offset(i, width, field.overlap_m, field.offset_m);
-    let strip = (
-        o(0) - 0.5 * width,
-        o(field.passes as usize - 1) + 0.5 * width,
-    );
+    let strip = (o(0) - 0.5 * width, o(n_passes as usize - 1) + 0.5 * width);
     let mut sweep = Sweep::default();
     for (k, &s) in stations.iter().enumerate() {
         let mut swept: Vec<(f64, f64)> = lateral
@@ -185,7 +189,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     }
     let field_m2 = (strip.1 - strip.0) * frame.len;
     let pct = |m2: f64| 100.0 * m2 / field_m2;
-    let planned = (field.passes as f64 - 1.0) * field.overlap_m * frame.len;
+    let planned = (n_passes as f64 - 1.0) * field.overlap_m * frame.len;
     let (covered, overlapped, gap_m2) = (sweep.covered, sweep.overlapped, sweep.gap);
     let gaps = sweep
         .finish(step)

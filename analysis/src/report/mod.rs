@@ -90,7 +90,7 @@ fn field_geojson(r: &RunReport) -> Option<serde_json::Value> {
         cfg.gps.origin_lon_deg,
         cfg.gps.origin_alt_m,
     );
-    let mut doc = furrow_control::route::export::geojson(&plan, field, &frame);
+    let mut doc = furrow_control::route::export::geojson(&plan, &frame);
     furrow_control::route::export::add_gaps(&mut doc, &job.coverage.gaps, &frame);
     Some(doc)
 }

@@ -46,16 +46,45 @@ pub const MAX_LENGTH_M: f64 = 1e4;
 pub const MAX_WIDTH_M: f64 = 100.0;
 pub const MIN_TURN_RADIUS_M: f64 = 0.01;
 
-/// `[field]`: passes parallel to an A-B line.
+/// How a boundary field's pass direction is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FieldDirection {
+    /// Along the boundary's longest edge.
+    #[default]
+    LongestEdge,
+    /// Along the edge direction that needs the fewest passes (so the fewest turns).
+    FewestTurns,
+}
+
+/// `[field]`: passes parallel to an A-B line (`a_m`, `b_m`, `passes`), or across a boundary
+/// polygon (`boundary`, a GeoJSON file, or `boundary_m`, its rings inline).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FieldConfig {
     /// Point A of the A-B line (m, local frame): where the first pass starts.
-    pub a_m: [f64; 2],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a_m: Option<[f64; 2]>,
     /// Point B: where the first pass ends; the headland lies beyond A and B.
-    pub b_m: [f64; 2],
-    /// Number of passes.
-    pub passes: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub b_m: Option<[f64; 2]>,
+    /// Number of passes of an A-B field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub passes: Option<u32>,
+    /// The field's boundary as a GeoJSON file (a Polygon, its holes obstacles; relative to
+    /// the config file). Read when the config is loaded into `boundary_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<String>,
+    /// The boundary's rings in local metres (exterior, then holes), from `boundary` or inline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary_m: Option<Vec<Vec<[f64; 2]>>>,
+    /// A boundary field's pass direction (degrees, east = 0, counter-clockwise), instead of
+    /// `direction`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction_deg: Option<f64>,
+    /// How a boundary field's pass direction is chosen when `direction_deg` is not given.
+    #[serde(default)]
+    pub direction: FieldDirection,
     /// The implement's working width (m).
     pub implement_width_m: f64,
     /// Overlap of adjacent passes (m, < the width).
@@ -91,29 +120,27 @@ fn default_turn_speed() -> f64 {
 impl FieldConfig {
     /// Checks each number alone; whether the turns fit is checked when the route is planned.
     pub fn validate(&self) -> Result<(), Error> {
-        for (k, v) in [("field.a_m", self.a_m), ("field.b_m", self.b_m)] {
-            for c in v {
-                check(
-                    c.is_finite() && c.abs() <= MAX_COORD_M,
-                    k,
-                    &format!("within ±{MAX_COORD_M} m of the local origin"),
-                    c,
-                )?;
+        match (self.a_m, self.b_m, self.passes, &self.boundary_m) {
+            (Some(a), Some(b), Some(passes), None) => Self::validate_ab(a, b, passes)?,
+            (None, None, None, Some(rings)) => {
+                crate::route::polygon::outline(rings).map_err(|e| {
+                    e.within(match &self.boundary {
+                        Some(f) => format!("field.boundary ({f})"),
+                        None => "field.boundary_m".to_string(),
+                    })
+                })?;
+            }
+            _ => {
+                return Err(Error::invalid(
+                    "[field] is either an A-B line (field.a_m, field.b_m and field.passes) or a \
+                     boundary (field.boundary, a GeoJSON file, or field.boundary_m): give one \
+                     of the two, whole",
+                ))
             }
         }
-        let len = (self.b_m[0] - self.a_m[0]).hypot(self.b_m[1] - self.a_m[1]);
-        check(
-            len <= MAX_LENGTH_M,
-            "the A-B line (field.a_m to field.b_m)",
-            &format!("at most {MAX_LENGTH_M} m long"),
-            len,
-        )?;
-        check(
-            (1..=MAX_PASSES).contains(&self.passes),
-            "field.passes",
-            &format!("an integer in [1, {MAX_PASSES}]"),
-            self.passes as f64,
-        )?;
+        if let Some(d) = self.direction_deg {
+            finite("field.direction_deg", d)?;
+        }
         check(
             self.implement_width_m > 0.0 && self.implement_width_m <= MAX_WIDTH_M,
             "field.implement_width_m",
@@ -144,6 +171,59 @@ impl FieldConfig {
                 r,
             )?;
         }
+        Ok(())
+    }
+
+    fn validate_ab(a: [f64; 2], b: [f64; 2], passes: u32) -> Result<(), Error> {
+        for (k, v) in [("field.a_m", a), ("field.b_m", b)] {
+            for c in v {
+                check(
+                    c.is_finite() && c.abs() <= MAX_COORD_M,
+                    k,
+                    &format!("within ±{MAX_COORD_M} m of the local origin"),
+                    c,
+                )?;
+            }
+        }
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        check(
+            len <= MAX_LENGTH_M,
+            "the A-B line (field.a_m to field.b_m)",
+            &format!("at most {MAX_LENGTH_M} m long"),
+            len,
+        )?;
+        check(
+            (1..=MAX_PASSES).contains(&passes),
+            "field.passes",
+            &format!("an integer in [1, {MAX_PASSES}]"),
+            passes as f64,
+        )
+    }
+
+    /// Reads `boundary` (relative to `base_dir`) into `boundary_m`, placed in `frame`; a
+    /// `boundary_m` already given (a logged config) is kept.
+    pub fn resolve_files(
+        &mut self,
+        base_dir: &std::path::Path,
+        frame: &crate::geodesy::LocalFrame,
+    ) -> Result<(), Error> {
+        let Some(f) = &self.boundary else {
+            return Ok(());
+        };
+        if self.boundary_m.is_some() {
+            return Ok(());
+        }
+        let p = base_dir.join(f);
+        let text = super::read_text_capped(&p, super::MAX_FILE_BYTES, "a field boundary").map_err(
+            |e| {
+                Error::invalid(format!(
+                    "field.boundary: cannot read {}: {e} (paths are relative to the config file)",
+                    p.display()
+                ))
+            },
+        )?;
+        let rings = crate::route::polygon::read_geojson(&text, &p.display().to_string(), frame)?;
+        self.boundary_m = Some(rings);
         Ok(())
     }
 }

@@ -31,7 +31,7 @@ use std::path::Path;
 pub use controller::{ControllerConfig, ControllerKind, SwitchingKind};
 pub use estimator::{EstimatorConfig, EstimatorKind, MinFixQuality};
 pub use events::{EventConfig, GnssQuality, Trigger, MAX_EVENTS};
-pub use field::{FieldConfig, PassOrder, Side, TurnKind, MAX_PASSES};
+pub use field::{FieldConfig, FieldDirection, PassOrder, Side, TurnKind, MAX_COORD_M, MAX_PASSES};
 pub use gps::GpsConfig;
 pub use gyro::GyroConfig;
 pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};
@@ -158,6 +158,14 @@ pub fn from_str(
         }
     };
     cfg.reference.resolve_files(base_dir).map_err(err)?;
+    if let Some(f) = cfg.field.as_mut() {
+        let frame = crate::geodesy::LocalFrame::new(
+            cfg.gps.origin_lat_deg,
+            cfg.gps.origin_lon_deg,
+            cfg.gps.origin_alt_m,
+        );
+        f.resolve_files(base_dir, &frame).map_err(err)?;
+    }
     cfg.validate().map_err(err)?;
     Ok(cfg)
 }

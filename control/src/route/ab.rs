@@ -22,9 +22,9 @@ pub fn pass_offset(i: usize, width: f64, overlap: f64, offset: f64) -> f64 {
     i as f64 * (width - overlap) + offset
 }
 
-/// A planned A-B job: the route and what it was planned with.
+/// A planned field job (A-B or boundary): the route and what it was planned with.
 #[derive(Debug, Clone)]
-pub struct AbPlan {
+pub struct FieldPlan {
     pub route: Route,
     /// Distance between adjacent passes (m).
     pub spacing: f64,
@@ -32,28 +32,21 @@ pub struct AbPlan {
     pub radius: f64,
     /// Each pass's start and end, in driving order.
     pub passes: Vec<([f64; 2], [f64; 2])>,
+    /// Lateral offset of each pass by number from pass 0's line (m; NaN: no such pass).
+    pub offsets: Vec<f64>,
+    /// The heading of pass 0 (rad, east = 0, counter-clockwise).
+    pub heading: f64,
+    /// The field's rings (local m, closed): boundary, then obstacles.
+    pub outline: Vec<Vec<[f64; 2]>>,
+    /// The area the passes work, inside the headland: per part, its rings (local m, closed).
+    pub worked: Vec<Vec<Vec<[f64; 2]>>>,
 }
 
-/// Plans `field` for `robot`, the reference's correction margin `margin` applied to the
-/// wheel limit at the turn speed. Errors name the `field.` key to change.
-pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbPlan, Error> {
-    let [ax, ay] = field.a_m;
-    let [bx, by] = field.b_m;
-    let len = (bx - ax).hypot(by - ay);
-    if !(len > 0.0 && len.is_finite()) {
-        return Err(Error::invalid(
-            "field.a_m and field.b_m are the same point: the A-B line needs two distinct points",
-        ));
-    }
-    let (ux, uy) = ((bx - ax) / len, (by - ay) / len);
-    let sg = match field.side {
-        Side::Left => 1.0,
-        Side::Right => -1.0,
-    };
-    let (nx, ny) = (-uy * sg, ux * sg);
-    let spacing = field.implement_width_m - field.overlap_m;
-    let radius = match field.turn_radius_m {
-        Some(r) => r,
+/// The turn radius for `field`: `turn_radius_m`, or the one the wheels allow at the turn
+/// speed with the correction margin `margin` left.
+pub fn turn_radius(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<f64, Error> {
+    match field.turn_radius_m {
+        Some(r) => Ok(r),
         None => min_radius(
             robot.track_width_m,
             robot.max_wheel_speed_mps,
@@ -67,12 +60,41 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbP
                 field.turn_speed_mps,
                 robot.max_wheel_speed_mps.unwrap_or(f64::INFINITY)
             ))
-        })?,
+        }),
+    }
+}
+
+/// Plans `field` for `robot`, the reference's correction margin `margin` applied to the
+/// wheel limit at the turn speed: an A-B field here, a boundary one in
+/// [`super::polygon::plan`]. Errors name the `field.` key to change.
+pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<FieldPlan, Error> {
+    if let Some(rings) = &field.boundary_m {
+        return super::polygon::plan(rings, field, robot, margin);
+    }
+    let (Some([ax, ay]), Some([bx, by]), Some(n_passes)) = (field.a_m, field.b_m, field.passes)
+    else {
+        return Err(Error::invalid(
+            "[field] needs field.a_m, field.b_m and field.passes, or a field.boundary",
+        ));
     };
+    let len = (bx - ax).hypot(by - ay);
+    if !(len > 0.0 && len.is_finite()) {
+        return Err(Error::invalid(
+            "field.a_m and field.b_m are the same point: the A-B line needs two distinct points",
+        ));
+    }
+    let (ux, uy) = ((bx - ax) / len, (by - ay) / len);
+    let sg = match field.side {
+        Side::Left => 1.0,
+        Side::Right => -1.0,
+    };
+    let (nx, ny) = (-uy * sg, ux * sg);
+    let spacing = field.implement_width_m - field.overlap_m;
+    let radius = turn_radius(field, robot, margin)?;
     // At a turn's apex the robot is across the pass direction: its track, or the implement
     // across it, reaches this far beyond its centre.
     let half_width = 0.5 * robot.track_width_m.max(field.implement_width_m);
-    let order = pass_order(field.passes as usize, field.order);
+    let order = pass_order(n_passes as usize, field.order);
     let o = |i: usize| pass_offset(i, field.implement_width_m, field.overlap_m, field.offset_m);
     let mut stretches = Vec::new();
     let mut passes = Vec::new();
@@ -119,11 +141,16 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<AbP
     }
     // Braking for the turns at what the wheels give, less the correction margin.
     let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
-    Ok(AbPlan {
+    let (worked, headland) = super::export::areas(field).expect("an A-B field");
+    Ok(FieldPlan {
         route: Route::new(stretches)?.with_turn_speed(field.turn_speed_mps, decel),
         spacing,
         radius,
         passes,
+        offsets: (0..n_passes as usize).map(o).collect(),
+        heading: uy.atan2(ux),
+        outline: vec![headland.to_vec()],
+        worked: vec![vec![worked.to_vec()]],
     })
 }
 
@@ -138,7 +165,12 @@ pub fn pass_order(n: usize, order: PassOrder) -> Vec<usize> {
 }
 
 /// The turn's shape for `field.turn` at spacing `d`; `after` names the pass in the error.
-fn turn_shape(kind: TurnKind, d: f64, radius: f64, after: usize) -> Result<TurnShape, Error> {
+pub(super) fn turn_shape(
+    kind: TurnKind,
+    d: f64,
+    radius: f64,
+    after: usize,
+) -> Result<TurnShape, Error> {
     Ok(match kind {
         TurnKind::Auto => TurnShape::for_spacing(d, radius),
         TurnKind::U if d < 2.0 * radius => {
@@ -165,21 +197,17 @@ mod tests {
     use proptest::prelude::*;
     use std::f64::consts::PI;
 
-    fn robot() -> RobotConfig {
-        RobotConfig {
-            name: "r".into(),
-            track_width_m: 0.6,
-            wheel_radius_m: 0.2,
-            max_wheel_speed_mps: Some(2.0),
-            max_wheel_accel_mps2: Some(2.0),
-        }
-    }
+    use super::super::test_robot as robot;
 
     fn field(passes: u32, width: f64, headland: f64) -> FieldConfig {
         FieldConfig {
-            a_m: [0.0, 0.0],
-            b_m: [0.0, 60.0],
-            passes,
+            a_m: Some([0.0, 0.0]),
+            b_m: Some([0.0, 60.0]),
+            passes: Some(passes),
+            boundary: None,
+            boundary_m: None,
+            direction_deg: None,
+            direction: Default::default(),
             implement_width_m: width,
             overlap_m: 0.0,
             offset_m: 0.0,
@@ -311,9 +339,13 @@ mod tests {
             left: bool, snake: bool,
         ) {
             let f = FieldConfig {
-                a_m: [ax, ay],
-                b_m: [ax + len * ang.cos(), ay + len * ang.sin()],
-                passes,
+                a_m: Some([ax, ay]),
+                b_m: Some([ax + len * ang.cos(), ay + len * ang.sin()]),
+                passes: Some(passes),
+                boundary: None,
+                boundary_m: None,
+                direction_deg: None,
+                direction: Default::default(),
                 implement_width_m: width,
                 overlap_m: overlap_frac * width,
                 offset_m: offset,
@@ -325,7 +357,8 @@ mod tests {
                 order: if snake { PassOrder::Snake } else { PassOrder::Boustrophedon },
             };
             let p = plan(&f, &robot(), 0.1).unwrap();
-            let ab = crate::reference::Line::new(ax, ay, f.b_m[0], f.b_m[1]).unwrap();
+            let b = f.b_m.unwrap();
+            let ab = crate::reference::Line::new(ax, ay, b[0], b[1]).unwrap();
             let side = if left { 1.0 } else { -1.0 };
             for g in p.route.segments() {
                 let n = 20;
@@ -348,6 +381,7 @@ mod tests {
                             prop_assert!(beyond <= reach + 1e-9, "turn {} {beyond}", g.index);
                             prop_assert!(q.curvature.abs() <= 1.0 / r + 1e-12);
                         }
+                        SegmentKind::Bypass => prop_assert!(false, "an A-B field has no obstacle"),
                     }
                 }
             }
@@ -361,7 +395,7 @@ mod tests {
                         let o = |i| pass_offset(i, width, f.overlap_m, offset);
                         Some(shape.reach((o(w[2].index) - o(w[0].index)).abs(), r))
                     }
-                    SegmentKind::Pass => None,
+                    SegmentKind::Pass | SegmentKind::Bypass => None,
                 })
                 .fold(0.0, f64::max)
                 + 0.5 * width.max(0.6);

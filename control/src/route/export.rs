@@ -8,7 +8,7 @@
 //! coverage gaps (`gap`, with `area_m2`). Areas are computed in
 //! the local metric frame; the rings are counter-clockwise (RFC 7946 §3.1.6).
 
-use super::ab::{pass_offset, AbPlan};
+use super::ab::{pass_offset, FieldPlan};
 use super::{SegmentKind, TurnShape};
 use crate::config::{FieldConfig, Side};
 use crate::geodesy::LocalFrame;
@@ -20,21 +20,19 @@ use serde_json::{json, Value};
 const ARC_STEP_RAD: f64 = 0.087;
 
 /// The worked strip and the headland strip as counter-clockwise rings (local m), closed.
-pub fn areas(field: &FieldConfig) -> ([[f64; 2]; 5], [[f64; 2]; 5]) {
-    let [ax, ay] = field.a_m;
-    let [bx, by] = field.b_m;
+/// A closed four-cornered ring (local m).
+pub type Quad = [[f64; 2]; 5];
+
+/// `None` for a boundary field (its plan has its rings).
+pub fn areas(field: &FieldConfig) -> Option<(Quad, Quad)> {
+    let ([ax, ay], [bx, by], passes) = (field.a_m?, field.b_m?, field.passes?);
     let len = (bx - ax).hypot(by - ay);
     let (ux, uy) = ((bx - ax) / len, (by - ay) / len);
     let sg = if field.side == Side::Left { 1.0 } else { -1.0 };
     let (nx, ny) = (-uy * sg, ux * sg);
     let w = field.implement_width_m;
     let first = pass_offset(0, w, field.overlap_m, field.offset_m) - 0.5 * w;
-    let last = pass_offset(
-        field.passes as usize - 1,
-        w,
-        field.overlap_m,
-        field.offset_m,
-    ) + 0.5 * w;
+    let last = pass_offset(passes as usize - 1, w, field.overlap_m, field.offset_m) + 0.5 * w;
     let ring = |before: f64, after: f64| {
         let p = |along: f64, lat: f64| [ax + along * ux + lat * nx, ay + along * uy + lat * ny];
         let mut r = [
@@ -49,7 +47,7 @@ pub fn areas(field: &FieldConfig) -> ([[f64; 2]; 5], [[f64; 2]; 5]) {
         }
         r
     };
-    (ring(0.0, 0.0), ring(field.headland_m, field.headland_m))
+    Some((ring(0.0, 0.0), ring(field.headland_m, field.headland_m)))
 }
 
 /// Signed area of a closed ring (shoelace; positive counter-clockwise).
@@ -61,27 +59,57 @@ pub fn ring_area(r: &[[f64; 2]]) -> f64 {
 }
 
 /// The plan as a GeoJSON FeatureCollection, local coordinates placed at `frame`'s origin.
-pub fn geojson(plan: &AbPlan, field: &FieldConfig, frame: &LocalFrame) -> Value {
+pub fn geojson(plan: &FieldPlan, frame: &LocalFrame) -> Value {
     let ll = |p: [f64; 2]| lon_lat(frame, p);
-    let ring = |r: &[[f64; 2]]| Value::Array(r.iter().map(|&p| ll(p)).collect());
-    let (worked, headland) = areas(field);
-    let mut features = vec![
-        feature(
-            json!({"type": "Polygon", "coordinates": [ring(&worked)]}),
-            json!({"kind": "worked_area", "area_m2": ring_area(&worked)}),
-        ),
-        feature(
-            json!({"type": "Polygon", "coordinates": [ring(&headland)]}),
-            json!({"kind": "headland", "area_m2": ring_area(&headland)}),
-        ),
-    ];
+    // RFC 7946: exterior rings counter-clockwise, holes clockwise.
+    let ring = |r: &[[f64; 2]], hole: bool| {
+        let mut r = r.to_vec();
+        if (ring_area(&r) < 0.0) != hole {
+            r.reverse();
+        }
+        Value::Array(r.iter().map(|&p| ll(p)).collect())
+    };
+    let polygon = |rings: &[Vec<[f64; 2]>]| {
+        let coords: Vec<Value> = rings
+            .iter()
+            .enumerate()
+            .map(|(i, r)| ring(r, i > 0))
+            .collect();
+        json!({"type": "Polygon", "coordinates": coords})
+    };
+    let area = |rings: &[Vec<[f64; 2]>]| {
+        rings
+            .iter()
+            .enumerate()
+            .map(|(i, r)| ring_area(r).abs() * if i == 0 { 1.0 } else { -1.0 })
+            .sum::<f64>()
+    };
+    let mut features: Vec<Value> = plan
+        .worked
+        .iter()
+        .map(|rings| {
+            feature(
+                polygon(rings),
+                json!({"kind": "worked_area", "area_m2": area(rings)}),
+            )
+        })
+        .collect();
+    features.push(feature(
+        polygon(&plan.outline),
+        json!({"kind": "headland", "area_m2": area(&plan.outline)}),
+    ));
     let route = &plan.route;
     for g in route.segments() {
         let props = match g.kind {
             SegmentKind::Pass => json!({
                 "kind": "pass",
                 "index": g.index,
-                "offset_m": pass_offset(g.index, field.implement_width_m, field.overlap_m, field.offset_m),
+                "offset_m": plan.offsets.get(g.index).copied().unwrap_or(f64::NAN),
+                "length_m": g.s_end - g.s_start,
+            }),
+            SegmentKind::Bypass => json!({
+                "kind": "bypass",
+                "pass": g.index,
                 "length_m": g.s_end - g.s_start,
             }),
             SegmentKind::Turn(shape) => json!({
@@ -155,10 +183,9 @@ fn feature(geometry: Value, properties: Value) -> Value {
 
 /// The plan as an SVG picture in local metres (north up): headland, worked area, passes
 /// (blue) and turns (orange), the start marked.
-pub fn svg(plan: &AbPlan, field: &FieldConfig) -> String {
-    let (worked, headland) = areas(field);
+pub fn svg(plan: &FieldPlan) -> String {
     let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-    for p in headland {
+    for &p in &plan.outline[0] {
         (x0, y0, x1, y1) = (x0.min(p[0]), y0.min(p[1]), x1.max(p[0]), y1.max(p[1]));
     }
     let pad = 1.0;
@@ -176,15 +203,27 @@ pub fn svg(plan: &AbPlan, field: &FieldConfig) -> String {
         h * scale
     );
     out += &poly(
-        &headland,
+        &plan.outline[0],
         "fill=\"#f3ead6\" stroke=\"#8a6d3b\" stroke-width=\"0.05\"",
     );
-    out += &poly(&worked, "fill=\"#dcefd2\" stroke=\"none\"");
+    for rings in &plan.worked {
+        out += &poly(&rings[0], "fill=\"#dcefd2\" stroke=\"none\"");
+        for hole in &rings[1..] {
+            out += &poly(hole, "fill=\"#f3ead6\" stroke=\"none\"");
+        }
+    }
+    for hole in &plan.outline[1..] {
+        out += &poly(
+            hole,
+            "fill=\"#7a7a7a\" stroke=\"#333333\" stroke-width=\"0.05\"",
+        );
+    }
     let route = &plan.route;
     for g in route.segments() {
         let colour = match g.kind {
             SegmentKind::Pass => "#1f5fbf",
             SegmentKind::Turn(_) => "#e07b00",
+            SegmentKind::Bypass => "#8e44ad",
         };
         let pts: Vec<String> = segment_points(route, g)
             .into_iter()

@@ -4,6 +4,7 @@
 //! - [`piece`]: the lines and arcs a route is made of, in closed form;
 //! - [`turn`]: headland turns (`u`, `omega`) and the radius the wheels allow;
 //! - [`ab`]: passes parallel to an A-B line at the implement's spacing, boustrophedon order;
+//! - [`polygon`]: passes across a boundary polygon inside its headland, around its obstacles;
 //! - [`export`]: the plan as GeoJSON and SVG.
 //!
 //! A route is open: it starts at the first pass's start and ends at the last pass's end. Its
@@ -12,6 +13,7 @@
 pub mod ab;
 pub mod export;
 pub mod piece;
+pub mod polygon;
 pub mod turn;
 
 use crate::error::Error;
@@ -20,6 +22,18 @@ use crate::reference::Path;
 use piece::Piece;
 pub use turn::TurnShape;
 
+/// The robot the planners' tests plan for: 0.6 m track, 2 m/s and 2 m/s² per wheel.
+#[cfg(test)]
+fn test_robot() -> crate::config::RobotConfig {
+    crate::config::RobotConfig {
+        name: "r".into(),
+        track_width_m: 0.6,
+        wheel_radius_m: 0.2,
+        max_wheel_speed_mps: Some(2.0),
+        max_wheel_accel_mps2: Some(2.0),
+    }
+}
+
 /// What a stretch of a route is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SegmentKind {
@@ -27,6 +41,8 @@ pub enum SegmentKind {
     Pass,
     /// A headland turn of this shape.
     Turn(TurnShape),
+    /// The way around an obstacle in a pass (implement up), driven at the turn speed.
+    Bypass,
 }
 
 /// A stretch of a route: a pass or a turn, `[s_start, s_end)` of its arc length.
@@ -221,7 +237,7 @@ impl Path for Route {
             return f64::INFINITY;
         };
         let next_turn = match g.kind {
-            SegmentKind::Turn(_) => return self.turn_speed,
+            SegmentKind::Turn(_) | SegmentKind::Bypass => return self.turn_speed,
             SegmentKind::Pass => self.segments.get(i + 1),
         };
         match next_turn {
