@@ -6,20 +6,23 @@
 //! - Per turn: how long it took, its largest |cross-track| and the share of its periods whose
 //!   command the wheel limits saturated.
 //! - Pass to pass, the agricultural measure of relative accuracy (as in ISO 12188-2's straight
-//!   and level test): at stations every [`STATION_M`] along the A-B line, the driven spacing of
+//!   and level test): at stations every [`STATION_M`] along the passes, the driven spacing of
 //!   adjacent passes minus the planned spacing, `(l_{i+1}(a) − l_i(a)) − (w − overlap)`, with
-//!   `l_i(a)` pass `i`'s lateral position (towards the field's side of A-B) interpolated at `a`.
+//!   `l_i(a)` pass `i`'s lateral position (from pass 0's line, towards the passes that follow)
+//!   interpolated at `a`.
 //! - Coverage: at each station the implement sweeps `[l_i(a) − w/2, l_i(a) + w/2]` of every
-//!   pass driven there; against the worked strip `[o_0 − w/2, o_{n−1} + w/2]` the union is
-//!   covered, twice or more is overlapped, the rest is a gap. Lengths times the station spacing
+//!   pass driven there; against the worked area across the passes there (an A-B field's strip
+//!   `[o_0 − w/2, o_{n−1} + w/2]`, a boundary field's cross-section inside its headland, split
+//!   where an obstacle or a concave edge splits it) the union is covered, twice or more is
+//!   overlapped, the rest is a gap. Lengths times the station spacing
 //!   are areas. Written here as a one-dimensional sweep per station rather than polygon
 //!   clipping: the passes are straight, so across each station the swept area is exactly a set
 //!   of intervals, and the sweep needs no tolerance for near-degenerate polygons.
 
 use super::align::Aligned;
 use super::error_stats::ErrorStats;
-use furrow_control::config::{Config, ReferenceKind, Side};
-use furrow_control::route::{ab, SegmentKind};
+use furrow_control::config::{Config, ReferenceKind};
+use furrow_control::route::{ab, polygon, SegmentKind};
 use serde::Serialize;
 
 /// Spacing of the stations along the A-B line (m).
@@ -56,10 +59,10 @@ pub struct TurnStats {
     pub saturated_fraction: f64,
 }
 
-/// What the implement covered of the worked strip.
+/// What the implement covered of the worked area.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Coverage {
-    /// The worked strip (inside the headland), m².
+    /// The worked area (inside the headland), m².
     pub field_m2: f64,
     /// Covered at least once, % of the field.
     pub covered_pct: f64,
@@ -90,9 +93,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     if cfg.reference.kind != ReferenceKind::Route {
         return None;
     }
-    // Pass-to-pass and coverage are measured in an A-B line's frame (a boundary field's
-    // job is not measured yet).
-    let (a_m, b_m, n_passes) = (field.a_m?, field.b_m?, field.passes?);
+
     let plan = ab::plan(field, &cfg.robot, cfg.reference.correction_margin).ok()?;
     let segments = plan.route.segments();
     let seg_of = |s: f64| {
@@ -139,7 +140,14 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         }
     }
     // The A-B frame: along from A towards B, lateral towards the field's side.
-    let frame = AbFrame::of(a_m, b_m, field.side);
+    // The field's frame: along the passes from where the field begins, across them from
+    // pass 0's line.
+    let frame = FieldFrame {
+        a: plan.origin,
+        u: [plan.heading.cos(), plan.heading.sin()],
+        n: plan.lateral,
+        len: plan.along,
+    };
     let driven = segments
         .iter()
         .zip(&members)
@@ -175,8 +183,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         }
     }
     let width = field.implement_width_m;
-    let o = |i: usize| ab::pass_offset(i, width, field.overlap_m, field.offset_m);
-    let strip = (o(0) - 0.5 * width, o(n_passes as usize - 1) + 0.5 * width);
+    let strips = polygon::cross_sections(&plan, &stations);
     let mut sweep = Sweep::default();
     for (k, &s) in stations.iter().enumerate() {
         let mut swept: Vec<(f64, f64)> = lateral
@@ -185,11 +192,22 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
             .map(|l| (l - 0.5 * width, l + 0.5 * width))
             .collect();
         swept.sort_by(|p, q| p.0.total_cmp(&q.0));
-        sweep.station(s, step, strip, &swept);
+        sweep.station(s, step, &strips[k], &swept);
     }
-    let field_m2 = (strip.1 - strip.0) * frame.len;
+    // The worked area as the stations see it (exact for an A-B field's rectangle).
+    let field_m2 = strips
+        .iter()
+        .flatten()
+        .map(|(lo, hi)| (hi - lo) * step)
+        .sum::<f64>();
     let pct = |m2: f64| 100.0 * m2 / field_m2;
-    let planned = (n_passes as f64 - 1.0) * field.overlap_m * frame.len;
+    // Adjacent planned passes overlap by `overlap_m` over the shorter one's length.
+    let lengths = plan_pass_lengths(&plan);
+    let planned = lengths
+        .windows(2)
+        .filter(|w| w[1].0 == w[0].0 + 1)
+        .map(|w| w[0].1.min(w[1].1) * field.overlap_m)
+        .sum::<f64>();
     let (covered, overlapped, gap_m2) = (sweep.covered, sweep.overlapped, sweep.gap);
     let gaps = sweep
         .finish(step)
@@ -211,27 +229,26 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
     })
 }
 
-/// Coordinates along an A-B line and across it, towards a side.
-struct AbFrame {
+/// Each planned pass's number and length (m; a pass split by obstacles summed), by number.
+fn plan_pass_lengths(plan: &ab::FieldPlan) -> Vec<(usize, f64)> {
+    let mut by: std::collections::BTreeMap<usize, f64> = Default::default();
+    for g in plan.route.segments() {
+        if g.kind == SegmentKind::Pass {
+            *by.entry(g.index).or_default() += g.s_end - g.s_start;
+        }
+    }
+    by.into_iter().collect()
+}
+
+/// Coordinates along a field's passes and across them.
+struct FieldFrame {
     a: [f64; 2],
     u: [f64; 2],
     n: [f64; 2],
     len: f64,
 }
 
-impl AbFrame {
-    fn of(a: [f64; 2], b: [f64; 2], side: Side) -> AbFrame {
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-        let u = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
-        let sg = if side == Side::Left { 1.0 } else { -1.0 };
-        AbFrame {
-            a,
-            u,
-            n: [-u[1] * sg, u[0] * sg],
-            len,
-        }
-    }
-
+impl FieldFrame {
     /// (along, lateral) of a point.
     fn local(&self, x: f64, y: f64) -> (f64, f64) {
         let (dx, dy) = (x - self.a[0], y - self.a[1]);
@@ -282,29 +299,33 @@ struct Sweep {
 }
 
 impl Sweep {
-    /// One station at `s`, `step` wide: `swept` sorted by their low ends.
-    fn station(&mut self, s: f64, step: f64, strip: (f64, f64), swept: &[(f64, f64)]) {
-        let clip = |(lo, hi): (f64, f64)| (lo.max(strip.0), hi.min(strip.1));
+    /// One station at `s`, `step` wide: the worked area there is `strips` (disjoint, lowest
+    /// first: more than one where an obstacle or a concave edge splits it), `swept` sorted by
+    /// their low ends.
+    fn station(&mut self, s: f64, step: f64, strips: &[(f64, f64)], swept: &[(f64, f64)]) {
         let mut gaps = Vec::new();
-        let mut reach = strip.0; // covered up to here
-        let mut second = strip.0; // covered twice up to here
-        for &iv in swept {
-            let (lo, hi) = clip(iv);
-            if hi <= lo {
-                continue;
+        for &strip in strips {
+            let clip = |(lo, hi): (f64, f64)| (lo.max(strip.0), hi.min(strip.1));
+            let mut reach = strip.0; // covered up to here
+            let mut second = strip.0; // covered twice up to here
+            for &iv in swept {
+                let (lo, hi) = clip(iv);
+                if hi <= lo {
+                    continue;
+                }
+                // Twice covered: this interval against what the earlier ones reach.
+                let twice = (hi.min(reach) - lo.max(second)).max(0.0);
+                self.overlapped += twice * step;
+                second = second.max(hi.min(reach));
+                if lo > reach {
+                    gaps.push((reach, lo));
+                }
+                self.covered += (hi - lo.max(reach)).max(0.0) * step;
+                reach = reach.max(hi);
             }
-            // Twice covered: this interval against what the earlier ones reach.
-            let twice = (hi.min(reach) - lo.max(second)).max(0.0);
-            self.overlapped += twice * step;
-            second = second.max(hi.min(reach));
-            if lo > reach {
-                gaps.push((reach, lo));
+            if reach < strip.1 {
+                gaps.push((reach, strip.1));
             }
-            self.covered += (hi - lo.max(reach)).max(0.0) * step;
-            reach = reach.max(hi);
-        }
-        if reach < strip.1 {
-            gaps.push((reach, strip.1));
         }
         self.gap += gaps.iter().map(|g| g.1 - g.0).sum::<f64>() * step;
         // Join each gap to an open one it overlaps at the previous station.
@@ -358,7 +379,7 @@ mod tests {
         let strip = (-0.5, 1.5);
         let mut w = Sweep::default();
         for k in 0..10 {
-            w.station(k as f64 + 0.5, 1.0, strip, &[(-0.5, 0.5), (0.55, 1.55)]);
+            w.station(k as f64 + 0.5, 1.0, &[strip], &[(-0.5, 0.5), (0.55, 1.55)]);
         }
         assert!((w.gap - 10.0 * 0.05).abs() < 1e-12, "{}", w.gap);
         assert!((w.covered - 10.0 * 1.95).abs() < 1e-12, "{}", w.covered);
@@ -372,7 +393,7 @@ mod tests {
                 .sum::<f64>();
         assert!((area.abs() - 0.5).abs() < 1e-9, "{area}");
         let mut w = Sweep::default();
-        w.station(0.5, 1.0, strip, &[(-0.5, 0.5), (0.47, 1.47), (1.4, 1.6)]);
+        w.station(0.5, 1.0, &[strip], &[(-0.5, 0.5), (0.47, 1.47), (1.4, 1.6)]);
         // Twice: [0.47, 0.5] and [1.4, 1.47]; a gap: none; covered [−0.5, 1.5].
         assert!((w.overlapped - 0.1).abs() < 1e-12, "{}", w.overlapped);
         assert!((w.covered - 2.0).abs() < 1e-12);

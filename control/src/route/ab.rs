@@ -36,6 +36,12 @@ pub struct FieldPlan {
     pub offsets: Vec<f64>,
     /// The heading of pass 0 (rad, east = 0, counter-clockwise).
     pub heading: f64,
+    /// The field's frame: the point of pass 0's line (before its offset) where the field
+    /// begins along the passes, the unit vector across them in which the offsets grow, and
+    /// the field's length along them (m).
+    pub origin: [f64; 2],
+    pub lateral: [f64; 2],
+    pub along: f64,
     /// The field's rings (local m, closed): boundary, then obstacles.
     pub outline: Vec<Vec<[f64; 2]>>,
     /// The area the passes work, inside the headland: per part, its rings (local m, closed).
@@ -149,6 +155,9 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
         passes,
         offsets: (0..n_passes as usize).map(o).collect(),
         heading: uy.atan2(ux),
+        origin: [ax, ay],
+        lateral: [nx, ny],
+        along: len,
         outline: vec![headland.to_vec()],
         worked: vec![vec![worked.to_vec()]],
     })

@@ -304,9 +304,9 @@ pub fn plan(
         need: half_width,
         headland: field.headland_m,
     };
-    // The worked area's extent along the passes, and a metre more: each strip spans it.
-    let (s_lo, s_hi) = lateral_extent(&worked, heading - std::f64::consts::FRAC_PI_2);
-    let (s_lo, s_hi) = (s_lo - 1.0, s_hi + 1.0);
+    // The worked area's extent along the passes; each strip spans it and a metre more.
+    let (along_lo, along_hi) = lateral_extent(&worked, heading - std::f64::consts::FRAC_PI_2);
+    let (s_lo, s_hi) = (along_lo - 1.0, along_hi + 1.0);
     // Swaths: the implement's strip of each pass, clipped to the worked area.
     let count = ((l_hi - l_lo - w) / spacing - 1e-9).ceil().max(0.0) as usize + 1;
     let mut swaths: Vec<Swath> = Vec::new();
@@ -463,6 +463,9 @@ pub fn plan(
         passes,
         offsets,
         heading,
+        origin: axis.xy(along_lo, l_lo + 0.5 * w),
+        lateral: axis.n,
+        along: along_hi - along_lo,
         outline: std::iter::once(ring(outline.exterior()))
             .chain(outline.interiors().iter().map(ring))
             .collect(),
@@ -621,6 +624,47 @@ impl Clearance<'_> {
             _ => Ok(()),
         }
     }
+}
+
+/// The worked area across the passes at each of `stations` (m along the plan's frame from
+/// its origin): the lateral intervals (m from pass 0's line, towards the plan's `lateral`)
+/// where a line across the passes there meets the worked area, lowest first (geo's clip).
+pub fn cross_sections(plan: &FieldPlan, stations: &[f64]) -> Vec<Vec<(f64, f64)>> {
+    let worked = worked_area(plan);
+    let (o, n) = (plan.origin, plan.lateral);
+    let u = [plan.heading.cos(), plan.heading.sin()];
+    let (l_lo, l_hi) = plan.worked.iter().flatten().flatten().fold(
+        (f64::INFINITY, f64::NEG_INFINITY),
+        |(lo, hi), p| {
+            let l = (p[0] - o[0]) * n[0] + (p[1] - o[1]) * n[1];
+            (lo.min(l), hi.max(l))
+        },
+    );
+    let at = |s: f64, l: f64| [o[0] + s * u[0] + l * n[0], o[1] + s * u[1] + l * n[1]];
+    stations
+        .iter()
+        .map(|&s| {
+            let line = geo::MultiLineString::new(vec![LineString::from(vec![
+                at(s, l_lo - 1.0),
+                at(s, l_hi + 1.0),
+            ])]);
+            let mut out: Vec<(f64, f64)> = worked
+                .clip(&line, false)
+                .iter()
+                .filter_map(|ls| {
+                    let ls: Vec<f64> = ls
+                        .coords()
+                        .map(|c| (c.x - o[0]) * n[0] + (c.y - o[1]) * n[1])
+                        .collect();
+                    let lo = ls.iter().copied().fold(f64::INFINITY, f64::min);
+                    let hi = ls.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    (hi > lo).then_some((lo, hi))
+                })
+                .collect();
+            out.sort_by(|a, b| a.0.total_cmp(&b.0));
+            out
+        })
+        .collect()
 }
 
 /// The worked area's rings as `geo` polygons (for tests and the coverage of a plan).
