@@ -333,8 +333,8 @@ fn the_polygon_plan_opens_in_shapely_with_our_areas() {
 /// smc drives the boundary field's whole route (the length `furrow plan` gives) on wet
 /// ground with 5 Hz RTK, never more than 10 cm off it, turns and bypasses included; and the
 /// field job's measures meet the bounds field-ab is held to, but for the passes' own p95
-/// (up to 2.9 cm on the passes that leave a bypass, whose fillet ends with a step of
-/// curvature that the robot settles from at the pass speed: printed, not asserted):
+/// (up to 2.2 cm on the stretches that leave a bypass, whose fillet ends with a step of
+/// curvature: printed, not asserted, as the field-ab bound of 2 cm is not met):
 /// adjacent passes within 2.5 cm of their spacing (p95), no turn or bypass over a fifth of
 /// its time saturated, at least 99 % of the worked area (its cross-section at each station,
 /// around the well head's headland) covered.
@@ -343,12 +343,26 @@ fn the_polygon_field_is_driven_to_its_end() {
     let plan = fresh_dir("field_polygon_route");
     let o = furrow(&["plan", POLYGON, "--out", plan.to_str().unwrap()]);
     let said = String::from_utf8_lossy(&o.stdout).to_string();
-    let length: f64 = said
-        .split("route ")
-        .nth(1)
-        .and_then(|r| r.split(" m").next())
-        .and_then(|m| m.parse().ok())
-        .unwrap_or_else(|| panic!("{said}"));
+    let after = |key: &str, end: &str| -> Vec<f64> {
+        said.split(key)
+            .nth(1)
+            .and_then(|r| r.split(end).next())
+            .map(|m| m.split([',', ' ']).filter_map(|x| x.parse().ok()).collect())
+            .unwrap_or_else(|| panic!("{said}"))
+    };
+    let length = after("route ", " m")[0];
+    // The config's [start] is the route's start, as furrow plan prints it.
+    let start = after("from (", ")");
+    let heading = after("heading ", " deg")[0];
+    let cfg: toml::Table = std::fs::read_to_string(POLYGON).unwrap().parse().unwrap();
+    let st = &cfg["start"];
+    for (k, want) in [("x_m", start[0]), ("y_m", start[1]), ("theta_deg", heading)] {
+        let got = st[k].as_float().unwrap();
+        assert!(
+            (got - want).abs() < 0.01,
+            "[start] {k} = {got}, the route starts at {want}"
+        );
+    }
     let run = fresh_dir("field_polygon_sim");
     let s = sim(POLYGON, &run, &[]);
     let progress = num(&s, "/path_progress_m");
@@ -367,6 +381,10 @@ fn the_polygon_field_is_driven_to_its_end() {
     );
     let p2p = num(&job, "/pass_to_pass_m/p95_abs");
     assert!(p2p <= 0.025, "pass-to-pass p95 {p2p} m");
+    // 17 neighbour pairs over passes of 28–37 m, at 0.1 m stations: far more than 17·250,
+    // the pairs beside the well head included.
+    let n = num(&job, "/pass_to_pass_m/n");
+    assert!(n >= 17.0 * 250.0, "{n} stations");
     let turns = job["turns"].as_array().unwrap();
     assert!(turns.iter().any(|t| t["shape"] == "bypass"), "{job}");
     for t in turns {

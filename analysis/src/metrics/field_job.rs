@@ -25,20 +25,20 @@ use furrow_control::config::{Config, ReferenceKind};
 use furrow_control::route::{ab, polygon, SegmentKind};
 use serde::Serialize;
 
-/// Spacing of the stations along the A-B line (m).
+/// Spacing of the stations along the passes (m).
 pub const STATION_M: f64 = 0.1;
 
 /// Most (pass, station) cells the coverage keeps: 10 M, 160 MB.
 const MAX_CELLS: usize = 10_000_000;
 
-/// A pass's samples farther apart than this along A-B leave the stations between them
+/// A pass's samples farther apart than this along the passes leave the stations between them
 /// undriven (a 100 Hz log at field speeds has them centimetres apart; a metre is a hole).
 const MAX_SAMPLE_GAP_M: f64 = 1.0;
 
 /// One pass.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PassStats {
-    /// Pass number across the field (0 = the A-B line's).
+    /// Pass number across the field (0 = the A-B line's, or a boundary field's first).
     pub index: usize,
     pub t_start_s: f64,
     pub t_end_s: f64,
@@ -46,10 +46,10 @@ pub struct PassStats {
     pub cross_track_m: ErrorStats,
 }
 
-/// One headland turn.
+/// One headland turn, or one bypass of an obstacle (`shape` = "bypass").
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TurnStats {
-    /// The pass it leaves.
+    /// The pass it leaves (a bypass: the pass it lies in).
     pub after_pass: usize,
     pub shape: &'static str,
     pub duration_s: f64,
@@ -173,6 +173,16 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         })
         .collect();
     lateral.sort_by_key(|l| l.0);
+    // A pass split by an obstacle is driven in stretches: one pass, its stretches merged.
+    lateral.dedup_by(|later, first| {
+        let same = later.0 == first.0;
+        if same {
+            for (f, l) in first.1.iter_mut().zip(&later.1) {
+                *f = f.or(*l);
+            }
+        }
+        same
+    });
     let mut p2p = Vec::new();
     // Neighbours only: a pass not driven leaves its two sides unpaired.
     for w in lateral.windows(2).filter(|w| w[1].0 == w[0].0 + 1) {

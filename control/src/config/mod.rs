@@ -31,7 +31,9 @@ use std::path::Path;
 pub use controller::{ControllerConfig, ControllerKind, SwitchingKind};
 pub use estimator::{EstimatorConfig, EstimatorKind, MinFixQuality};
 pub use events::{EventConfig, GnssQuality, Trigger, MAX_EVENTS};
-pub use field::{FieldConfig, FieldDirection, PassOrder, Side, TurnKind, MAX_COORD_M, MAX_PASSES};
+pub use field::{
+    FieldConfig, FieldDirection, PassOrder, Side, TurnKind, MAX_COORD_M, MAX_LENGTH_M, MAX_PASSES,
+};
 pub use gps::GpsConfig;
 pub use gyro::GyroConfig;
 pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};
@@ -249,8 +251,8 @@ impl Config {
             (Some(f), _) => f.validate()?,
             (None, ReferenceKind::Route) => {
                 return Err(Error::invalid(
-                    "reference.kind = \"route\" needs a [field] section (field.a_m, field.b_m, \
-                     field.passes, field.implement_width_m, field.headland_m)",
+                    "reference.kind = \"route\" needs a [field] section (field.a_m, field.b_m and \
+                     field.passes, or field.boundary; field.implement_width_m, field.headland_m)",
                 ))
             }
             (None, _) => {}

@@ -1,12 +1,13 @@
 //! A planned field job as files others open: GeoJSON (RFC 7946: WGS84 longitude, latitude;
 //! QGIS or any web map) and an SVG picture, both as text (the caller writes them).
 //!
-//! Features, each with a `kind` property: `worked_area` (the strip the passes cover, inside
-//! the headland, with `area_m2`), `headland` (the worked area and the headland beyond A and B,
-//! with `area_m2`), one `pass` per pass (`index`, `offset_m`, `length_m`) and one `turn` per
-//! turn (`after_pass`, `shape`, `radius_m`, `length_m`), in driving order; a report adds the
-//! coverage gaps (`gap`, with `area_m2`). Areas are computed in
-//! the local metric frame; the rings are counter-clockwise (RFC 7946 §3.1.6).
+//! Features, each with a `kind` property: one `worked_area` per part of the area the passes
+//! cover, inside the headland (with `area_m2`), `headland` (the whole field, its obstacles as
+//! holes, with `area_m2`), one `pass` per pass stretch (`index`, `offset_m`, `length_m`), one
+//! `turn` per turn (`after_pass`, `shape`, `radius_m`, `length_m`) and one `bypass` per way
+//! around an obstacle (`pass`, `length_m`), in driving order; a report adds the coverage gaps
+//! (`gap`, with `area_m2`). Areas are computed in the local metric frame; exterior rings are
+//! counter-clockwise, holes clockwise (RFC 7946 §3.1.6).
 
 use super::ab::{pass_offset, FieldPlan};
 use super::{SegmentKind, TurnShape};
@@ -19,10 +20,10 @@ use serde_json::{json, Value};
 /// Arcs are drawn as polylines turning this much per point (rad): 5°.
 const ARC_STEP_RAD: f64 = 0.087;
 
-/// The worked strip and the headland strip as counter-clockwise rings (local m), closed.
 /// A closed four-cornered ring (local m).
 pub type Quad = [[f64; 2]; 5];
 
+/// The worked strip and the headland strip as counter-clockwise rings (local m), closed.
 /// `None` for a boundary field (its plan has its rings).
 pub fn areas(field: &FieldConfig) -> Option<(Quad, Quad)> {
     let ([ax, ay], [bx, by], passes) = (field.a_m?, field.b_m?, field.passes?);

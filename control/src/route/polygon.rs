@@ -27,7 +27,9 @@ use geo::{
 use super::ab::{pass_order, turn_radius, turn_shape, FieldPlan};
 use super::piece::Turtle;
 use super::{Route, SegmentKind};
-use crate::config::{FieldConfig, FieldDirection, RobotConfig, MAX_COORD_M};
+use crate::config::{
+    FieldConfig, FieldDirection, RobotConfig, MAX_COORD_M, MAX_LENGTH_M, MAX_PASSES,
+};
 use crate::error::Error;
 use crate::geodesy::LocalFrame;
 use crate::reference::Path;
@@ -260,6 +262,27 @@ fn lateral_extent(m: &MultiPolygon<f64>, h: f64) -> (f64, f64) {
 /// its strip meets the worked area.
 type Swath = (usize, f64, Vec<(f64, f64)>);
 
+/// `runs` (sorted, disjoint) without the intervals of `cut`.
+fn subtract(runs: Vec<(f64, f64)>, cut: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut out = runs;
+    for &(c0, c1) in cut {
+        out = out
+            .into_iter()
+            .flat_map(|(a, b)| {
+                if c1 <= a || c0 >= b {
+                    vec![(a, b)]
+                } else {
+                    [(a, c0), (c1, b)]
+                        .into_iter()
+                        .filter(|r| r.1 > r.0)
+                        .collect()
+                }
+            })
+            .collect();
+    }
+    out
+}
+
 /// What a gap between two worked stretches of one pass is.
 enum Gap {
     /// Around hole `i` of the outline.
@@ -271,6 +294,24 @@ enum Gap {
 /// Plans a boundary field: passes across `rings` (exterior then holes, local metres) inside
 /// the headland, bypasses around the holes, headland turns between passes.
 pub fn plan(
+    rings: &[Vec<[f64; 2]>],
+    field: &FieldConfig,
+    robot: &RobotConfig,
+    margin: f64,
+) -> Result<FieldPlan, Error> {
+    // A panic inside geo on a near-degenerate shape is a refusal, never a crash.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        plan_checked(rings, field, robot, margin)
+    }))
+    .unwrap_or_else(|_| {
+        Err(Error::invalid(
+            "field.boundary: the geometry library failed on this boundary (a near-degenerate \
+             shape): simplify it or move its vertices apart",
+        ))
+    })
+}
+
+fn plan_checked(
     rings: &[Vec<[f64; 2]>],
     field: &FieldConfig,
     robot: &RobotConfig,
@@ -307,24 +348,31 @@ pub fn plan(
     // The worked area's extent along the passes; each strip spans it and a metre more.
     let (along_lo, along_hi) = lateral_extent(&worked, heading - std::f64::consts::FRAC_PI_2);
     let (s_lo, s_hi) = (along_lo - 1.0, along_hi + 1.0);
+    let extent = (along_hi - along_lo).max(l_hi - l_lo);
+    if extent > MAX_LENGTH_M {
+        return Err(Error::invalid(format!(
+            "the field is {extent:.0} m across, more than {MAX_LENGTH_M} m: split it into parts"
+        )));
+    }
     // Swaths: the implement's strip of each pass, clipped to the worked area.
-    let count = ((l_hi - l_lo - w) / spacing - 1e-9).ceil().max(0.0) as usize + 1;
-    let mut swaths: Vec<Swath> = Vec::new();
-    for k in 0..count {
-        let l = l_lo + 0.5 * w + k as f64 * spacing + field.offset_m;
-        let strip: Polygon<f64> = Polygon::new(
-            LineString::from(vec![
-                axis.xy(s_lo, l - 0.5 * w),
-                axis.xy(s_hi, l - 0.5 * w),
-                axis.xy(s_hi, l + 0.5 * w),
-                axis.xy(s_lo, l + 0.5 * w),
-                axis.xy(s_lo, l - 0.5 * w),
-            ]),
-            vec![],
-        );
-        let mut parts: Vec<(f64, f64)> = strip
-            .intersection(&worked)
-            .iter()
+    let count = ((l_hi - l_lo - w) / spacing - 1e-9).ceil().max(0.0) + 1.0;
+    if count > MAX_PASSES as f64 {
+        return Err(Error::invalid(format!(
+            "{count:.0} passes of {spacing} m (field.implement_width_m − field.overlap_m) across \
+             {:.1} m: more than {MAX_PASSES}; a wider spacing or a smaller field",
+            l_hi - l_lo
+        )));
+    }
+    let count = count as usize;
+    // The obstacles: what a pass's body must not cross, even where it leaves the implement's
+    // strip in one piece (an obstacle beside the line, closer than the half width).
+    let blockers: Vec<Polygon<f64>> = outline
+        .interiors()
+        .iter()
+        .map(|r| Polygon::new(r.clone(), vec![]))
+        .collect();
+    let along = |m: &MultiPolygon<f64>| -> Vec<(f64, f64)> {
+        m.iter()
             .filter(|p| p.unsigned_area() > 1e-6)
             .map(|p| {
                 p.exterior()
@@ -334,7 +382,24 @@ pub fn plan(
                         (a.min(s), b.max(s))
                     })
             })
-            .collect();
+            .collect()
+    };
+    let band = |l: f64, half: f64| {
+        Polygon::new(
+            LineString::from(vec![
+                axis.xy(s_lo, l - half),
+                axis.xy(s_hi, l - half),
+                axis.xy(s_hi, l + half),
+                axis.xy(s_lo, l + half),
+                axis.xy(s_lo, l - half),
+            ]),
+            vec![],
+        )
+    };
+    let mut swaths: Vec<Swath> = Vec::new();
+    for k in 0..count {
+        let l = l_lo + 0.5 * w + k as f64 * spacing + field.offset_m;
+        let mut parts = along(&band(l, 0.5 * w).intersection(&worked));
         if parts.is_empty() {
             continue;
         }
@@ -347,7 +412,12 @@ pub fn plan(
                 _ => merged.push(p),
             }
         }
-        swaths.push((k, l, merged));
+        let body = band(l, half_width);
+        let blocked: Vec<(f64, f64)> = blockers
+            .iter()
+            .flat_map(|h| along(&body.intersection(h)))
+            .collect();
+        swaths.push((k, l, subtract(merged, &blocked)));
     }
     if swaths.is_empty() {
         return Err(Error::invalid(
@@ -395,7 +465,10 @@ pub fn plan(
             let left = (l - l_e) * d_e > 0.0;
             shape.append(&mut t, lat, radius, left);
             t.line(-ext);
-            clear.check(&t, &format!("the {} turn after pass {k_e}", shape.name()))?;
+            clear.check(
+                &t.pieces,
+                &format!("the {} turn after pass {k_e}", shape.name()),
+            )?;
             stretches.push((SegmentKind::Turn(shape), k_e, t.pieces));
         }
         let p0 = axis.xy(start * d, l);
@@ -441,14 +514,19 @@ pub fn plan(
             }
             if let Some((j, y)) = by {
                 if !t.pieces.is_empty() {
+                    clear.check(&t.pieces, &format!("pass {k}"))?;
                     stretches.push((SegmentKind::Pass, k, std::mem::take(&mut t.pieces)));
                 }
                 at = y.append(&mut t, at);
-                clear.check(&t, &format!("the bypass of obstacle {} on pass {k}", j + 1))?;
+                clear.check(
+                    &t.pieces,
+                    &format!("the bypass of obstacle {} on pass {k}", j + 1),
+                )?;
                 stretches.push((SegmentKind::Bypass, k, std::mem::take(&mut t.pieces)));
             }
         }
         if !t.pieces.is_empty() {
+            clear.check(&t.pieces, &format!("pass {k}"))?;
             stretches.push((SegmentKind::Pass, k, t.pieces));
         }
         passes.push((first, axis.xy(at * d, l)));
@@ -514,6 +592,8 @@ fn gap_kind(outline: &Polygon<f64>, mid: [f64; 2]) -> Gap {
 struct Bypass {
     lo: f64,
     hi: f64,
+    /// Where the pass's next worked stretch begins: the implement goes down there.
+    resume: f64,
     /// Fillet turn (rad, signed: positive left), the circle's radius, the fillets' radius.
     arcs: Option<(f64, f64, f64)>,
 }
@@ -539,6 +619,8 @@ impl Bypass {
             .map(|p| (p.x - c.x).hypot(p.y - c.y))
             .fold(0.0, f64::max)
             + half_width;
+        // Never tighter than the turn radius the wheels allow.
+        let big = big.max(r);
         let (cs, cl) = axis.sl(c.x, c.y);
         let x_o = cs * d;
         // The centre's offset to the robot's left.
@@ -548,6 +630,7 @@ impl Bypass {
             return Bypass {
                 lo: gap.0,
                 hi: gap.1,
+                resume: gap.1,
                 arcs: None,
             };
         }
@@ -558,23 +641,27 @@ impl Bypass {
         Bypass {
             lo: x_o - dd,
             hi: x_o + dd,
+            resume: gap.1,
             arcs: Some((side * phi, big, r)),
         }
     }
 
-    /// Drives `t` from `at` (driving coordinates) around the obstacle; returns where it is
-    /// back on the pass.
+    /// Drives `t` from `at` (driving coordinates) around the obstacle and on to where the
+    /// next worked stretch begins; returns where it is then.
     fn append(&self, t: &mut Turtle, at: f64) -> f64 {
         let from = self.lo.max(at);
         t.line(self.lo - at);
-        if let Some((phi, big, r)) = self.arcs {
-            t.arc(r, phi);
-            t.arc(big, -2.0 * phi);
-            t.arc(r, phi);
-        } else {
-            t.line(self.hi - from);
-        }
-        from + (self.hi - self.lo).max(0.0)
+        let back = match self.arcs {
+            Some((phi, big, r)) => {
+                t.arc(r, phi);
+                t.arc(big, -2.0 * phi);
+                t.arc(r, phi);
+                from + (self.hi - self.lo)
+            }
+            None => from,
+        };
+        t.line(self.resume - back);
+        back.max(self.resume)
     }
 }
 
@@ -588,10 +675,27 @@ struct Clearance<'a> {
 
 impl Clearance<'_> {
     /// Checks every point of `t`'s pieces; `what` names the manoeuvre in the error.
-    fn check(&self, t: &Turtle, what: &str) -> Result<(), Error> {
+    fn check(&self, pieces: &[super::piece::Piece], what: &str) -> Result<(), Error> {
         let mut worst: Option<(f64, [f64; 2])> = None;
-        for p in &t.pieces {
-            let n = ((p.len / SAMPLE_M).ceil() as usize).clamp(1, 10_000);
+        for p in pieces {
+            // A line is checked exactly (its distance to each ring and its ends inside); an
+            // arc at points SAMPLE_M apart.
+            let n = if p.curvature == 0.0 {
+                1
+            } else {
+                ((p.len / SAMPLE_M).ceil() as usize).clamp(1, 10_000)
+            };
+            if p.curvature == 0.0 {
+                let e = p.end();
+                let seg = geo::Line::new(Coord { x: p.x0, y: p.y0 }, Coord { x: e.x, y: e.y });
+                let room = std::iter::once(self.outline.exterior())
+                    .chain(self.outline.interiors())
+                    .map(|r| Euclidean.distance(&seg, r))
+                    .fold(f64::INFINITY, f64::min);
+                if worst.is_none_or(|w| room < w.0) {
+                    worst = Some((room, [p.x0, p.y0]));
+                }
+            }
             for i in 0..=n {
                 let q = p.at(p.len * i as f64 / n as f64);
                 let pt = Point::new(q.x, q.y);
@@ -800,8 +904,13 @@ mod tests {
     /// What every plan must satisfy, checked independently of the planner: passes straight,
     /// parallel to the heading and `spacing` apart (1 mm); every arc within the turn radius;
     /// every turn and bypass inside the boundary and out of the obstacles by the half width;
-    /// the implement's strips cover ≥ 99 % of the worked area.
-    fn assert_plan_properties(p: &FieldPlan, f: &FieldConfig, rings: &[Vec<[f64; 2]>]) {
+    /// the implement's strips cover at least `coverage` of the worked area.
+    fn assert_plan_properties(
+        p: &FieldPlan,
+        f: &FieldConfig,
+        rings: &[Vec<[f64; 2]>],
+        coverage: Option<f64>,
+    ) {
         let outline = outline(rings).unwrap();
         let half = 0.5 * robot().track_width_m.max(f.implement_width_m);
         let r = f.turn_radius_m.unwrap();
@@ -810,6 +919,19 @@ mod tests {
                 match g.kind {
                     SegmentKind::Pass => {
                         assert_eq!(piece.curvature, 0.0);
+                        // The body along the pass clears the boundary and every obstacle.
+                        let e = piece.end();
+                        let seg = geo::Line::new(
+                            Coord {
+                                x: piece.x0,
+                                y: piece.y0,
+                            },
+                            Coord { x: e.x, y: e.y },
+                        );
+                        for ring in std::iter::once(outline.exterior()).chain(outline.interiors()) {
+                            let d = Euclidean.distance(&seg, ring);
+                            assert!(d >= half - 1e-6, "pass {}: {d} m from a ring", g.index);
+                        }
                         assert!(
                             (piece.h0 - p.heading).sin().abs() < 1e-9,
                             "pass {} heading {} against {}",
@@ -885,7 +1007,9 @@ mod tests {
             .intersection(&worked)
             .unsigned_area();
         let area = worked.unsigned_area();
-        assert!(covered >= 0.99 * area, "covered {covered} of {area} m²");
+        if let Some(c) = coverage {
+            assert!(covered >= c * area, "covered {covered} of {area} m²");
+        }
     }
 
     /// A 30 × 50 m field with a 3 × 2 m obstacle in the middle: the passes across it go
@@ -903,10 +1027,54 @@ mod tests {
             .iter()
             .filter(|g| g.kind == SegmentKind::Bypass)
             .count();
-        // The hole grown by the 4 m headland spans x 9.5–20.5: the passes at x = 10.25 …
-        // 19.25 (7 of them) cross it.
+        // The hole grown by the 4 m headland spans x 9.5–20.5; the passes' lines are at
+        // x = 4.75 + 1.5k, and those whose strip (0.75 m either side) it cuts in two,
+        // x = 10.75 … 19.75 (7 of them), go around it; x = 9.25 keeps its strip beside it.
         assert_eq!(bypasses, 7, "{:?}", p.route.segments());
-        assert_plan_properties(&p, &f, &rings);
+        assert_plan_properties(&p, &f, &rings, Some(0.99));
+    }
+
+    /// An obstacle beside a pass's line, which leaves the implement's strip in one piece but
+    /// lies within the body's half width (3 m: a 6 m implement) of it: the pass goes around it
+    /// all the same (here pass 1, its line x = 17 m, 2.5 m from the pole at x 19.5–20.5 m,
+    /// and pass 0, its line at x = 23 m, 2.5 m from it on the other side).
+    #[test]
+    fn an_obstacle_beside_the_line_is_bypassed_too() {
+        let mut pole = rect(19.5, 24.0, 20.5, 25.0);
+        pole.reverse();
+        let rings = vec![rect(0.0, 0.0, 30.0, 50.0), pole];
+        let mut f = field(rings.clone(), 6.0, 4.0, 0.7);
+        f.direction_deg = Some(90.0);
+        let p = plan(&rings, &f, &robot(), 0.1).unwrap();
+        let bypassed: Vec<usize> = p
+            .route
+            .segments()
+            .iter()
+            .filter(|g| g.kind == SegmentKind::Bypass)
+            .map(|g| g.index)
+            .collect();
+        assert_eq!(bypassed, [0, 1], "{:?}", p.route.segments());
+        // Going around, the two passes leave their strips beside the pole unworked (the cost
+        // of a bypass, which a report shows as a gap): coverage is not the point here.
+        assert_plan_properties(&p, &f, &rings, None);
+    }
+
+    /// A pole far smaller than the turn radius (0.2 m against 5 m): the way around it is no
+    /// tighter than the radius the wheels allow.
+    #[test]
+    fn a_small_obstacle_is_bypassed_at_the_turn_radius() {
+        let mut pole = rect(29.9, 49.9, 30.1, 50.1);
+        pole.reverse();
+        let rings = vec![rect(0.0, 0.0, 60.0, 100.0), pole];
+        let mut f = field(rings.clone(), 1.5, 16.0, 5.0);
+        f.direction_deg = Some(90.0);
+        let p = plan(&rings, &f, &robot(), 0.1).unwrap();
+        assert!(p
+            .route
+            .segments()
+            .iter()
+            .any(|g| g.kind == SegmentKind::Bypass));
+        assert_plan_properties(&p, &f, &rings, Some(0.99));
     }
 
     /// A headland too narrow for the turns fails before anything runs, naming the turn and
@@ -1051,11 +1219,11 @@ mod tests {
             let f = field(rings.clone(), width, 8.0, 0.7);
             let p = plan(&rings, &f, &robot(), 0.1);
             prop_assert!(p.is_ok(), "{:?}", p.err());
-            assert_plan_properties(&p.unwrap(), &f, &rings);
+            assert_plan_properties(&p.unwrap(), &f, &rings, Some(0.99));
         }
 
-        /// Random non-convex (star-shaped) fields: planned with every property, or refused with
-        /// an error that names the pass or the turn.
+        /// Random non-convex (star-shaped) fields: planned with every property, or refused
+        /// with the error of a pass cut by a concave edge, or of a manoeuvre leaving the field.
         #[test]
         fn random_non_convex_fields_are_planned_or_refused_by_name(
             n in 5usize..=10,
@@ -1073,10 +1241,10 @@ mod tests {
             let mut f = field(rings.clone(), 1.5, 6.0, 0.7);
             f.direction_deg = Some(dir);
             match plan(&rings, &f, &robot(), 0.1) {
-                Ok(p) => assert_plan_properties(&p, &f, &rings),
+                Ok(p) => assert_plan_properties(&p, &f, &rings, Some(0.99)),
                 Err(e) => {
                     let m = e.to_string();
-                    prop_assert!(m.contains("pass ") || m.contains("turn"), "{m}");
+                    prop_assert!(m.contains("concave") || m.contains("leaves the field"), "{m}");
                 }
             }
         }
