@@ -33,6 +33,9 @@ pub enum PassOrder {
     Boustrophedon,
     /// 0, 2, 4, …, 5, 3, 1: every other pass out, the skipped ones on the way back.
     Snake,
+    /// AgOpenGPS's skip mode: `field.skip` passes left out between two driven in a row, the
+    /// field crossed `skip + 1` times, out and back in turn (skip 1 is `snake`).
+    Skip,
 }
 
 /// The most passes a field may have (each is a few pieces of the route).
@@ -111,6 +114,13 @@ pub struct FieldConfig {
     /// Pass order.
     #[serde(default)]
     pub order: PassOrder,
+    /// Passes left out between two driven in a row, for `order = "skip"`.
+    #[serde(default = "default_skip")]
+    pub skip: u32,
+}
+
+fn default_skip() -> u32 {
+    1
 }
 
 fn default_turn_speed() -> f64 {
@@ -141,6 +151,12 @@ impl FieldConfig {
         if let Some(d) = self.direction_deg {
             finite("field.direction_deg", d)?;
         }
+        check(
+            (1..=MAX_PASSES).contains(&self.skip),
+            "field.skip",
+            &format!("an integer in [1, {MAX_PASSES}]"),
+            self.skip as f64,
+        )?;
         check(
             self.implement_width_m > 0.0 && self.implement_width_m <= MAX_WIDTH_M,
             "field.implement_width_m",

@@ -100,7 +100,7 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
     // At a turn's apex the robot is across the pass direction: its track, or the implement
     // across it, reaches this far beyond its centre.
     let half_width = 0.5 * robot.track_width_m.max(field.implement_width_m);
-    let order = pass_order(n_passes as usize, field.order);
+    let order = pass_order(n_passes as usize, field.order, field.skip);
     let o = |i: usize| pass_offset(i, field.implement_width_m, field.overlap_m, field.offset_m);
     let mut stretches = Vec::new();
     let mut passes = Vec::new();
@@ -163,14 +163,26 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
     })
 }
 
-/// The passes in driving order: `boustrophedon` 0, 1, 2, …; `snake` every other pass out and
-/// the skipped ones on the way back, 0, 2, 4, …, 5, 3, 1 (turns of twice the spacing, for
-/// spacings under twice the turn radius).
-pub fn pass_order(n: usize, order: PassOrder) -> Vec<usize> {
-    match order {
-        PassOrder::Boustrophedon => (0..n).collect(),
-        PassOrder::Snake => (0..n).step_by(2).chain((1..n).step_by(2).rev()).collect(),
+/// The passes in driving order: `boustrophedon` 0, 1, 2, …; `skip` with `k` left out between
+/// two driven in a row, the field crossed `k + 1` times: out over 0, k+1, 2(k+1), …, back over
+/// the passes ≡ 1 (mod k+1) from the far end, out over those ≡ 2, and so on (turns of `k + 1`
+/// spacings, for spacings under twice the turn radius, and shorter ones where the field is
+/// crossed again); `snake` is skip 1: 0, 2, 4, …, 5, 3, 1.
+pub fn pass_order(n: usize, order: PassOrder, skip: u32) -> Vec<usize> {
+    let k = match order {
+        PassOrder::Boustrophedon => return (0..n).collect(),
+        PassOrder::Snake => 1,
+        PassOrder::Skip => (skip as usize).min(n.saturating_sub(1)).max(1),
+    };
+    let mut out = Vec::with_capacity(n);
+    for b in 0..=k {
+        let mut block: Vec<usize> = (b..n).step_by(k + 1).collect();
+        if b % 2 == 1 {
+            block.reverse();
+        }
+        out.extend(block);
     }
+    out
 }
 
 /// The turn's shape for `field.turn` at spacing `d`; `after` names the pass in the error.
@@ -226,6 +238,7 @@ mod tests {
             turn_radius_m: None,
             turn: TurnKind::Auto,
             order: PassOrder::Boustrophedon,
+            skip: 1,
         }
     }
 
@@ -262,13 +275,56 @@ mod tests {
         assert_eq!(p.passes[11].1[0], 16.5);
     }
 
+    /// Skip 2 on 12 passes (0, 3, 6, 9, 10, 7, 4, 1, 2, 5, 8, 11): nine U turns over three
+    /// spacings and two over one (where the field is crossed again), at r = 0.3 m.
+    #[test]
+    fn a_skip_route_has_the_closed_form_length() {
+        let mut f = field(12, 1.5, 6.0);
+        f.turn_radius_m = Some(0.3);
+        f.order = PassOrder::Skip;
+        f.skip = 2;
+        let p = plan(&f, &robot(), 0.1).unwrap();
+        let u = |d: f64| PI * 0.3 + d - 0.6;
+        let want = 12.0 * 60.0 + 9.0 * u(4.5) + 2.0 * u(1.5);
+        assert!(
+            (p.route.length() - want).abs() < 1e-9,
+            "{}",
+            p.route.length()
+        );
+    }
+
     /// Snake order: evens out, odds back; 2d turns are U turns at r = 1 m (3 m ≥ 2 m), the one
     /// d turn between the two ends is an omega (1.5 m < 2 m), of length r(π + 4α) with
     /// cos α = (d/2 + r)/(2r).
     #[test]
     fn a_snake_route_visits_every_pass_once_with_the_closed_form_length() {
-        assert_eq!(pass_order(5, PassOrder::Snake), [0, 2, 4, 3, 1]);
-        assert_eq!(pass_order(4, PassOrder::Snake), [0, 2, 3, 1]);
+        assert_eq!(pass_order(5, PassOrder::Snake, 1), [0, 2, 4, 3, 1]);
+        assert_eq!(pass_order(4, PassOrder::Snake, 1), [0, 2, 3, 1]);
+        // Skip 2 on 10 passes: out over 0, 3, 6, 9, back over 7, 4, 1, out over 2, 5, 8.
+        assert_eq!(
+            pass_order(10, PassOrder::Skip, 2),
+            [0, 3, 6, 9, 7, 4, 1, 2, 5, 8]
+        );
+        for n in 1..40 {
+            assert_eq!(
+                pass_order(n, PassOrder::Skip, 1),
+                pass_order(n, PassOrder::Snake, 1),
+                "skip 1 is snake"
+            );
+            for k in 1..8 {
+                let mut o = pass_order(n, PassOrder::Skip, k);
+                // Within a crossing, passes k + 1 apart.
+                let jumps = o
+                    .windows(2)
+                    .filter(|w| w[0].abs_diff(w[1]) == k as usize + 1);
+                assert!(
+                    jumps.count() + k as usize >= n.saturating_sub(1),
+                    "{n} {k} {o:?}"
+                );
+                o.sort();
+                assert_eq!(o, (0..n).collect::<Vec<_>>(), "every pass once: {n} {k}");
+            }
+        }
         let mut f = field(12, 1.5, 4.0);
         f.turn_radius_m = Some(1.0);
         f.order = PassOrder::Snake;
@@ -345,7 +401,7 @@ mod tests {
             ax in -100.0f64..100.0, ay in -100.0f64..100.0, ang in -3.1f64..3.1,
             len in 5.0f64..200.0, passes in 2u32..12, width in 0.3f64..12.0,
             overlap_frac in 0.0f64..0.3, offset in -2.0f64..2.0, r in 0.3f64..6.0,
-            left: bool, snake: bool,
+            left: bool, skip in 0u32..4,
         ) {
             let f = FieldConfig {
                 a_m: Some([ax, ay]),
@@ -363,7 +419,8 @@ mod tests {
                 turn_speed_mps: 0.5,
                 turn_radius_m: Some(r),
                 turn: TurnKind::Auto,
-                order: if snake { PassOrder::Snake } else { PassOrder::Boustrophedon },
+                order: if skip == 0 { PassOrder::Boustrophedon } else { PassOrder::Skip },
+                skip: skip.max(1),
             };
             let p = plan(&f, &robot(), 0.1).unwrap();
             let b = f.b_m.unwrap();
@@ -384,9 +441,10 @@ mod tests {
                         }
                         SegmentKind::Turn(shape) => {
                             let beyond = (-along).max(along - len);
-                            // Snake turns span two spacings, one at the far end.
-                            let reach = [1.0, 2.0].map(|m| shape.reach(m * p.spacing, r));
-                            let reach = reach[0].max(reach[1]);
+                            // Skip turns span up to skip + 1 spacings.
+                            let reach = (1..=skip.max(1) + 1)
+                                .map(|m| shape.reach(m as f64 * p.spacing, r))
+                                .fold(0.0, f64::max);
                             prop_assert!(beyond <= reach + 1e-9, "turn {} {beyond}", g.index);
                             prop_assert!(q.curvature.abs() <= 1.0 / r + 1e-12);
                         }

@@ -425,7 +425,7 @@ fn plan_checked(
              field.offset_m",
         ));
     }
-    let order = pass_order(swaths.len(), field.order);
+    let order = pass_order(swaths.len(), field.order, field.skip);
     let mut stretches = Vec::new();
     let mut passes = Vec::new();
     let mut offsets = vec![f64::NAN; count];
@@ -841,6 +841,7 @@ mod tests {
             turn_radius_m: Some(radius),
             turn: TurnKind::Auto,
             order: PassOrder::Boustrophedon,
+            skip: 1,
         }
     }
 
