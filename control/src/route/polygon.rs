@@ -1223,6 +1223,33 @@ mod tests {
             assert_plan_properties(&p.unwrap(), &f, &rings, Some(0.99));
         }
 
+        /// Random rectangular fields with a random obstacle well inside (0.5–3 m square, in
+        /// the middle fifth of each side, rotated passes): planned, and every property but
+        /// coverage holds (going around costs the strips beside the obstacle): no piece
+        /// within the half width of the boundary or the obstacle, arcs within the radius.
+        #[test]
+        fn random_fields_with_an_obstacle_are_planned_around_it(
+            a in 40.0..80.0f64,
+            b in 40.0..80.0f64,
+            side in 0.5..3.0f64,
+            fx in 0.4..0.6f64,
+            fy in 0.4..0.6f64,
+            width in 1.0..3.0f64,
+            dir in 0.0..180.0f64,
+        ) {
+            let (cx, cy) = (fx * a, fy * b);
+            let mut hole = rect(cx - side / 2.0, cy - side / 2.0, cx + side / 2.0, cy + side / 2.0);
+            hole.reverse();
+            let rings = vec![rect(0.0, 0.0, a, b), hole];
+            let mut f = field(rings.clone(), width, 6.0, 0.7);
+            f.direction_deg = Some(dir);
+            let p = plan(&rings, &f, &robot(), 0.1);
+            prop_assert!(p.is_ok(), "{:?}", p.err());
+            let p = p.unwrap();
+            prop_assert!(p.route.segments().iter().any(|g| g.kind == SegmentKind::Bypass));
+            assert_plan_properties(&p, &f, &rings, None);
+        }
+
         /// Random non-convex (star-shaped) fields: planned with every property, or refused
         /// with the error of a pass cut by a concave edge, or of a manoeuvre leaving the field.
         #[test]
