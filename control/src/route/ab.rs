@@ -147,7 +147,25 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
     }
     // Braking for the turns at what the wheels give, less the correction margin.
     let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
-    let (worked, headland) = super::export::areas(field).expect("an A-B field");
+    // The worked strip and, a headland beyond A and B, the field: counter-clockwise rings.
+    let (first, last) = (
+        o(0) - 0.5 * field.implement_width_m,
+        o(n_passes as usize - 1) + 0.5 * field.implement_width_m,
+    );
+    let ring = |beyond: f64| {
+        let p = |along: f64, lat: f64| [ax + along * ux + lat * nx, ay + along * uy + lat * ny];
+        let mut r = vec![
+            p(-beyond, first),
+            p(len + beyond, first),
+            p(len + beyond, last),
+            p(-beyond, last),
+            p(-beyond, first),
+        ];
+        if super::export::ring_area(&r) < 0.0 {
+            r.reverse();
+        }
+        r
+    };
     Ok(FieldPlan {
         route: Route::new(stretches)?.with_turn_speed(field.turn_speed_mps, decel),
         spacing,
@@ -158,8 +176,8 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
         origin: [ax, ay],
         lateral: [nx, ny],
         along: len,
-        outline: vec![headland.to_vec()],
-        worked: vec![vec![worked.to_vec()]],
+        outline: vec![ring(field.headland_m)],
+        worked: vec![vec![ring(0.0)]],
     })
 }
 

@@ -9,9 +9,8 @@
 //! (`gap`, with `area_m2`). Areas are computed in the local metric frame; exterior rings are
 //! counter-clockwise, holes clockwise (RFC 7946 §3.1.6).
 
-use super::ab::{pass_offset, FieldPlan};
+use super::ab::FieldPlan;
 use super::{SegmentKind, TurnShape};
-use crate::config::{FieldConfig, Side};
 use crate::geodesy::LocalFrame;
 use crate::reference::Path;
 use nalgebra::Vector3;
@@ -19,37 +18,6 @@ use serde_json::{json, Value};
 
 /// Arcs are drawn as polylines turning this much per point (rad): 5°.
 const ARC_STEP_RAD: f64 = 0.087;
-
-/// A closed four-cornered ring (local m).
-pub type Quad = [[f64; 2]; 5];
-
-/// The worked strip and the headland strip as counter-clockwise rings (local m), closed.
-/// `None` for a boundary field (its plan has its rings).
-pub fn areas(field: &FieldConfig) -> Option<(Quad, Quad)> {
-    let ([ax, ay], [bx, by], passes) = (field.a_m?, field.b_m?, field.passes?);
-    let len = (bx - ax).hypot(by - ay);
-    let (ux, uy) = ((bx - ax) / len, (by - ay) / len);
-    let sg = if field.side == Side::Left { 1.0 } else { -1.0 };
-    let (nx, ny) = (-uy * sg, ux * sg);
-    let w = field.implement_width_m;
-    let first = pass_offset(0, w, field.overlap_m, field.offset_m) - 0.5 * w;
-    let last = pass_offset(passes as usize - 1, w, field.overlap_m, field.offset_m) + 0.5 * w;
-    let ring = |before: f64, after: f64| {
-        let p = |along: f64, lat: f64| [ax + along * ux + lat * nx, ay + along * uy + lat * ny];
-        let mut r = [
-            p(-before, first),
-            p(len + after, first),
-            p(len + after, last),
-            p(-before, last),
-            p(-before, first),
-        ];
-        if ring_area(&r) < 0.0 {
-            r.reverse();
-        }
-        r
-    };
-    Some((ring(0.0, 0.0), ring(field.headland_m, field.headland_m)))
-}
 
 /// Signed area of a closed ring (shoelace; positive counter-clockwise).
 pub fn ring_area(r: &[[f64; 2]]) -> f64 {

@@ -32,7 +32,6 @@ use crate::config::{
 };
 use crate::error::Error;
 use crate::geodesy::LocalFrame;
-use crate::reference::Path;
 
 /// Most vertices a field's rings may have in all: a surveyed field has hundreds.
 pub const MAX_VERTICES: usize = 100_000;
@@ -771,7 +770,7 @@ pub fn cross_sections(plan: &FieldPlan, stations: &[f64]) -> Vec<Vec<(f64, f64)>
         .collect()
 }
 
-/// The worked area's rings as `geo` polygons (for tests and the coverage of a plan).
+/// The worked area's rings as `geo` polygons.
 pub fn worked_area(plan: &FieldPlan) -> MultiPolygon<f64> {
     MultiPolygon::new(
         plan.worked
@@ -784,40 +783,11 @@ pub fn worked_area(plan: &FieldPlan) -> MultiPolygon<f64> {
     )
 }
 
-/// The implement's swept strip of every pass stretch of `plan`, `width` wide.
-pub fn swept(plan: &FieldPlan, width: f64) -> MultiPolygon<f64> {
-    let mut all = MultiPolygon::new(vec![]);
-    for g in plan.route.segments() {
-        if g.kind != SegmentKind::Pass {
-            continue;
-        }
-        let (a, b) = (plan.route.at(g.s_start), plan.route.at(g.s_end));
-        let (a, b) = ([a.x, a.y], [b.x, b.y]);
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let len = dx.hypot(dy);
-        if len <= 0.0 {
-            continue;
-        }
-        let (nx, ny) = (-dy / len * 0.5 * width, dx / len * 0.5 * width);
-        let strip = Polygon::new(
-            LineString::from(vec![
-                [a[0] + nx, a[1] + ny],
-                [b[0] + nx, b[1] + ny],
-                [b[0] - nx, b[1] - ny],
-                [a[0] - nx, a[1] - ny],
-                [a[0] + nx, a[1] + ny],
-            ]),
-            vec![],
-        );
-        all = all.union(&strip);
-    }
-    all
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::config::{PassOrder, Side, TurnKind};
+    use crate::reference::Path;
     use proptest::prelude::*;
     use std::f64::consts::PI;
 
@@ -1124,6 +1094,36 @@ mod tests {
         f.direction_deg = Some(0.0);
         let e = plan(&rings, &f, &robot(), 0.1).unwrap_err().to_string();
         assert!(e.contains("pass ") && e.contains("concave"), "{e}");
+    }
+
+    /// The implement's swept strip of every pass stretch of `plan`, `width` wide.
+    fn swept(plan: &FieldPlan, width: f64) -> MultiPolygon<f64> {
+        let mut all = MultiPolygon::new(vec![]);
+        for g in plan.route.segments() {
+            if g.kind != SegmentKind::Pass {
+                continue;
+            }
+            let (a, b) = (plan.route.at(g.s_start), plan.route.at(g.s_end));
+            let (a, b) = ([a.x, a.y], [b.x, b.y]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len = dx.hypot(dy);
+            if len <= 0.0 {
+                continue;
+            }
+            let (nx, ny) = (-dy / len * 0.5 * width, dx / len * 0.5 * width);
+            let strip = Polygon::new(
+                LineString::from(vec![
+                    [a[0] + nx, a[1] + ny],
+                    [b[0] + nx, b[1] + ny],
+                    [b[0] - nx, b[1] - ny],
+                    [a[0] - nx, a[1] - ny],
+                    [a[0] + nx, a[1] + ny],
+                ]),
+                vec![],
+            );
+            all = all.union(&strip);
+        }
+        all
     }
 
     fn frame() -> LocalFrame {
