@@ -244,6 +244,100 @@ fn a_snake_order_is_measured_by_field_neighbours() {
     assert!(num(j, "/coverage/covered_pct") >= 99.0);
 }
 
+/// The same field with pivot turns (stop, a quarter turn on the spot, 1.5 m across, a quarter
+/// turn): the route's closed-form length (12 passes of 40 m and 11 crossings of the spacing),
+/// every turn a pivot within the bounds (10 cm, a fifth of its time saturated), and
+/// the passes, their spacing and the coverage within the bounds of the U-turn run above. The
+/// pivots' time needs a longer run: 11 turns of about 9 s (two pivots of 1.9 s, their stops
+/// and starts, and 1.5 m at the turn speed).
+#[test]
+fn the_ab_field_with_pivot_turns_is_driven_within_its_bounds() {
+    let dir = fresh_dir("field_pivot");
+    let s = sim(
+        CONFIG,
+        &dir,
+        &["field.turn=\"pivot\"", "sim.duration_s=700"],
+    );
+    let length = PASSES * LEN + (PASSES - 1.0) * WIDTH;
+    let progress = num(&s, "/path_progress_m");
+    assert!((progress - length).abs() < 0.05, "{progress} m of {length}");
+    let j = &field_job_report(&dir, &dir.join("report"));
+    let turns = j["turns"].as_array().expect("per-turn statistics");
+    assert_eq!(turns.len(), 11);
+    for t in turns {
+        assert_eq!(t["shape"], "pivot");
+        let (dev, sat) = (num(t, "/max_deviation_m"), num(t, "/saturated_fraction"));
+        eprintln!(
+            "pivot after pass {}: {dev} m, saturated {sat}",
+            t["after_pass"]
+        );
+        assert!(dev <= 0.10 && sat <= 0.2, "{t}");
+    }
+    for p in j["passes"].as_array().unwrap() {
+        assert!(num(p, "/cross_track_m/p95_abs") <= 0.02, "{p}");
+    }
+    let (p2p, covered) = (
+        num(j, "/pass_to_pass_m/p95_abs"),
+        num(j, "/coverage/covered_pct"),
+    );
+    eprintln!("field-ab pivot: pass to pass p95 {p2p} m, covered {covered} %");
+    assert!(p2p <= 0.025 && covered >= 99.0, "{p2p} {covered}");
+}
+
+/// Pivots reach nothing beyond the pass end: the headland needs only half the implement's
+/// width, 0.75 m, where the U turns need 1.05 m; and a pivot waits for the robot, so it
+/// needs path timing.
+#[test]
+fn pivot_turns_fit_a_headland_of_half_the_implement_and_need_path_timing() {
+    let out = fresh_dir("field_pivot_plan");
+    let o = out.to_str().unwrap();
+    let pivot = "field.turn=\"pivot\"";
+    let plan = |headland: &str| {
+        furrow(&[
+            "plan", CONFIG, "--out", o, "--set", pivot, "--set", headland,
+        ])
+    };
+    let ok = plan("field.headland_m=0.75");
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    fails_with(
+        &[
+            "plan",
+            CONFIG,
+            "--out",
+            o,
+            "--set",
+            pivot,
+            "--set",
+            "field.headland_m=0.74",
+        ],
+        &[
+            "too narrow for the turn after pass 0: the pivot turn",
+            "field.headland_m >= 0.750",
+        ],
+    );
+    fails_with(
+        &["plan", CONFIG, "--out", o, "--set", "field.headland_m=0.75"],
+        &["too narrow for the turn after pass 0: the u turn"],
+    );
+    fails_with(
+        &[
+            "sim",
+            CONFIG,
+            "--out",
+            o,
+            "--set",
+            pivot,
+            "--set",
+            "reference.timing=\"time\"",
+        ],
+        &["field.turn = \"pivot\" needs reference.timing = \"path\""],
+    );
+}
+
 #[test]
 fn fields_that_cannot_be_driven_fail_before_anything_runs() {
     let out = fresh_dir("field_bad");

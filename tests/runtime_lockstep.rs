@@ -5,11 +5,19 @@
 mod common;
 use common::{assert_no_shm, assert_same_messages, fresh_dir, furrow};
 
-fn equivalent(config: &str, name: &str) {
+/// `--set` arguments for each of `sets`.
+fn with_sets<'a>(mut args: Vec<&'a str>, sets: &[&'a str]) -> Vec<&'a str> {
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    args
+}
+
+fn equivalent(config: &str, name: &str, sets: &[&str]) -> serde_json::Value {
     let run = fresh_dir(&format!("lockstep_run_{name}"));
     let sim = fresh_dir(&format!("lockstep_sim_{name}"));
     let prefix = format!("furrow_test_lockstep_{name}_{}_", std::process::id());
-    let o = furrow(&[
+    let args = vec![
         "run",
         config,
         "--out",
@@ -19,13 +27,15 @@ fn equivalent(config: &str, name: &str) {
         "--prefix",
         &prefix,
         "--quiet",
-    ]);
+    ];
+    let o = furrow(&with_sets(args, sets));
     assert!(
         o.status.success(),
         "furrow run failed: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let o = furrow(&["sim", config, "--out", sim.to_str().unwrap(), "--quiet"]);
+    let args = vec!["sim", config, "--out", sim.to_str().unwrap(), "--quiet"];
+    let o = furrow(&with_sets(args, sets));
     assert!(
         o.status.success(),
         "furrow sim failed: {}",
@@ -39,16 +49,36 @@ fn equivalent(config: &str, name: &str) {
         "summary.json differs"
     );
     assert_no_shm(&prefix);
+    common::summary_json(&sim)
 }
 
 #[test]
 fn lockstep_run_equals_sim_on_paper_circle() {
-    equivalent("configs/paper-circle.toml", "paper_circle");
+    equivalent("configs/paper-circle.toml", "paper_circle", &[]);
 }
 
 #[test]
 fn lockstep_run_equals_sim_on_field_circle() {
-    equivalent("configs/field-circle-7m.toml", "field_circle");
+    equivalent("configs/field-circle-7m.toml", "field_circle", &[]);
+}
+
+/// A field job with pivot turns, where the reference tells the controller to turn on the
+/// spot: 3 passes of 8 m and 2 pivot turns across 1.5 m, driven to the route's end (3·8 +
+/// 2·1.5 = 27 m, which only a run whose pivots all completed reaches).
+#[test]
+fn lockstep_run_equals_sim_on_a_field_with_pivot_turns() {
+    let s = equivalent(
+        "configs/field-ab.toml",
+        "field_pivot",
+        &[
+            "field.turn=\"pivot\"",
+            "field.passes=3",
+            "field.b_m=[0.0, 8.0]",
+            "sim.duration_s=60",
+        ],
+    );
+    let progress = s["path_progress_m"].as_f64().unwrap();
+    assert!((progress - 27.0).abs() < 0.05, "{progress} m");
 }
 
 #[test]

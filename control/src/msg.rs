@@ -134,8 +134,26 @@ pub struct ReferenceMsg {
     pub curvature: f64,
     /// Arc length of the robot's projection on the path, tracked continuously (m).
     pub robot_s: f64,
+    /// What the reference follows at `robot_s`: one of [`segment`]. At
+    /// [`segment::PIVOT`] the controller turns the robot on the spot to `theta` instead of
+    /// following the path.
+    pub segment: u32,
 }
 stamped!(ReferenceMsg, [x, y, theta, v, omega, s, curvature, robot_s]);
+
+/// Kinds of [`ReferenceMsg::segment`].
+pub mod segment {
+    /// A plain path, not a route.
+    pub const PATH: u32 = 0;
+    /// A route's working pass.
+    pub const PASS: u32 = 1;
+    /// A headland turn.
+    pub const TURN: u32 = 2;
+    /// The way around an obstacle.
+    pub const BYPASS: u32 = 3;
+    /// Turning on the spot at a pivot.
+    pub const PIVOT: u32 = 4;
+}
 
 impl ReferenceMsg {
     /// Whether the reference runs below its `nominal` speed (m/s) while moving: slowed for

@@ -22,6 +22,8 @@ pub enum TurnKind {
     Auto,
     U,
     Omega,
+    /// Stop, turn on the spot, drive across to the next pass, turn on the spot again.
+    Pivot,
 }
 
 /// The order the passes are driven in.
@@ -128,6 +130,11 @@ fn default_turn_speed() -> f64 {
 }
 
 impl FieldConfig {
+    /// Whether the plan turns on the spot anywhere (which needs path timing).
+    pub fn pivots(&self) -> bool {
+        self.turn == TurnKind::Pivot
+    }
+
     /// Checks each number alone; whether the turns fit is checked when the route is planned.
     pub fn validate(&self) -> Result<(), Error> {
         match (self.a_m, self.b_m, self.passes, &self.boundary_m) {

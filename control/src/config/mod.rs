@@ -248,6 +248,14 @@ impl Config {
         }
         self.gyro.validate()?;
         match (&self.field, self.reference.kind) {
+            (Some(f), ReferenceKind::Route)
+                if f.pivots() && self.reference.timing == TimingKind::Time =>
+            {
+                return Err(Error::invalid(
+                    "field.turn = \"pivot\" needs reference.timing = \"path\": a pivot waits \
+                     for the robot to arrive and to turn, which a reference on the clock does not",
+                ))
+            }
             (Some(f), _) => f.validate()?,
             (None, ReferenceKind::Route) => {
                 return Err(Error::invalid(

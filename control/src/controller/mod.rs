@@ -8,6 +8,7 @@
 
 mod from_config;
 pub mod kanayama;
+pub mod pivot;
 pub mod pure_pursuit;
 pub mod smc;
 pub mod smc_adaptive;

@@ -4,10 +4,10 @@
 use std::sync::Arc;
 
 use crate::config::TimingKind;
-use crate::controller::{AnyController, ControlInput, Controller, SlipEstimate};
+use crate::controller::{pivot, AnyController, ControlInput, Controller, SlipEstimate};
 use crate::geometry::{Pose2, RefPoint, Twist};
 use crate::kinematics::{tracking_error, wheel_speeds, Limits, Priority};
-use crate::msg::{CommandMsg, PoseMsg, ReferenceMsg, Stamped, TrackingErrorMsg};
+use crate::msg::{segment, CommandMsg, PoseMsg, ReferenceMsg, Stamped, TrackingErrorMsg};
 use crate::reference::{cross_track, Path};
 use crate::scenario::Scenario;
 
@@ -127,7 +127,12 @@ impl ControllerNode {
                     side_slip_gain: pose.side_slip_gain,
                 },
             };
-            let q = self.law.step(&input);
+            // At a pivot the robot turns on the spot, whatever the law.
+            let q = if reference.segment == segment::PIVOT {
+                pivot::command(p, &r)
+            } else {
+                self.law.step(&input)
+            };
             // A law that returns NaN (it should not) commands a stop, never NaN wheels.
             if q.v.is_finite() && q.omega.is_finite() {
                 q

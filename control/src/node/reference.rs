@@ -5,8 +5,9 @@ use std::sync::Arc;
 
 use crate::error::Error;
 use crate::geometry::Pose2;
-use crate::msg::{PoseMsg, ReferenceMsg};
+use crate::msg::{segment, PoseMsg, ReferenceMsg};
 use crate::reference::{build_limited_generator, ReferenceGenerator};
+use crate::route::SegmentKind;
 use crate::scenario::Scenario;
 
 /// Reference generator of one run.
@@ -57,6 +58,20 @@ impl ReferenceNode {
             s: r.s,
             curvature: r.curvature,
             robot_s: self.gen.robot_s(),
+            segment: self.segment(),
+        }
+    }
+
+    /// What the reference follows now ([`segment`]).
+    fn segment(&self) -> u32 {
+        if self.gen.pivoting() {
+            return segment::PIVOT;
+        }
+        match self.gen.path().stretch(self.gen.robot_s()) {
+            None => segment::PATH,
+            Some(SegmentKind::Pass) => segment::PASS,
+            Some(SegmentKind::Turn(_)) => segment::TURN,
+            Some(SegmentKind::Bypass) => segment::BYPASS,
         }
     }
 }

@@ -23,6 +23,7 @@
 //! with `laġ = speed − v_r`, which is exactly the paper's schedule wherever the cap does
 //! not bind (`lag` stays 0).
 
+use super::pivot::PivotTracker;
 use super::{Path, SpeedLimit};
 use crate::error::Error;
 use crate::geometry::{Pose2, RefPoint};
@@ -66,6 +67,8 @@ pub struct ReferenceGenerator {
     lag: f64,
     /// Whether the last sample was slowed below `speed` by the limits.
     slowed: bool,
+    /// Path timing, forward: the route's pivots.
+    pivot: PivotTracker,
 }
 
 impl std::fmt::Debug for ReferenceGenerator {
@@ -102,6 +105,7 @@ impl ReferenceGenerator {
             t_last: f64::NAN,
             lag: 0.0,
             slowed: false,
+            pivot: PivotTracker::default(),
         }
     }
 
@@ -122,6 +126,12 @@ impl ReferenceGenerator {
     /// limits.
     pub fn slowed(&self) -> bool {
         self.slowed
+    }
+
+    /// Whether the last [`Self::sample`] was turning on the spot at a pivot
+    /// ([`super::pivot`]).
+    pub fn pivoting(&self) -> bool {
+        self.pivot.active()
     }
 
     /// Time timing: how far the schedule is behind the nominal `s_start + speed·t` because
@@ -180,6 +190,18 @@ impl ReferenceGenerator {
         };
         if t.is_finite() && !(t <= self.t_last) {
             self.t_last = t;
+        }
+        // Pivots wait for the robot, so only a reference at its projection makes them (the
+        // config refuses pivots in time timing).
+        if self.timing == Timing::Path && self.speed > 0.0 {
+            if let Some(r) = self
+                .pivot
+                .step(self.path.as_ref(), &mut self.robot_s, robot, dt)
+            {
+                // The route goes on from rest.
+                (self.v_last, self.slowed) = (0.0, false);
+                return r;
+            }
         }
         let (s, moving) = match self.timing {
             Timing::Time => {
@@ -267,7 +289,10 @@ impl ReferenceGenerator {
         if !(robot.x.is_finite() && robot.y.is_finite()) {
             return;
         }
-        let hinted = self.path.project(robot.x, robot.y, Some(self.robot_s));
+        let hinted = self
+            .path
+            .project(robot.x, robot.y, Some(self.robot_s))
+            .max(self.pivot.done_s());
         if self.tracked {
             self.robot_s = hinted;
             return;

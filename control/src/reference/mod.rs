@@ -17,13 +17,15 @@
 //! - [`projection`]: the safeguarded Newton projection shared by the numeric paths;
 //! - [`generator`]: the reference robot the control loop follows, on the clock or on the
 //!   robot's projection; [`from_config`] builds it from a scenario's `[reference]`;
-//! - [`speed_limit`]: the reference speed the wheel limits allow along the path.
+//! - [`speed_limit`]: the reference speed the wheel limits allow along the path;
+//! - [`pivot`](mod@pivot): turning on the spot at a route's pivots.
 
 pub mod circle;
 pub mod from_config;
 pub mod generator;
 pub mod line;
 pub mod parametric;
+pub mod pivot;
 pub mod polyline;
 pub mod projection;
 pub mod sine;
@@ -83,6 +85,28 @@ pub trait Path: Send + Sync {
     fn speed_cap(&self, _s: f64) -> f64 {
         f64::INFINITY
     }
+
+    /// The first pivot after arc length `s` (strictly): where the robot stops and turns on
+    /// the spot (a route's pivot turns and headland corners). None by default.
+    fn next_pivot(&self, _s: f64) -> Option<Pivot> {
+        None
+    }
+
+    /// What the stretch at `s` is, on a route (pass, turn, bypass); None on a plain path.
+    fn stretch(&self, _s: f64) -> Option<crate::route::SegmentKind> {
+        None
+    }
+}
+
+/// A turn on the spot at arc length `s` by `angle` (rad, positive left, |angle| < π) to
+/// `heading`, at up to `rate` (rad/s) reached at `accel` (rad/s²).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pivot {
+    pub s: f64,
+    pub angle: f64,
+    pub heading: f64,
+    pub rate: f64,
+    pub accel: f64,
 }
 
 /// Signed lateral distance of `(x, y)` from the path point at `s`, positive to the LEFT of the

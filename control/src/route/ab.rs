@@ -167,7 +167,7 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
         r
     };
     Ok(FieldPlan {
-        route: Route::new(stretches)?.with_turn_speed(field.turn_speed_mps, decel),
+        route: route(stretches, field, robot, decel)?,
         spacing,
         radius,
         passes,
@@ -179,6 +179,20 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
         outline: vec![ring(field.headland_m)],
         worked: vec![vec![ring(0.0)]],
     })
+}
+
+/// The route of `stretches`, with the turn speed, the deceleration and the pivot rate it
+/// drives them at.
+pub(super) fn route(
+    stretches: Vec<(SegmentKind, usize, Vec<super::piece::Piece>)>,
+    field: &FieldConfig,
+    robot: &RobotConfig,
+    decel: f64,
+) -> Result<Route, Error> {
+    let (rate, accel) = super::turn::pivot_rate(robot.track_width_m, field.turn_speed_mps, decel);
+    Ok(Route::new(stretches)?
+        .with_turn_speed(field.turn_speed_mps, decel)
+        .with_pivot_rate(rate, accel))
 }
 
 /// The passes in driving order: `boustrophedon` 0, 1, 2, …; `skip` with `k` left out between
@@ -226,6 +240,7 @@ pub(super) fn turn_shape(
             )))
         }
         TurnKind::Omega => TurnShape::Omega,
+        TurnKind::Pivot => TurnShape::Pivot,
     })
 }
 

@@ -105,7 +105,8 @@ pub fn geojson(plan: &FieldPlan, frame: &LocalFrame) -> Value {
 /// has a few points per piece, whatever the field's size).
 pub fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
-    for (_, p) in route.pieces_of(g) {
+    // A pivot adds no point: it turns on the spot where the last piece ended.
+    for (_, p) in route.pieces_of(g).filter(|(_, p)| !p.is_pivot()) {
         let n = if p.curvature == 0.0 {
             1
         } else {

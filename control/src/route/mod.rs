@@ -8,7 +8,9 @@
 //! - [`export`]: the plan as GeoJSON and SVG.
 //!
 //! A route is open: it starts at the first pass's start and ends at the last pass's end. Its
-//! [`Route::segments`] say which part of it is a pass and which a turn, for the report.
+//! [`Route::segments`] say which part of it is a pass and which a turn, for the report; its
+//! pivots (turns on the spot, [`piece`]) are where the reference stops the robot and turns it
+//! ([`crate::reference::Pivot`]).
 
 pub mod ab;
 pub mod export;
@@ -18,7 +20,7 @@ pub mod turn;
 
 use crate::error::Error;
 use crate::geometry::PathPoint;
-use crate::reference::Path;
+use crate::reference::{Path, Pivot};
 use piece::Piece;
 pub use turn::TurnShape;
 
@@ -54,6 +56,9 @@ pub struct Segment {
     pub index: usize,
     pub s_start: f64,
     pub s_end: f64,
+    /// Its pieces: `pieces()[first_piece..end_piece]`.
+    pub first_piece: usize,
+    pub end_piece: usize,
 }
 
 /// Passes and turns as one continuous path of lines and arcs.
@@ -67,7 +72,19 @@ pub struct Route {
     /// Speed in the turns (m/s) and the deceleration that reaches it before each (m/s²).
     turn_speed: f64,
     decel: f64,
+    /// The pivots: arc length, the angle turned by and the heading turned to, in driving
+    /// order.
+    pivots: Vec<(f64, f64, f64)>,
+    /// Yaw rate (rad/s) and acceleration (rad/s²) of a pivot.
+    pivot_rate: f64,
+    pivot_accel: f64,
 }
+
+/// The speed a route arrives at a pivot with (m/s), over its last [`PIVOT_CREEP_M`]: a
+/// creep, not zero, so that the robot gets there in finite time; from it the wheels stop
+/// within `v_c²/(2a)`, under a millimetre, and a motor lag `τ` adds `v_c·τ` (5 mm at 0.1 s).
+const PIVOT_CREEP_MPS: f64 = 0.05;
+const PIVOT_CREEP_M: f64 = 0.05;
 
 /// Two consecutive pieces may be this far apart (m, rad) and still join.
 const JOIN_TOLERANCE: f64 = 1e-6;
@@ -83,14 +100,22 @@ impl Route {
             length: 0.0,
             turn_speed: f64::INFINITY,
             decel: f64::INFINITY,
+            pivots: Vec::new(),
+            pivot_rate: f64::INFINITY,
+            pivot_accel: f64::INFINITY,
         };
         for (kind, index, pieces) in stretches {
-            let s_start = r.length;
+            let (s_start, first_piece) = (r.length, r.pieces.len());
             for p in pieces {
                 if let Some(last) = r.pieces.last() {
                     let e = last.end();
                     let gap = (e.x - p.x0).hypot(e.y - p.y0);
-                    let turn = crate::angle::wrap(e.heading - p.h0).abs();
+                    // A pivot turns on the spot: only its position must join.
+                    let turn = if p.is_pivot() {
+                        0.0
+                    } else {
+                        crate::angle::wrap(e.heading - p.h0).abs()
+                    };
                     // Written so that NaN fails too.
                     if !(gap <= JOIN_TOLERANCE && turn <= JOIN_TOLERANCE) {
                         return Err(Error::invalid(format!(
@@ -101,6 +126,11 @@ impl Route {
                         )));
                     }
                 }
+                if p.is_pivot() {
+                    let from = r.pieces.last().map_or(p.h0, |l| l.end().heading);
+                    r.pivots
+                        .push((r.length, crate::angle::wrap(p.h0 - from), p.h0));
+                }
                 r.starts.push(r.length);
                 r.length += p.len;
                 r.pieces.push(p);
@@ -110,9 +140,11 @@ impl Route {
                 index,
                 s_start,
                 s_end: r.length,
+                first_piece,
+                end_piece: r.pieces.len(),
             });
         }
-        if r.pieces.is_empty() {
+        if r.pieces.iter().all(Piece::is_pivot) {
             return Err(Error::invalid("route: no passes"));
         }
         Ok(r)
@@ -124,6 +156,15 @@ impl Route {
         Route {
             turn_speed: speed,
             decel,
+            ..self
+        }
+    }
+
+    /// The same route turning on the spot at `rate` (rad/s), reached at `accel` (rad/s²).
+    pub fn with_pivot_rate(self, rate: f64, accel: f64) -> Route {
+        Route {
+            pivot_rate: rate,
+            pivot_accel: accel,
             ..self
         }
     }
@@ -140,10 +181,10 @@ impl Route {
 
     /// The pieces of `g`, each with the route's arc length at its start.
     pub fn pieces_of<'a>(&'a self, g: &'a Segment) -> impl Iterator<Item = (f64, &'a Piece)> + 'a {
-        self.starts
+        let range = g.first_piece..g.end_piece;
+        self.starts[range.clone()]
             .iter()
-            .zip(&self.pieces)
-            .filter(move |(&s, _)| s >= g.s_start && s < g.s_end)
+            .zip(&self.pieces[range])
             .map(|(&s, p)| (s, p))
     }
 
@@ -230,22 +271,42 @@ impl Path for Route {
 
     /// In a turn its speed; before one, `√(v_t² + 2·a·(s_t − s))`, the speed from which
     /// braking at `a` reaches the turn's `v_t` at its start `s_t` (forward driving; `a` is the
-    /// wheels' limit less the margin, without a slip-compensating controller's wheel gains).
+    /// wheels' limit less the margin, without a slip-compensating controller's wheel gains);
+    /// before a pivot at `s_p`, `√(v_c² + 2·(a/2)·(s_p − d_c − s))` down to the creep `v_c`
+    /// over its last `d_c`: at half the deceleration, so that a robot whose motors lag the
+    /// command by `τ` (`a·τ/2` faster than the cap) still stops on the pivot.
     fn speed_cap(&self, s: f64) -> f64 {
+        let brake = |v: f64, a: f64, at: f64| (v * v + 2.0 * a * (at - s).max(0.0)).sqrt();
+        let i = self.pivots.partition_point(|p| p.0 <= s);
+        let pivot = self.pivots.get(i).map_or(f64::INFINITY, |p| {
+            brake(PIVOT_CREEP_MPS, 0.5 * self.decel, p.0 - PIVOT_CREEP_M)
+        });
         let i = self.segments.partition_point(|g| g.s_end <= s);
         let Some(g) = self.segments.get(i) else {
             return f64::INFINITY;
         };
-        let next_turn = match g.kind {
-            SegmentKind::Turn(_) | SegmentKind::Bypass => return self.turn_speed,
-            SegmentKind::Pass => self.segments.get(i + 1),
+        let turn = match g.kind {
+            SegmentKind::Turn(_) | SegmentKind::Bypass => self.turn_speed,
+            SegmentKind::Pass => self.segments.get(i + 1).map_or(f64::INFINITY, |t| {
+                brake(self.turn_speed, self.decel, t.s_start)
+            }),
         };
-        match next_turn {
-            Some(t) => {
-                (self.turn_speed.powi(2) + 2.0 * self.decel * (t.s_start - s).max(0.0)).sqrt()
-            }
-            None => f64::INFINITY,
-        }
+        turn.min(pivot)
+    }
+
+    fn next_pivot(&self, s: f64) -> Option<Pivot> {
+        let i = self.pivots.partition_point(|p| p.0 <= s);
+        self.pivots.get(i).map(|&(s, angle, heading)| Pivot {
+            s,
+            angle,
+            heading,
+            rate: self.pivot_rate,
+            accel: self.pivot_accel,
+        })
+    }
+
+    fn stretch(&self, s: f64) -> Option<SegmentKind> {
+        Some(self.segment_at(s).kind)
     }
 
     fn project(&self, x: f64, y: f64, s_hint: Option<f64>) -> f64 {

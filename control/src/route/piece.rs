@@ -7,6 +7,10 @@
 //! arc:   p(s) = c + r·(cos(a0 + σs/r), sin(a0 + σs/r)),        θ(s) = h0 + σs/r,     κ = σ/r
 //!        c = p0 + σr·(−sin h0, cos h0),  a0 = h0 − σπ/2        (σ = +1 left, −1 right)
 //! ```
+//!
+//! A pivot (a turn on the spot, which a differential-drive robot can make) is a line of no
+//! length whose `h0` differs from the end heading of the piece before it: the robot stops
+//! there and turns to `h0`.
 
 use crate::angle::wrap;
 use crate::geometry::PathPoint;
@@ -18,7 +22,7 @@ pub struct Piece {
     pub x0: f64,
     pub y0: f64,
     pub h0: f64,
-    /// Arc length (m, > 0).
+    /// Arc length (m, > 0; 0 for a pivot).
     pub len: f64,
     /// Signed curvature (1/m): 0 for a line, `σ/r` for an arc.
     pub curvature: f64,
@@ -53,6 +57,11 @@ impl Piece {
         let k = self.curvature;
         let (sn, cs) = self.h0.sin_cos();
         (self.x0 - sn / k, self.y0 + cs / k)
+    }
+
+    /// Whether this is a pivot (module doc).
+    pub fn is_pivot(&self) -> bool {
+        self.len == 0.0
     }
 
     /// The end point of the piece.
@@ -118,6 +127,22 @@ impl Turtle {
     pub fn arc(&mut self, r: f64, angle: f64) -> &mut Self {
         if angle.abs() > 1e-12 && r * angle.abs() > 0.0 {
             self.push(r * angle.abs(), angle.signum() / r);
+        }
+        self
+    }
+
+    /// A turn on the spot by `angle` (rad, positive left): a pivot piece (module doc);
+    /// nothing for no turn.
+    pub fn pivot(&mut self, angle: f64) -> &mut Self {
+        if angle.abs() > 1e-12 {
+            self.h += angle;
+            self.pieces.push(Piece {
+                x0: self.x,
+                y0: self.y,
+                h0: self.h,
+                len: 0.0,
+                curvature: 0.0,
+            });
         }
         self
     }

@@ -26,7 +26,7 @@ use geo::{
 
 use super::ab::{pass_order, turn_radius, turn_shape, FieldPlan};
 use super::piece::Turtle;
-use super::{Route, SegmentKind};
+use super::SegmentKind;
 use crate::config::{
     FieldConfig, FieldDirection, RobotConfig, MAX_COORD_M, MAX_LENGTH_M, MAX_PASSES,
 };
@@ -534,7 +534,7 @@ fn plan_checked(
     let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
     let ring = |ls: &LineString<f64>| ls.coords().map(|c| [c.x, c.y]).collect::<Vec<_>>();
     Ok(FieldPlan {
-        route: Route::new(stretches)?.with_turn_speed(field.turn_speed_mps, decel),
+        route: super::ab::route(stretches, field, robot, decel)?,
         spacing,
         radius,
         passes,

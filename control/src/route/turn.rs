@@ -8,6 +8,9 @@
 //!   towards it by `π + 2α`, an arc away by `α`, all of radius `r`, with
 //!   `cos α = (d/2 + r)/(2r)` (the middle arc's centre, 2r from the first's, lies halfway
 //!   between the passes); length `r(π + 4α)`, reaching `r(1 + 2 sin α)` beyond the pass end.
+//! - `pivot` (any `d`, the differential drive's own move): a quarter turn on the spot, a line
+//!   of `d`, a quarter turn on the spot; length `d`, reaching nothing beyond the pass end. The
+//!   pivots turn at [`pivot_rate`].
 //!
 //! The radius comes from the wheel limits at the turn speed `v`: the outer wheel runs
 //! `v·(1 + b/(2r))`, which must stay within `w_max·(1 − m)` (the reference's correction
@@ -22,6 +25,7 @@ use std::f64::consts::PI;
 pub enum TurnShape {
     U,
     Omega,
+    Pivot,
 }
 
 impl TurnShape {
@@ -30,6 +34,7 @@ impl TurnShape {
         match self {
             TurnShape::U => "u",
             TurnShape::Omega => "omega",
+            TurnShape::Pivot => "pivot",
         }
     }
 
@@ -52,6 +57,7 @@ impl TurnShape {
         match self {
             TurnShape::U => r,
             TurnShape::Omega => r * (1.0 + 2.0 * Self::omega_alpha(d, r).sin()),
+            TurnShape::Pivot => 0.0,
         }
     }
 
@@ -60,6 +66,7 @@ impl TurnShape {
         match self {
             TurnShape::U => PI * r + (d - 2.0 * r),
             TurnShape::Omega => r * (PI + 4.0 * Self::omega_alpha(d, r)),
+            TurnShape::Pivot => d,
         }
     }
 
@@ -79,8 +86,19 @@ impl TurnShape {
                     .arc(r, sg * (PI + 2.0 * a))
                     .arc(r, -sg * a);
             }
+            TurnShape::Pivot => {
+                t.pivot(sg * PI / 2.0).line(d).pivot(sg * PI / 2.0);
+            }
         }
     }
+}
+
+/// The yaw rate (rad/s) and acceleration (rad/s²) of a turn on the spot: each wheel at the
+/// turn speed `v` (`ω = v/(b/2)`), reached at half the deceleration `a` the route brakes
+/// with (`ω̇ = a/(2·b/2)`), leaving the other half to the controller's heading feedback.
+pub fn pivot_rate(track: f64, speed: f64, decel: f64) -> (f64, f64) {
+    let half = 0.5 * track;
+    (speed / half, 0.5 * decel / half)
 }
 
 /// The smallest turn radius the wheels allow at `speed` (module doc); `None` when the speed
@@ -112,9 +130,9 @@ mod tests {
         /// closed-form length and reach, for any spacing and radius.
         #[test]
         fn turns_end_on_the_next_pass_with_their_closed_form(
-            d in 0.05f64..20.0, r in 0.3f64..8.0, left: bool, h in -3.0f64..3.0,
+            d in 0.05f64..20.0, r in 0.3f64..8.0, left: bool, h in -3.0f64..3.0, pivot: bool,
         ) {
-            let shape = TurnShape::for_spacing(d, r);
+            let shape = if pivot { TurnShape::Pivot } else { TurnShape::for_spacing(d, r) };
             let mut t = Turtle::new(1.0, -2.0, h);
             shape.append(&mut t, d, r, left);
             let sg = if left { 1.0 } else { -1.0 };
