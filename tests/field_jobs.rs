@@ -40,8 +40,9 @@ out = {
     "valid": head.is_valid and worked.is_valid,
     "ccw": head.exterior.is_ccw and worked.exterior.is_ccw,
     "worked_in_headland": head.buffer(1e-9).contains(worked),
-    "lines_in_headland": all(head.buffer(1e-9).contains(shape(f["geometry"])) for f in by("pass") + by("turn") + by("bypass")),
+    "lines_in_headland": all(head.buffer(1e-9).contains(shape(f["geometry"])) for f in by("pass") + by("turn") + by("bypass") + by("headland_pass")),
     "passes": len(by("pass")), "turns": len(by("turn")), "bypasses": len(by("bypass")),
+    "headland_passes": [[f["properties"]["index"], shape(f["geometry"]).length] for f in by("headland_pass")],
     "areas": [[m2(head), by("headland")[0]["properties"]["area_m2"]],
               [m2(worked), by("worked_area")[0]["properties"]["area_m2"]]],
 }
@@ -50,8 +51,12 @@ print(json.dumps(out))
 
 /// `furrow plan CONFIG --out DIR`, its GeoJSON through [`CHECK`], whose four yes-or-no
 /// checks must hold: what the plan printed, and the check's answer.
-fn plan_checked(config: &str, dir: &std::path::Path) -> (String, serde_json::Value) {
-    let o = furrow(&["plan", config, "--out", dir.to_str().unwrap()]);
+fn plan_checked(config: &str, dir: &std::path::Path, sets: &[&str]) -> (String, serde_json::Value) {
+    let mut args = vec!["plan", config, "--out", dir.to_str().unwrap()];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = furrow(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r = std::process::Command::new(common::python_with_mcap())
         .args(["-c", CHECK])
@@ -85,7 +90,7 @@ fn field_job_report(dir: &std::path::Path, report: &std::path::Path) -> serde_js
 #[test]
 fn the_plan_opens_in_shapely_with_our_areas() {
     let dir = fresh_dir("field_plan");
-    let (said, v) = plan_checked(CONFIG, &dir);
+    let (said, v) = plan_checked(CONFIG, &dir, &[]);
     assert!(
         said.contains("12 passes 1.500 m apart, turns of radius 0.300 m (11 u); route 500.3 m"),
         "{said}"
@@ -334,7 +339,7 @@ fn pivot_turns_fit_a_headland_of_half_the_implement_and_need_path_timing() {
             "--set",
             "reference.timing=\"time\"",
         ],
-        &["field.turn = \"pivot\" needs reference.timing = \"path\""],
+        &["need reference.timing = \"path\": a pivot waits for the robot"],
     );
 }
 
@@ -405,7 +410,7 @@ const POLYGON: &str = "configs/field-polygon.toml";
 /// with shapely's to 1e-6.
 #[test]
 fn the_polygon_plan_opens_in_shapely_with_our_areas() {
-    let (_, v) = plan_checked(POLYGON, &fresh_dir("field_polygon_plan"));
+    let (_, v) = plan_checked(POLYGON, &fresh_dir("field_polygon_plan"), &[]);
     assert!(
         num(&v, "/bypasses") >= 1.0,
         "the passes across the well head go around it: {v}"
@@ -487,4 +492,72 @@ fn the_polygon_field_is_driven_to_its_end() {
     }
     let covered = num(&job, "/coverage/covered_pct");
     assert!(covered >= 99.0, "covered {covered} %");
+}
+
+/// The boundary field with three headland passes and pivot turns: the plan puts the headland
+/// passes inside the field (shapely), at insets 1.5 m apart, so (the field being convex) their
+/// lengths fall by the same step, `2·1.5·Σ cot(α_i/2)` over its corners' angles; smc drives the whole route (the length `furrow plan` gives), each
+/// headland pass within the 2 cm per pass that field-ab is held to (p95), the ways between
+/// them within its 10 cm per turn, and the headland passes cover at least 99 % of the
+/// headland band (the coverage bound of the field's passes; what they miss is the corners of
+/// the boundary, which an implement turning on the spot cannot reach, and the slivers that
+/// the tracking error leaves between adjacent passes), with the field's passes still covering
+/// 99 % of the worked area.
+#[test]
+fn the_polygon_field_with_headland_passes_is_worked_to_its_boundary() {
+    let sets = [
+        "field.headland_passes=3",
+        "field.turn=\"pivot\"",
+        "sim.duration_s=1600",
+    ];
+    let (said, v) = plan_checked(POLYGON, &fresh_dir("field_headland_plan"), &sets);
+    let rings = v["headland_passes"].as_array().unwrap();
+    assert_eq!(rings.len(), 3, "{v}");
+    // In driving order 2, 1, 0, with their lengths (degrees, the same scale for each).
+    let len = |i: usize| num(&rings[i], "/1");
+    assert!((0..3).all(|i| rings[i][0] == 2 - i as u64), "{v}");
+    let (step_in, step_out) = (len(1) - len(0), len(2) - len(1));
+    assert!(
+        step_in > 0.0 && (step_in - step_out).abs() < 1e-3 * step_in,
+        "{step_in} vs {step_out}"
+    );
+    let length: f64 = said
+        .split("route ")
+        .nth(1)
+        .and_then(|r| r.split(" m").next())
+        .and_then(|m| m.parse().ok())
+        .unwrap_or_else(|| panic!("{said}"));
+    let run = fresh_dir("field_headland_sim");
+    let s = sim(POLYGON, &run, &sets);
+    let progress = num(&s, "/path_progress_m");
+    assert!((progress - length).abs() < 0.1, "{progress} m of {length}");
+    let job = field_job_report(&run, &fresh_dir("field_headland_report"));
+    let headland: Vec<u64> = job["headland_passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let p95 = num(p, "/cross_track_m/p95_abs");
+            eprintln!("headland pass {}: p95 {p95} m", p["index"]);
+            assert!(p95 <= 0.02, "{p}");
+            p["index"].as_u64().unwrap()
+        })
+        .collect();
+    assert_eq!(headland, [2, 1, 0], "innermost first");
+    let ways: Vec<&serde_json::Value> = job["turns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["after"] == "headland_pass")
+        .collect();
+    assert_eq!(ways.len(), 2);
+    for t in ways {
+        assert!(num(t, "/max_deviation_m") <= 0.10, "{t}");
+    }
+    let (band, field) = (
+        num(&job, "/headland/covered_pct"),
+        num(&job, "/coverage/covered_pct"),
+    );
+    eprintln!("headland covered {band} %, field covered {field} %");
+    assert!(band >= 99.0 && field >= 99.0, "{band} {field}");
 }

@@ -153,6 +153,8 @@ pub mod segment {
     pub const BYPASS: u32 = 3;
     /// Turning on the spot at a pivot.
     pub const PIVOT: u32 = 4;
+    /// A working pass around the headland.
+    pub const HEADLAND: u32 = 5;
 }
 
 impl ReferenceMsg {

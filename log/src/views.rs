@@ -114,6 +114,7 @@ pub fn route_scene(plan: &furrow_control::route::ab::FieldPlan, ns: u64) -> Scen
     for g in plan.route.segments() {
         let c = match g.kind {
             SegmentKind::Pass => color(0.12, 0.37, 0.75),
+            SegmentKind::Headland => color(0.18, 0.55, 0.34),
             SegmentKind::Turn(_) => color(0.88, 0.48, 0.0),
             SegmentKind::Bypass => color(0.56, 0.27, 0.68),
         };

@@ -54,20 +54,27 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     let ns = cfg.sim.epoch_unix_s.saturating_mul(1_000_000_000);
     furrow_log::views::write_route_scene(&scene_path, &plan, ns)?;
     let mut shapes = std::collections::BTreeMap::new();
+    let mut headland = 0;
     for g in plan.route.segments() {
         match g.kind {
             SegmentKind::Turn(shape) => *shapes.entry(shape.name()).or_insert(0) += 1,
             SegmentKind::Bypass => *shapes.entry("bypass").or_insert(0) += 1,
+            SegmentKind::Headland => headland += 1,
             SegmentKind::Pass => {}
         }
     }
     let turns: Vec<String> = shapes.iter().map(|(k, n)| format!("{n} {k}")).collect();
     let start = plan.route.at(0.0);
     println!(
-        "{} passes {:.3} m apart, turns of radius {:.3} m ({}); route {:.1} m from ({:.3}, {:.3}) \
-         heading {:.2} deg ([start]); wrote {}, {} and {}",
+        "{} passes {:.3} m apart{}, turns of radius {:.3} m ({}); route {:.1} m from ({:.3}, \
+         {:.3}) heading {:.2} deg ([start]); wrote {}, {} and {}",
         plan.passes.len(),
         plan.spacing,
+        if headland > 0 {
+            format!(" and {headland} around the headland")
+        } else {
+            String::new()
+        },
         plan.radius,
         if turns.is_empty() {
             "none".to_string()

@@ -18,6 +18,9 @@
 //!   are areas. Written here as a one-dimensional sweep per station rather than polygon
 //!   clipping: the passes are straight, so across each station the swept area is exactly a set
 //!   of intervals, and the sweep needs no tolerance for near-degenerate polygons.
+//! - Headland passes (around a boundary field's headland): per pass as the field's passes, and
+//!   the headland band's coverage by polygon clipping instead (they turn at their corners):
+//!   `route::headland::swept`, the implement's strip along the driven positions.
 
 use super::align::Aligned;
 use super::error_stats::ErrorStats;
@@ -49,8 +52,10 @@ pub struct PassStats {
 /// One headland turn, or one bypass of an obstacle (`shape` = "bypass").
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TurnStats {
-    /// The pass it leaves (a bypass: the pass it lies in).
+    /// The pass it leaves (a bypass: the pass it lies in), a headland pass if `after` says so.
     pub after_pass: usize,
+    /// What it leaves: "pass" or "headland_pass".
+    pub after: &'static str,
     pub shape: &'static str,
     pub duration_s: f64,
     /// Largest |cross-track| in the turn (m).
@@ -76,14 +81,32 @@ pub struct Coverage {
     pub gaps: Vec<Vec<[f64; 2]>>,
 }
 
+/// What the headland passes covered of the headland band.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HeadlandCoverage {
+    /// The band (the field less its worked area), m².
+    pub band_m2: f64,
+    /// Covered at least once, % of the band.
+    pub covered_pct: f64,
+    /// Not covered, m².
+    pub gap_m2: f64,
+    /// The gaps in the local frame (m): each its exterior ring and its holes.
+    pub gaps: Vec<Vec<Vec<[f64; 2]>>>,
+}
+
 /// The measures of a field job.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FieldJob {
     pub passes: Vec<PassStats>,
+    /// Passes around the headland, numbered from the boundary (none unless planned).
+    pub headland_passes: Vec<PassStats>,
     pub turns: Vec<TurnStats>,
     /// Driven minus planned spacing of adjacent passes at every station both drove (m).
     pub pass_to_pass_m: ErrorStats,
     pub coverage: Coverage,
+    /// With headland passes: their coverage of the headland.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub headland: Option<HeadlandCoverage>,
 }
 
 /// The field job of `a` (statistics of passes and turns after `settle_s`; pass-to-pass and
@@ -106,8 +129,20 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         members[seg_of(a.path_s[i])].push(i);
     }
     let mut passes = Vec::new();
+    let mut headland_passes = Vec::new();
     let mut turns = Vec::new();
+    let mut tracks = Vec::new();
+    let mut after = "pass";
     for (g, idx) in segments.iter().zip(&members) {
+        if g.kind == SegmentKind::Headland {
+            tracks.push(idx.iter().map(|&i| [a.x[i], a.y[i]]).collect::<Vec<_>>());
+        }
+        let leaves = after;
+        after = match g.kind {
+            SegmentKind::Headland => "headland_pass",
+            SegmentKind::Pass => "pass",
+            _ => after,
+        };
         let settled: Vec<usize> = idx
             .iter()
             .copied()
@@ -119,15 +154,23 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         let (t0, t1) = (a.t[settled[0]], a.t[settled[settled.len() - 1]]);
         let e: Vec<f64> = settled.iter().map(|&i| a.cross_track[i]).collect();
         match g.kind {
-            SegmentKind::Pass => passes.push(PassStats {
-                index: g.index,
-                t_start_s: t0,
-                t_end_s: t1,
-                cross_track_m: ErrorStats::of(&e),
-            }),
+            SegmentKind::Pass | SegmentKind::Headland => {
+                let stats = PassStats {
+                    index: g.index,
+                    t_start_s: t0,
+                    t_end_s: t1,
+                    cross_track_m: ErrorStats::of(&e),
+                };
+                if g.kind == SegmentKind::Pass {
+                    passes.push(stats)
+                } else {
+                    headland_passes.push(stats)
+                }
+            }
             // A bypass (around an obstacle, within its pass) is measured like a turn.
             SegmentKind::Turn(_) | SegmentKind::Bypass => turns.push(TurnStats {
                 after_pass: g.index,
+                after: leaves,
                 shape: match g.kind {
                     SegmentKind::Turn(shape) => shape.name(),
                     _ => "bypass",
@@ -224,9 +267,20 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
         .into_iter()
         .map(|ring| ring.into_iter().map(|(s, l)| frame.world(s, l)).collect())
         .collect();
+    let headland = (!tracks.is_empty()).then(|| {
+        let h = furrow_control::route::headland::swept(&plan, field.headland_m, width, &tracks);
+        HeadlandCoverage {
+            band_m2: h.band_m2,
+            covered_pct: 100.0 * h.covered_m2 / h.band_m2,
+            gap_m2: h.band_m2 - h.covered_m2,
+            gaps: h.gaps,
+        }
+    });
     Some(FieldJob {
         passes,
+        headland_passes,
         turns,
+        headland,
         pass_to_pass_m: ErrorStats::of(&p2p),
         coverage: Coverage {
             field_m2,

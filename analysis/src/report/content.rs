@@ -160,17 +160,30 @@ fn field_job_blocks(level: u8, j: &FieldJob, out: &mut Vec<Block>) {
             p.n
         ),
     ]));
-    out.push(Block::Table {
-        header: span_header("pass", &[]),
-        rows: j
-            .passes
-            .iter()
-            .map(|p| span_row(p.index, p.t_start_s, p.t_end_s, &p.cross_track_m))
-            .collect(),
-    });
+    if let Some(h) = &j.headland {
+        out.push(Block::List(vec![format!(
+            "coverage of the headland by its passes ({} m²): {} % covered, {} m² of gaps in {} pieces",
+            num(h.band_m2),
+            num(h.covered_pct),
+            num(h.gap_m2),
+            h.gaps.len()
+        )]));
+    }
+    for (name, passes) in [("pass", &j.passes), ("headland pass", &j.headland_passes)] {
+        if passes.is_empty() {
+            continue;
+        }
+        out.push(Block::Table {
+            header: span_header(name, &[]),
+            rows: passes
+                .iter()
+                .map(|p| span_row(p.index, p.t_start_s, p.t_end_s, &p.cross_track_m))
+                .collect(),
+        });
+    }
     out.push(Block::Table {
         header: [
-            "turn after pass",
+            "turn after",
             "shape",
             "duration (s)",
             "max deviation (m)",
@@ -183,7 +196,7 @@ fn field_job_blocks(level: u8, j: &FieldJob, out: &mut Vec<Block>) {
             .iter()
             .map(|t| {
                 vec![
-                    t.after_pass.to_string(),
+                    format!("{} {}", t.after.replace('_', " "), t.after_pass),
                     s(t.shape),
                     num(t.duration_s),
                     num(t.max_deviation_m),

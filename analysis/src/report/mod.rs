@@ -92,5 +92,8 @@ fn field_geojson(r: &RunReport) -> Option<serde_json::Value> {
     );
     let mut doc = furrow_control::route::export::geojson(&plan, &frame);
     furrow_control::route::export::add_gaps(&mut doc, &job.coverage.gaps, &frame);
+    if let Some(h) = &job.headland {
+        furrow_control::route::export::add_gap_polygons(&mut doc, &h.gaps, &frame);
+    }
     Some(doc)
 }

@@ -119,6 +119,10 @@ pub struct FieldConfig {
     /// Passes left out between two driven in a row, for `order = "skip"`.
     #[serde(default = "default_skip")]
     pub skip: u32,
+    /// A boundary field's passes around its headland, driven after the field's passes: the
+    /// first with the implement's edge on the boundary, each next one a spacing further in.
+    #[serde(default)]
+    pub headland_passes: u32,
 }
 
 fn default_skip() -> u32 {
@@ -130,9 +134,10 @@ fn default_turn_speed() -> f64 {
 }
 
 impl FieldConfig {
-    /// Whether the plan turns on the spot anywhere (which needs path timing).
+    /// Whether the plan turns on the spot anywhere (which needs path timing): pivot turns,
+    /// and the corners of headland passes.
     pub fn pivots(&self) -> bool {
-        self.turn == TurnKind::Pivot
+        self.turn == TurnKind::Pivot || self.headland_passes > 0
     }
 
     /// Checks each number alone; whether the turns fit is checked when the route is planned.
@@ -186,6 +191,20 @@ impl FieldConfig {
             self.headland_m,
         )?;
         positive("field.turn_speed_mps", self.turn_speed_mps)?;
+        if self.headland_passes > 0 {
+            if self.boundary.is_none() && self.boundary_m.is_none() {
+                return Err(Error::invalid(
+                    "field.headland_passes needs a boundary field (field.boundary): an A-B \
+                     field has no boundary to drive around",
+                ));
+            }
+            check(
+                self.headland_passes <= MAX_PASSES,
+                "field.headland_passes",
+                &format!("an integer in [0, {MAX_PASSES}]"),
+                self.headland_passes as f64,
+            )?;
+        }
         if let Some(r) = self.turn_radius_m {
             check(
                 (MIN_TURN_RADIUS_M..=MAX_LENGTH_M).contains(&r),

@@ -252,8 +252,9 @@ impl Config {
                 if f.pivots() && self.reference.timing == TimingKind::Time =>
             {
                 return Err(Error::invalid(
-                    "field.turn = \"pivot\" needs reference.timing = \"path\": a pivot waits \
-                     for the robot to arrive and to turn, which a reference on the clock does not",
+                    "field.turn = \"pivot\" and field.headland_passes (whose corners are \
+                     pivots) need reference.timing = \"path\": a pivot waits for the robot to \
+                     arrive and to turn, which a reference on the clock does not",
                 ))
             }
             (Some(f), _) => f.validate()?,

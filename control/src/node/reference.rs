@@ -70,6 +70,7 @@ impl ReferenceNode {
         match self.gen.path().stretch(self.gen.robot_s()) {
             None => segment::PATH,
             Some(SegmentKind::Pass) => segment::PASS,
+            Some(SegmentKind::Headland) => segment::HEADLAND,
             Some(SegmentKind::Turn(_)) => segment::TURN,
             Some(SegmentKind::Bypass) => segment::BYPASS,
         }

@@ -184,7 +184,7 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
 /// The route of `stretches`, with the turn speed, the deceleration and the pivot rate it
 /// drives them at.
 pub(super) fn route(
-    stretches: Vec<(SegmentKind, usize, Vec<super::piece::Piece>)>,
+    stretches: Vec<super::Stretch>,
     field: &FieldConfig,
     robot: &RobotConfig,
     decel: f64,
@@ -272,6 +272,7 @@ mod tests {
             turn: TurnKind::Auto,
             order: PassOrder::Boustrophedon,
             skip: 1,
+            headland_passes: 0,
         }
     }
 
@@ -454,6 +455,7 @@ mod tests {
                 turn: TurnKind::Auto,
                 order: if skip == 0 { PassOrder::Boustrophedon } else { PassOrder::Skip },
                 skip: skip.max(1),
+                headland_passes: 0,
             };
             let p = plan(&f, &robot(), 0.1).unwrap();
             let b = f.b_m.unwrap();
@@ -481,7 +483,9 @@ mod tests {
                             prop_assert!(beyond <= reach + 1e-9, "turn {} {beyond}", g.index);
                             prop_assert!(q.curvature.abs() <= 1.0 / r + 1e-12);
                         }
-                        SegmentKind::Bypass => prop_assert!(false, "an A-B field has no obstacle"),
+                        SegmentKind::Bypass | SegmentKind::Headland => {
+                            prop_assert!(false, "an A-B field has no obstacle and no headland passes")
+                        }
                     }
                 }
             }
@@ -495,7 +499,7 @@ mod tests {
                         let o = |i| pass_offset(i, width, f.overlap_m, offset);
                         Some(shape.reach((o(w[2].index) - o(w[0].index)).abs(), r))
                     }
-                    SegmentKind::Pass | SegmentKind::Bypass => None,
+                    SegmentKind::Pass | SegmentKind::Bypass | SegmentKind::Headland => None,
                 })
                 .fold(0.0, f64::max)
                 + 0.5 * width.max(0.6);

@@ -68,6 +68,7 @@ pub fn geojson(plan: &FieldPlan, frame: &LocalFrame) -> Value {
         json!({"kind": "headland", "area_m2": area(&plan.outline)}),
     ));
     let route = &plan.route;
+    let mut after_headland = false;
     for g in route.segments() {
         let props = match g.kind {
             SegmentKind::Pass => json!({
@@ -81,14 +82,22 @@ pub fn geojson(plan: &FieldPlan, frame: &LocalFrame) -> Value {
                 "pass": g.index,
                 "length_m": g.s_end - g.s_start,
             }),
+            // A turn after a headland pass leaves that headland pass, numbered from the
+            // boundary.
             SegmentKind::Turn(shape) => json!({
                 "kind": "turn",
-                "after_pass": g.index,
+                (if after_headland { "after_headland_pass" } else { "after_pass" }): g.index,
                 "shape": TurnShape::name(shape),
                 "radius_m": plan.radius,
                 "length_m": g.s_end - g.s_start,
             }),
+            SegmentKind::Headland => json!({
+                "kind": "headland_pass",
+                "index": g.index,
+                "length_m": g.s_end - g.s_start,
+            }),
         };
+        after_headland = g.kind == SegmentKind::Headland;
         let pts: Vec<Value> = segment_points(route, g)
             .into_iter()
             .map(|(x, y)| ll([x, y]))
@@ -124,19 +133,35 @@ pub fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64
 /// Appends `gaps` (closed rings, local m) to a FeatureCollection as `gap` polygons with their
 /// areas, counter-clockwise.
 pub fn add_gaps(doc: &mut Value, gaps: &[Vec<[f64; 2]>], frame: &LocalFrame) {
+    let polygons: Vec<Vec<Vec<[f64; 2]>>> = gaps.iter().map(|g| vec![g.clone()]).collect();
+    add_gap_polygons(doc, &polygons, frame);
+}
+
+/// As [`add_gaps`], for gaps with holes: each an exterior ring and its holes (the area is the
+/// exterior's less the holes').
+pub fn add_gap_polygons(doc: &mut Value, gaps: &[Vec<Vec<[f64; 2]>>], frame: &LocalFrame) {
     let Some(features) = doc.get_mut("features").and_then(Value::as_array_mut) else {
         return;
     };
-    for g in gaps {
-        let area = ring_area(g);
-        let ring: Vec<Value> = if area < 0.0 {
-            g.iter().rev().map(|&p| lon_lat(frame, p)).collect()
-        } else {
-            g.iter().map(|&p| lon_lat(frame, p)).collect()
-        };
+    for g in gaps.iter().filter(|g| !g.is_empty()) {
+        // RFC 7946: the exterior counter-clockwise, holes clockwise.
+        let rings: Vec<Value> = g
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let ccw = ring_area(r) >= 0.0;
+                let pts: Vec<Value> = if ccw == (i == 0) {
+                    r.iter().map(|&p| lon_lat(frame, p)).collect()
+                } else {
+                    r.iter().rev().map(|&p| lon_lat(frame, p)).collect()
+                };
+                Value::Array(pts)
+            })
+            .collect();
+        let area = ring_area(&g[0]).abs() - g[1..].iter().map(|r| ring_area(r).abs()).sum::<f64>();
         features.push(feature(
-            json!({"type": "Polygon", "coordinates": [ring]}),
-            json!({"kind": "gap", "area_m2": area.abs()}),
+            json!({"type": "Polygon", "coordinates": rings}),
+            json!({"kind": "gap", "area_m2": area}),
         ));
     }
 }
@@ -192,6 +217,7 @@ pub fn svg(plan: &FieldPlan) -> String {
     for g in route.segments() {
         let colour = match g.kind {
             SegmentKind::Pass => "#1f5fbf",
+            SegmentKind::Headland => "#2e8b57",
             SegmentKind::Turn(_) => "#e07b00",
             SegmentKind::Bypass => "#8e44ad",
         };

@@ -14,6 +14,7 @@
 
 pub mod ab;
 pub mod export;
+pub mod headland;
 pub mod piece;
 pub mod polygon;
 pub mod turn;
@@ -45,7 +46,13 @@ pub enum SegmentKind {
     Turn(TurnShape),
     /// The way around an obstacle in a pass (implement up), driven at the turn speed.
     Bypass,
+    /// A working pass around the headland (its number counted from the boundary), turning on
+    /// the spot at its corners.
+    Headland,
 }
+
+/// What a planner hands [`Route::new`]: a stretch's kind, its number and its pieces.
+pub type Stretch = (SegmentKind, usize, Vec<Piece>);
 
 /// A stretch of a route: a pass or a turn, `[s_start, s_end)` of its arc length.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,7 +99,7 @@ const JOIN_TOLERANCE: f64 = 1e-6;
 impl Route {
     /// A route of `stretches` (kind, index, pieces), in driving order; each must start where
     /// the last ended, in position and heading.
-    pub fn new(stretches: Vec<(SegmentKind, usize, Vec<Piece>)>) -> Result<Route, Error> {
+    pub fn new(stretches: Vec<Stretch>) -> Result<Route, Error> {
         let mut r = Route {
             pieces: Vec::new(),
             starts: Vec::new(),
@@ -287,9 +294,11 @@ impl Path for Route {
         };
         let turn = match g.kind {
             SegmentKind::Turn(_) | SegmentKind::Bypass => self.turn_speed,
-            SegmentKind::Pass => self.segments.get(i + 1).map_or(f64::INFINITY, |t| {
-                brake(self.turn_speed, self.decel, t.s_start)
-            }),
+            SegmentKind::Pass | SegmentKind::Headland => {
+                self.segments.get(i + 1).map_or(f64::INFINITY, |t| {
+                    brake(self.turn_speed, self.decel, t.s_start)
+                })
+            }
         };
         turn.min(pivot)
     }

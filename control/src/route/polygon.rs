@@ -531,6 +531,27 @@ fn plan_checked(
         passes.push((first, axis.xy(at * d, l)));
         last_end = Some((k, at, l, d));
     }
+    if let (Some((k, at, l, d)), true) = (last_end, field.headland_passes > 0) {
+        let e = axis.xy(at * d, l);
+        let from = super::headland::From {
+            x: e[0],
+            y: e[1],
+            heading: if d > 0.0 {
+                heading
+            } else {
+                heading + std::f64::consts::PI
+            },
+            pass: k,
+        };
+        let exterior = Polygon::new(outline.exterior().clone(), vec![]);
+        stretches.extend(super::headland::plan(
+            &exterior,
+            field,
+            half_width,
+            from,
+            &|p, what| clear.check(p, what),
+        )?);
+    }
     let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
     let ring = |ls: &LineString<f64>| ls.coords().map(|c| [c.x, c.y]).collect::<Vec<_>>();
     Ok(FieldPlan {
@@ -812,6 +833,7 @@ mod tests {
             turn: TurnKind::Auto,
             order: PassOrder::Boustrophedon,
             skip: 1,
+            headland_passes: 0,
         }
     }
 
