@@ -186,8 +186,9 @@ fn signal(child: &Child, sig: i32) {
 }
 
 /// Before a run: removes what dead nodes of an earlier run under `prefix` left, refuses to
-/// start beside a live run of the robot, and then removes every file left under the prefix
-/// (a run killed with SIGKILL leaves its launcher's node).
+/// start beside a live run of the robot (its nodes are `<robot>-<role>`), and then, unless
+/// another robot runs under the same prefix, removes every file left under the prefix (a run
+/// killed with SIGKILL leaves its launcher's node).
 fn clean_before_start(prefix: &str, robot: &str) -> Result<()> {
     let cleaned = cleanup_dead_nodes(Some(prefix))?;
     if cleaned > 0 {
@@ -195,15 +196,19 @@ fn clean_before_start(prefix: &str, robot: &str) -> Result<()> {
             "run: removed the resources of {cleaned} dead iceoryx2 node(s) of an earlier run"
         );
     }
-    if let Some((name, pid)) = live_nodes(Some(prefix))?.into_iter().next() {
+    let live = live_nodes(Some(prefix))?;
+    let ours = format!("{robot}-");
+    if let Some((name, pid)) = live.iter().find(|(n, _)| n.starts_with(&ours)) {
         return Err(Error::Run(format!(
             "robot '{robot}' is already running (iceoryx2 node {name}, process {pid}): stop that \
              run, or give this one its own --prefix"
         )));
     }
-    let files = remove_prefix_files(prefix);
-    if files > 0 {
-        eprintln!("run: removed {files} file(s) an earlier run left under prefix {prefix}");
+    if live.is_empty() {
+        let files = remove_prefix_files(prefix);
+        if files > 0 {
+            eprintln!("run: removed {files} file(s) an earlier run left under prefix {prefix}");
+        }
     }
     Ok(())
 }
@@ -505,7 +510,10 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     drop(status_rx);
     drop(bus);
     let _ = cleanup_dead_nodes(Some(&prefix));
-    remove_prefix_files(&prefix);
+    // Another robot's run under the same prefix keeps the files until it ends.
+    if live_nodes(Some(&prefix)).map_or(true, |l| l.is_empty()) {
+        remove_prefix_files(&prefix);
+    }
     if logger_failed && failure.is_none() {
         failure = Some("the logger died; run.mcap holds what it had flushed".into());
     }
