@@ -266,14 +266,38 @@ fn the_ab_field_with_pivot_turns_is_driven_within_its_bounds() {
     let length = PASSES * LEN + (PASSES - 1.0) * WIDTH;
     let progress = num(&s, "/path_progress_m");
     assert!((progress - length).abs() < 0.05, "{progress} m of {length}");
-    let j = &field_job_report(&dir, &dir.join("report"));
+    assert_ab_job(&field_job_report(&dir, &dir.join("report")), "pivot");
+}
+
+/// The same field with curvature-continuous U turns: driven to the end of the route that
+/// `furrow plan` gives (longer than the U turns' 500.3 m: the clothoids widen each turn), every
+/// turn a `cc` within the issue's bounds (10 cm, a fifth of its time saturated), the passes,
+/// their spacing and the coverage within the bounds of the U-turn run.
+#[test]
+fn the_ab_field_with_cc_turns_is_driven_within_its_bounds() {
+    let dir = fresh_dir("field_cc");
+    let cc = "field.turn=\"cc\"";
+    let o = furrow(&["plan", CONFIG, "--out", dir.to_str().unwrap(), "--set", cc]);
+    let said = String::from_utf8_lossy(&o.stdout).to_string();
+    let length = planned_length(&said);
+    assert!(length > PASSES * LEN + (PASSES - 1.0) * (PI * R + WIDTH - 2.0 * R));
+    let s = sim(CONFIG, &dir, &[cc]);
+    let progress = num(&s, "/path_progress_m");
+    assert!((progress - length).abs() < 0.1, "{progress} m of {length}");
+    assert_ab_job(&field_job_report(&dir, &dir.join("report")), "cc");
+}
+
+/// The bounds of the issue on a field-ab job whose 11 turns are all `shape`: each turn
+/// within 10 cm and saturated at most a fifth of its time, each pass within 2 cm (p95),
+/// pass to pass within 2.5 cm (p95), at least 99 % covered.
+fn assert_ab_job(j: &serde_json::Value, shape: &str) {
     let turns = j["turns"].as_array().expect("per-turn statistics");
     assert_eq!(turns.len(), 11);
     for t in turns {
-        assert_eq!(t["shape"], "pivot");
+        assert_eq!(t["shape"], shape);
         let (dev, sat) = (num(t, "/max_deviation_m"), num(t, "/saturated_fraction"));
         eprintln!(
-            "pivot after pass {}: {dev} m, saturated {sat}",
+            "{shape} after pass {}: {dev} m, saturated {sat}",
             t["after_pass"]
         );
         assert!(dev <= 0.10 && sat <= 0.2, "{t}");
@@ -285,8 +309,17 @@ fn the_ab_field_with_pivot_turns_is_driven_within_its_bounds() {
         num(j, "/pass_to_pass_m/p95_abs"),
         num(j, "/coverage/covered_pct"),
     );
-    eprintln!("field-ab pivot: pass to pass p95 {p2p} m, covered {covered} %");
+    eprintln!("field-ab {shape}: pass to pass p95 {p2p} m, covered {covered} %");
     assert!(p2p <= 0.025 && covered >= 99.0, "{p2p} {covered}");
+}
+
+/// The route length `furrow plan` printed ("… route L m …").
+fn planned_length(said: &str) -> f64 {
+    said.split("route ")
+        .nth(1)
+        .and_then(|r| r.split(" m").next())
+        .and_then(|m| m.parse().ok())
+        .unwrap_or_else(|| panic!("{said}"))
 }
 
 /// Pivots reach nothing beyond the pass end: the headland needs only half the implement's
@@ -449,7 +482,7 @@ fn the_polygon_field_is_driven_to_its_end() {
             .map(|m| m.split([',', ' ']).filter_map(|x| x.parse().ok()).collect())
             .unwrap_or_else(|| panic!("{said}"))
     };
-    let length = after("route ", " m")[0];
+    let length = planned_length(&said);
     // The config's [start] is the route's start, as furrow plan prints it.
     let start = after("from (", ")");
     let heading = after("heading ", " deg")[0];
@@ -521,12 +554,7 @@ fn the_polygon_field_with_headland_passes_is_worked_to_its_boundary() {
         step_in > 0.0 && (step_in - step_out).abs() < 1e-3 * step_in,
         "{step_in} vs {step_out}"
     );
-    let length: f64 = said
-        .split("route ")
-        .nth(1)
-        .and_then(|r| r.split(" m").next())
-        .and_then(|m| m.parse().ok())
-        .unwrap_or_else(|| panic!("{said}"));
+    let length = planned_length(&said);
     let run = fresh_dir("field_headland_sim");
     let s = sim(POLYGON, &run, &sets);
     let progress = num(&s, "/path_progress_m");

@@ -24,6 +24,8 @@ pub enum TurnKind {
     Omega,
     /// Stop, turn on the spot, drive across to the next pass, turn on the spot again.
     Pivot,
+    /// `u` with clothoids into and out of its arcs: curvature-continuous.
+    Cc,
 }
 
 /// The order the passes are driven in.

@@ -30,6 +30,8 @@ pub struct FieldPlan {
     pub spacing: f64,
     /// The turn radius (m).
     pub radius: f64,
+    /// The curvature rate of `cc` turns (1/m², [`super::turn::curvature_rate`]).
+    pub curvature_rate: f64,
     /// Each pass's start and end, in driving order.
     pub passes: Vec<([f64; 2], [f64; 2])>,
     /// Lateral offset of each pass by number from pass 0's line (m; NaN: no such pass).
@@ -97,6 +99,7 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
     let (nx, ny) = (-uy * sg, ux * sg);
     let spacing = field.implement_width_m - field.overlap_m;
     let radius = turn_radius(field, robot, margin)?;
+    let (decel, rate) = braking(field, robot, margin);
     // At a turn's apex the robot is across the pass direction: its track, or the implement
     // across it, reaches this far beyond its centre.
     let half_width = 0.5 * robot.track_width_m.max(field.implement_width_m);
@@ -119,8 +122,8 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
         passes.push((from, to));
         let Some(&j) = order.get(k + 1) else { break };
         let d = (o(j) - o(i)).abs();
-        let shape = turn_shape(field.turn, d, radius, i)?;
-        let reach = shape.reach(d, radius) + half_width;
+        let shape = turn_shape(field.turn, d, radius, rate, i)?;
+        let reach = shape.reach(d, radius, rate) + half_width;
         if reach > field.headland_m {
             return Err(Error::invalid(format!(
                 "field.headland_m = {} m is too narrow for the turn after pass {i}: the {} turn \
@@ -142,11 +145,9 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
             !left
         };
         let mut t = Turtle::new(to[0], to[1], h);
-        shape.append(&mut t, d, radius, left);
+        shape.append(&mut t, d, radius, rate, left);
         stretches.push((SegmentKind::Turn(shape), i, t.pieces));
     }
-    // Braking for the turns at what the wheels give, less the correction margin.
-    let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
     // The worked strip and, a headland beyond A and B, the field: counter-clockwise rings.
     let (first, last) = (
         o(0) - 0.5 * field.implement_width_m,
@@ -170,6 +171,7 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
         route: route(stretches, field, robot, decel)?,
         spacing,
         radius,
+        curvature_rate: rate,
         passes,
         offsets: (0..n_passes as usize).map(o).collect(),
         heading: uy.atan2(ux),
@@ -179,6 +181,14 @@ pub fn plan(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> Result<Fie
         outline: vec![ring(field.headland_m)],
         worked: vec![vec![ring(0.0)]],
     })
+}
+
+/// The deceleration the route brakes with for its turns (what the wheels give, less the
+/// correction margin; m/s²), and the curvature rate of its `cc` turns (1/m²).
+pub(super) fn braking(field: &FieldConfig, robot: &RobotConfig, margin: f64) -> (f64, f64) {
+    let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
+    let rate = super::turn::curvature_rate(robot.track_width_m, field.turn_speed_mps, decel);
+    (decel, rate)
 }
 
 /// The route of `stretches`, with the turn speed, the deceleration and the pivot rate it
@@ -222,9 +232,22 @@ pub(super) fn turn_shape(
     kind: TurnKind,
     d: f64,
     radius: f64,
+    rate: f64,
     after: usize,
 ) -> Result<TurnShape, Error> {
     Ok(match kind {
+        TurnKind::Cc => {
+            let x = TurnShape::Cc.reach(d, radius, rate);
+            if d < 2.0 * x {
+                return Err(Error::invalid(format!(
+                    "field.turn = \"cc\" needs a pass spacing of at least twice its quarter \
+                     turn's reach (2 × {x:.3} m, at radius {radius:.3} m and curvature rate \
+                     {rate:.3} 1/m²), got {d:.3} m after pass {after}: use \"omega\", \
+                     \"pivot\" or \"auto\", or a lower field.turn_speed_mps"
+                )));
+            }
+            TurnShape::Cc
+        }
         TurnKind::Auto => TurnShape::for_spacing(d, radius),
         TurnKind::U if d < 2.0 * radius => {
             return Err(Error::invalid(format!(
@@ -478,7 +501,7 @@ mod tests {
                             let beyond = (-along).max(along - len);
                             // Skip turns span up to skip + 1 spacings.
                             let reach = (1..=skip.max(1) + 1)
-                                .map(|m| shape.reach(m as f64 * p.spacing, r))
+                                .map(|m| shape.reach(m as f64 * p.spacing, r, p.curvature_rate))
                                 .fold(0.0, f64::max);
                             prop_assert!(beyond <= reach + 1e-9, "turn {} {beyond}", g.index);
                             prop_assert!(q.curvature.abs() <= 1.0 / r + 1e-12);
@@ -497,7 +520,7 @@ mod tests {
                 .filter_map(|w| match w[1].kind {
                     SegmentKind::Turn(shape) => {
                         let o = |i| pass_offset(i, width, f.overlap_m, offset);
-                        Some(shape.reach((o(w[2].index) - o(w[0].index)).abs(), r))
+                        Some(shape.reach((o(w[2].index) - o(w[0].index)).abs(), r, p.curvature_rate))
                     }
                     SegmentKind::Pass | SegmentKind::Bypass | SegmentKind::Headland => None,
                 })

@@ -116,10 +116,10 @@ pub fn segment_points(route: &super::Route, g: &super::Segment) -> Vec<(f64, f64
     let mut out = Vec::new();
     // A pivot adds no point: it turns on the spot where the last piece ended.
     for (_, p) in route.pieces_of(g).filter(|(_, p)| !p.is_pivot()) {
-        let n = if p.curvature == 0.0 {
+        let n = if p.is_line() {
             1
         } else {
-            ((p.len * p.curvature.abs() / ARC_STEP_RAD).ceil() as usize).clamp(1, 64)
+            ((p.len * p.max_curvature() / ARC_STEP_RAD).ceil() as usize).clamp(1, 64)
         };
         let first = usize::from(!out.is_empty());
         for k in first..=n {

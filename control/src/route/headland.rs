@@ -332,6 +332,54 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(16))]
+
+        /// Random convex quadrilaterals to octagons (60–120 m across) with six headland
+        /// passes of a 1.4–2 m implement (an 8.4–12 m headland) and pivot turns: planned,
+        /// the headland passes after the field's, innermost first, each straight pieces whose
+        /// ends lie exactly its inset in from the boundary (a corner of a convex inset is its
+        /// inset from both its edges), inside the field by the half width (the planner's
+        /// clearance, checked again here from the pieces).
+        #[test]
+        fn random_convex_fields_get_their_headland_passes_at_their_insets(
+            n in 4usize..=8,
+            a in 30.0..60.0f64,
+            b in 30.0..60.0f64,
+            turn in 0.0..PI,
+            jitter in proptest::collection::vec(-1.0..1.0f64, 8),
+            width in 1.4..2.0f64,
+        ) {
+            let ring = crate::route::test_convex(n, a, b, turn, &jitter);
+            let mut f = field(30.0, 40.0, 6, 6.0 * width);
+            (f.boundary_m, f.implement_width_m, f.direction_deg) = (Some(vec![ring.clone()]), width, None);
+            let p = plan_of(&f);
+            proptest::prop_assert!(p.is_ok(), "{:?}", p.err());
+            let p = p.unwrap();
+            let g = p.route.segments();
+            let first = g.iter().position(|g| g.kind == SegmentKind::Headland).unwrap();
+            let order: Vec<usize> = g[first..]
+                .iter()
+                .filter(|g| g.kind == SegmentKind::Headland)
+                .map(|g| g.index)
+                .collect();
+            proptest::prop_assert_eq!(order, vec![5, 4, 3, 2, 1, 0]);
+            proptest::prop_assert!(g[first..].iter().all(|g| g.kind != SegmentKind::Pass));
+            let boundary = geo::LineString::from(ring);
+            let h0 = 0.5 * width.max(0.6);
+            for r in g.iter().filter(|g| g.kind == SegmentKind::Headland) {
+                let inset = h0 + width * r.index as f64 + INSET_SLACK_M;
+                for (_, q) in p.route.pieces_of(r) {
+                    proptest::prop_assert_eq!(q.curvature, 0.0);
+                    for e in [q.at(0.0), q.end()] {
+                        let d = Euclidean.distance(&Point::new(e.x, e.y), &boundary);
+                        proptest::prop_assert!((d - inset).abs() < 1e-6, "pass {}: {} vs {}", r.index, d, inset);
+                    }
+                }
+            }
+        }
+    }
+
     /// The headland passes must lie in the headland and reach its inner edge: 2 passes need
     /// a headland of [0.75 + 1.5, 0.75 + 1.5 + 0.75] m; an A-B field has none, and the error
     /// says so before anything is planned.

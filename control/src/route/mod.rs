@@ -1,8 +1,10 @@
 //! Field jobs as one path: the passes of a field and the headland turns between them, in the
 //! order they are driven (a route), which the reference follows like any [`Path`].
 //!
-//! - [`piece`]: the lines and arcs a route is made of, in closed form;
-//! - [`turn`]: headland turns (`u`, `omega`) and the radius the wheels allow;
+//! - [`piece`]: the lines, arcs and clothoids a route is made of;
+//! - [`turn`]: headland turns (`u`, `omega`, `cc`, `pivot`) and the radius and curvature rate
+//!   the wheels allow;
+//! - [`headland`]: passes around a boundary field's headland;
 //! - [`ab`]: passes parallel to an A-B line at the implement's spacing, boustrophedon order;
 //! - [`polygon`]: passes across a boundary polygon inside its headland, around its obstacles;
 //! - [`export`]: the plan as GeoJSON and SVG.
@@ -35,6 +37,22 @@ fn test_robot() -> crate::config::RobotConfig {
         max_wheel_speed_mps: Some(2.0),
         max_wheel_accel_mps2: Some(2.0),
     }
+}
+
+/// A convex ring of `n` corners on the ellipse of half-axes `a`, `b`, the first at `turn`
+/// (rad), each moved along it by up to 0.4 of the spacing (`jitter` in [−1, 1]): the
+/// planners' random convex fields.
+#[cfg(test)]
+fn test_convex(n: usize, a: f64, b: f64, turn: f64, jitter: &[f64]) -> Vec<[f64; 2]> {
+    use std::f64::consts::PI;
+    let mut pts: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let t = 2.0 * PI * (i as f64 + 0.4 * jitter[i]) / n as f64 + turn;
+            [a * t.cos(), b * t.sin()]
+        })
+        .collect();
+    pts.push(pts[0]);
+    pts
 }
 
 /// What a stretch of a route is.
@@ -219,11 +237,11 @@ impl Route {
                 let q = p.at(t);
                 (t, (q.x - x).powi(2) + (q.y - y).powi(2))
             };
-            if i == 0 && s == 0.0 && p.curvature == 0.0 {
+            if i == 0 && s == 0.0 && p.is_line() {
                 let (sn, cs) = p.h0.sin_cos();
                 (s, d2) = extend(((x - p.x0) * cs + (y - p.y0) * sn).min(0.0));
             }
-            if i + 1 == self.pieces.len() && s == p.len && p.curvature == 0.0 {
+            if i + 1 == self.pieces.len() && s == p.len && p.is_line() {
                 let (sn, cs) = p.h0.sin_cos();
                 (s, d2) = extend(((x - p.x0) * cs + (y - p.y0) * sn).max(p.len));
             }
@@ -253,7 +271,7 @@ impl Path for Route {
         let s = if s.is_nan() { 0.0 } else { s };
         let (i, t) = self.locate(s);
         let p = &self.pieces[i];
-        if s > self.length && p.curvature != 0.0 {
+        if s > self.length && !p.is_line() {
             // Past the end of a final arc: straight along its end tangent.
             let e = p.end();
             let d = s - self.length;
@@ -264,7 +282,7 @@ impl Path for Route {
                 curvature: 0.0,
             };
         }
-        if s < 0.0 && p.curvature != 0.0 {
+        if s < 0.0 && !p.is_line() {
             let a = p.at(0.0);
             return PathPoint {
                 x: a.x + s * a.heading.cos(),

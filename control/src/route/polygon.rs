@@ -318,6 +318,7 @@ fn plan_checked(
 ) -> Result<FieldPlan, Error> {
     let outline = outline(rings).map_err(|e| e.within("field.boundary"))?;
     let radius = turn_radius(field, robot, margin)?;
+    let (decel, rate) = super::ab::braking(field, robot, margin);
     let w = field.implement_width_m;
     let spacing = w - field.overlap_m;
     let half_width = 0.5 * robot.track_width_m.max(w);
@@ -448,7 +449,7 @@ fn plan_checked(
         if let Some((k_e, s_e, l_e, d_e)) = last_end {
             // The turn from the last pass's end to this pass's start, in the last pass's frame.
             let lat = (l - l_e).abs();
-            let shape = turn_shape(field.turn, lat, radius, k_e)?;
+            let shape = turn_shape(field.turn, lat, radius, rate, k_e)?;
             let ext = start * d * d_e - s_e; // beyond the last end (+) or short of it (−)
             let p0 = axis.xy(s_e * d_e, l_e);
             let mut t = Turtle::new(
@@ -462,7 +463,7 @@ fn plan_checked(
             );
             t.line(ext);
             let left = (l - l_e) * d_e > 0.0;
-            shape.append(&mut t, lat, radius, left);
+            shape.append(&mut t, lat, radius, rate, left);
             t.line(-ext);
             clear.check(
                 &t.pieces,
@@ -552,12 +553,12 @@ fn plan_checked(
             &|p, what| clear.check(p, what),
         )?);
     }
-    let decel = robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY) * (1.0 - margin);
     let ring = |ls: &LineString<f64>| ls.coords().map(|c| [c.x, c.y]).collect::<Vec<_>>();
     Ok(FieldPlan {
         route: super::ab::route(stretches, field, robot, decel)?,
         spacing,
         radius,
+        curvature_rate: rate,
         passes,
         offsets,
         heading,
@@ -700,12 +701,12 @@ impl Clearance<'_> {
         for p in pieces {
             // A line is checked exactly (its distance to each ring and its ends inside); an
             // arc at points SAMPLE_M apart.
-            let n = if p.curvature == 0.0 {
+            let n = if p.is_line() {
                 1
             } else {
                 ((p.len / SAMPLE_M).ceil() as usize).clamp(1, 10_000)
             };
-            if p.curvature == 0.0 {
+            if p.is_line() {
                 let e = p.end();
                 let seg = geo::Line::new(Coord { x: p.x0, y: p.y0 }, Coord { x: e.x, y: e.y });
                 let room = std::iter::once(self.outline.exterior())
@@ -934,7 +935,7 @@ mod tests {
                         );
                     }
                     _ => {
-                        assert!(piece.curvature.abs() <= 1.0 / r + 1e-9, "{piece:?}");
+                        assert!(piece.max_curvature() <= 1.0 / r + 1e-9, "{piece:?}");
                         let n = (piece.len / 0.1).ceil() as usize + 1;
                         for i in 0..=n {
                             let q = piece.at(piece.len * i as f64 / n as f64);
@@ -1211,18 +1212,6 @@ mod tests {
         }
     }
 
-    /// A convex polygon: `n` points on an ellipse at increasing angles.
-    fn convex(n: usize, a: f64, b: f64, turn: f64, jitter: &[f64]) -> Vec<[f64; 2]> {
-        let mut pts: Vec<[f64; 2]> = (0..n)
-            .map(|i| {
-                let t = 2.0 * PI * (i as f64 + 0.4 * jitter[i]) / n as f64 + turn;
-                [a * t.cos(), b * t.sin()]
-            })
-            .collect();
-        pts.push(pts[0]);
-        pts
-    }
-
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(24))]
 
@@ -1238,7 +1227,7 @@ mod tests {
             jitter in proptest::collection::vec(-1.0..1.0f64, 8),
             width in 1.0..3.0f64,
         ) {
-            let rings = vec![convex(n, a, b, turn, &jitter)];
+            let rings = vec![super::super::test_convex(n, a, b, turn, &jitter)];
             let f = field(rings.clone(), width, 8.0, 0.7);
             let p = plan(&rings, &f, &robot(), 0.1);
             prop_assert!(p.is_ok(), "{:?}", p.err());
@@ -1270,6 +1259,26 @@ mod tests {
             let p = p.unwrap();
             prop_assert!(p.route.segments().iter().any(|g| g.kind == SegmentKind::Bypass));
             assert_plan_properties(&p, &f, &rings, None);
+        }
+
+        /// Random non-convex fields that no pass crosses twice: a rectangle whose north edge
+        /// is dented in (1–10 m deep, anywhere in its middle), passes north-south, so each
+        /// pass meets the dented edge once: always planned, with every property and the
+        /// coverage of the convex fields.
+        #[test]
+        fn random_dented_fields_are_planned_with_every_property(
+            a in 40.0..80.0f64,
+            b in 40.0..80.0f64,
+            fx in 0.3..0.7f64,
+            depth in 1.0..10.0f64,
+            width in 1.0..3.0f64,
+        ) {
+            let rings = vec![vec![[0.0, 0.0], [a, 0.0], [a, b], [fx * a, b - depth], [0.0, b], [0.0, 0.0]]];
+            let mut f = field(rings.clone(), width, 6.0, 0.7);
+            f.direction_deg = Some(90.0);
+            let p = plan(&rings, &f, &robot(), 0.1);
+            prop_assert!(p.is_ok(), "{:?}", p.err());
+            assert_plan_properties(&p.unwrap(), &f, &rings, Some(0.99));
         }
 
         /// Random non-convex (star-shaped) fields: planned with every property, or refused

@@ -11,6 +11,15 @@
 //! - `pivot` (any `d`, the differential drive's own move): a quarter turn on the spot, a line
 //!   of `d`, a quarter turn on the spot; length `d`, reaching nothing beyond the pass end. The
 //!   pivots turn at [`pivot_rate`].
+//! - `cc` (`d ≥ 2X`), the `u` turn made curvature-continuous: each quarter arc entered and
+//!   left by a clothoid at the curvature rate `c` the wheels allow ([`curvature_rate`]), so
+//!   the wheels' speeds ramp instead of stepping. A quarter: a clothoid from 0 to `κ_m` over
+//!   `L = κ_m/c`, an arc of `1/κ_m` through `π/2 − κ_m·L`, a clothoid back to 0, with
+//!   `κ_m = min(1/r, √(π·c/2))` (when the clothoids alone make the quarter, no arc); it is
+//!   symmetric about its bisector, so it ends `X` ahead and `X` aside, `X` from the
+//!   clothoid's Fresnel integral (by quadrature, [`super::piece`]); the turn is a quarter, a
+//!   line of `d − 2X`, a quarter, of length `2·(2L + (π/2 − κ_m·L)/κ_m) + d − 2X`, reaching
+//!   `X` beyond the pass end.
 //!
 //! The radius comes from the wheel limits at the turn speed `v`: the outer wheel runs
 //! `v·(1 + b/(2r))`, which must stay within `w_max·(1 − m)` (the reference's correction
@@ -26,6 +35,7 @@ pub enum TurnShape {
     U,
     Omega,
     Pivot,
+    Cc,
 }
 
 impl TurnShape {
@@ -35,6 +45,7 @@ impl TurnShape {
             TurnShape::U => "u",
             TurnShape::Omega => "omega",
             TurnShape::Pivot => "pivot",
+            TurnShape::Cc => "cc",
         }
     }
 
@@ -52,9 +63,11 @@ impl TurnShape {
         ((0.5 * d + r) / (2.0 * r)).clamp(-1.0, 1.0).acos()
     }
 
-    /// How far beyond the pass end the robot's centre goes (m).
-    pub fn reach(self, d: f64, r: f64) -> f64 {
+    /// How far beyond the pass end the robot's centre goes (m), at curvature rate `c`
+    /// (1/m², for `cc`).
+    pub fn reach(self, d: f64, r: f64, c: f64) -> f64 {
         match self {
+            TurnShape::Cc => cc_quarter_extent(r, c),
             TurnShape::U => r,
             TurnShape::Omega => r * (1.0 + 2.0 * Self::omega_alpha(d, r).sin()),
             TurnShape::Pivot => 0.0,
@@ -62,8 +75,12 @@ impl TurnShape {
     }
 
     /// Length of the turn (m).
-    pub fn length(self, d: f64, r: f64) -> f64 {
+    pub fn length(self, d: f64, r: f64, c: f64) -> f64 {
         match self {
+            TurnShape::Cc => {
+                let (k, l) = cc_quarter_curvature(r, c);
+                2.0 * (2.0 * l + (PI / 2.0 - k * l) / k) + d - 2.0 * cc_quarter_extent(r, c)
+            }
             TurnShape::U => PI * r + (d - 2.0 * r),
             TurnShape::Omega => r * (PI + 4.0 * Self::omega_alpha(d, r)),
             TurnShape::Pivot => d,
@@ -72,9 +89,14 @@ impl TurnShape {
 
     /// Appends the turn to `t` (at a pass end): towards the next pass on the left (`left`) or
     /// the right, `d` away.
-    pub fn append(self, t: &mut Turtle, d: f64, r: f64, left: bool) {
+    pub fn append(self, t: &mut Turtle, d: f64, r: f64, c: f64, left: bool) {
         let sg = if left { 1.0 } else { -1.0 };
         match self {
+            TurnShape::Cc => {
+                cc_quarter(t, r, c, sg);
+                t.line(d - 2.0 * cc_quarter_extent(r, c));
+                cc_quarter(t, r, c, sg);
+            }
             TurnShape::U => {
                 t.arc(r, sg * PI / 2.0)
                     .line(d - 2.0 * r)
@@ -91,6 +113,35 @@ impl TurnShape {
             }
         }
     }
+}
+
+/// `κ_m` and `L` of a `cc` quarter (module doc).
+fn cc_quarter_curvature(r: f64, c: f64) -> (f64, f64) {
+    let k = (1.0 / r).min((0.5 * PI * c).sqrt());
+    (k, k / c)
+}
+
+/// Appends a `cc` quarter turning left (`sg` = 1) or right (−1).
+fn cc_quarter(t: &mut Turtle, r: f64, c: f64, sg: f64) {
+    let (k, l) = cc_quarter_curvature(r, c);
+    t.clothoid(0.0, sg * k, l)
+        .arc(1.0 / k, sg * (PI / 2.0 - k * l))
+        .clothoid(sg * k, 0.0, l);
+}
+
+/// `X` of a `cc` quarter: how far ahead (and aside) it ends.
+fn cc_quarter_extent(r: f64, c: f64) -> f64 {
+    let mut t = Turtle::new(0.0, 0.0, 0.0);
+    cc_quarter(&mut t, r, c, 1.0);
+    t.x
+}
+
+/// The curvature rate (1/m²) the wheels allow at the turn speed `v`: a curvature changing at
+/// `c` per metre changes each wheel's speed `v·(1 ± κ·b/2)` at `v²·(b/2)·c`, held to half the
+/// deceleration `a` the route brakes with (the other half left to the controller):
+/// `c = a/(v²·b)`.
+pub fn curvature_rate(track: f64, speed: f64, decel: f64) -> f64 {
+    decel / (speed * speed * track)
 }
 
 /// The yaw rate (rad/s) and acceleration (rad/s²) of a turn on the spot: each wheel at the
@@ -130,17 +181,23 @@ mod tests {
         /// closed-form length and reach, for any spacing and radius.
         #[test]
         fn turns_end_on_the_next_pass_with_their_closed_form(
-            d in 0.05f64..20.0, r in 0.3f64..8.0, left: bool, h in -3.0f64..3.0, pivot: bool,
+            d in 0.05f64..20.0, r in 0.3f64..8.0, left: bool, h in -3.0f64..3.0, kind in 0u8..3,
+            c in 0.05f64..100.0,
         ) {
-            let shape = if pivot { TurnShape::Pivot } else { TurnShape::for_spacing(d, r) };
+            let shape = match kind {
+                0 => TurnShape::for_spacing(d, r),
+                1 => TurnShape::Pivot,
+                _ => TurnShape::Cc,
+            };
+            prop_assume!(shape != TurnShape::Cc || d >= 2.0 * shape.reach(d, r, c));
             let mut t = Turtle::new(1.0, -2.0, h);
-            shape.append(&mut t, d, r, left);
+            shape.append(&mut t, d, r, c, left);
             let sg = if left { 1.0 } else { -1.0 };
             let (ex, ey) = (1.0 - sg * d * h.sin(), -2.0 + sg * d * h.cos());
             prop_assert!((t.x - ex).abs() < 1e-9 && (t.y - ey).abs() < 1e-9, "{:?}", (t.x, t.y));
             prop_assert!(wrap(t.h - h - PI).abs() < 1e-9);
             let len: f64 = t.pieces.iter().map(|p| p.len).sum();
-            prop_assert!((len - shape.length(d, r)).abs() < 1e-9);
+            prop_assert!((len - shape.length(d, r, c)).abs() < 1e-9);
             // Reach: the farthest point beyond the pass end, along the pass direction, sampled.
             let mut far: f64 = 0.0;
             for p in &t.pieces {
@@ -149,10 +206,20 @@ mod tests {
                     far = far.max((q.x - 1.0) * h.cos() + (q.y + 2.0) * h.sin());
                 }
             }
-            prop_assert!(far <= shape.reach(d, r) + 1e-9);
-            prop_assert!(far >= shape.reach(d, r) - 1e-3 * r);
-            // Never tighter than r.
-            prop_assert!(t.pieces.iter().all(|p| p.curvature.abs() <= 1.0 / r + 1e-12));
+            prop_assert!(far <= shape.reach(d, r, c) + 1e-9);
+            prop_assert!(far >= shape.reach(d, r, c) - 1e-3 * r);
+            // Never tighter than r, and never a step of curvature in a cc turn, whose
+            // curvature changes at c at most.
+            prop_assert!(t.pieces.iter().all(|p| p.max_curvature() <= 1.0 / r + 1e-12));
+            if shape == TurnShape::Cc {
+                prop_assert!(t.pieces.iter().all(|p| p.dk.abs() <= c * (1.0 + 1e-12)));
+                let mut k = 0.0;
+                for p in t.pieces.iter().filter(|p| !p.is_pivot()) {
+                    prop_assert!((p.curvature - k).abs() < 1e-9, "a step at {p:?}");
+                    k = p.curvature + p.dk * p.len;
+                }
+                prop_assert!(k.abs() < 1e-9);
+            }
         }
     }
 
