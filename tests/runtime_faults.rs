@@ -452,7 +452,7 @@ fn a_second_run_of_the_robot_is_refused_and_a_killed_launchers_run_is_cleaned_by
 /// The second robot starts once the first one's processes run, so its start-up checks see a
 /// live run of another robot under the prefix, which is not its own (before the launcher
 /// told the two apart this failed 3 of 3 runs: "robot 'row' is already running (iceoryx2
-/// node field-launcher …)"); whichever ends first leaves the other's files in place.
+/// node field-launcher …)").
 #[test]
 fn two_robots_share_a_machine_and_a_prefix_without_crosstalk() {
     let _one_at_a_time = serial();

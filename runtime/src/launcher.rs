@@ -197,8 +197,7 @@ fn clean_before_start(prefix: &str, robot: &str) -> Result<()> {
         );
     }
     let live = live_nodes(Some(prefix))?;
-    let ours = format!("{robot}-");
-    if let Some((name, pid)) = live.iter().find(|(n, _)| n.starts_with(&ours)) {
+    if let Some((name, pid)) = live.iter().find(|(n, _)| own_node(robot, n)) {
         return Err(Error::Run(format!(
             "robot '{robot}' is already running (iceoryx2 node {name}, process {pid}): stop that \
              run, or give this one its own --prefix"
@@ -211,6 +210,14 @@ fn clean_before_start(prefix: &str, robot: &str) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Whether the iceoryx2 node `name` is one of `robot`'s (`<robot>-<role>`), by its whole
+/// name: a robot's name may hold a '-', so `row` must not take `row-b-launcher` for its own.
+fn own_node(robot: &str, name: &str) -> bool {
+    std::iter::once("launcher")
+        .chain(Process::ALL.iter().map(|p| p.name()))
+        .any(|role| name.strip_prefix(robot).and_then(|r| r.strip_prefix('-')) == Some(role))
 }
 
 /// Who holds up a stalled stack, and a sentence saying so. hw-io has done `periods` periods:
@@ -537,6 +544,26 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A robot's own nodes are `<robot>-<role>` for its six roles, and no other robot's, even
+    /// one whose name starts with its name and a '-'.
+    #[test]
+    fn a_robot_knows_its_own_nodes_by_their_whole_names() {
+        for role in [
+            "launcher",
+            "hw-io",
+            "estimator",
+            "reference",
+            "controller",
+            "logger",
+        ] {
+            assert!(own_node("row", &format!("row-{role}")));
+            assert!(!own_node("row", &format!("row-b-{role}")), "{role}");
+            assert!(own_node("row-b", &format!("row-b-{role}")));
+        }
+        assert!(!own_node("row", "row-") && !own_node("row", "rowlauncher"));
+        assert!(!own_node("field", "row-launcher"));
+    }
 
     fn procs(statuses: &[(Process, u64, &str)]) -> Vec<Proc> {
         statuses

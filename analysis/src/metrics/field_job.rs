@@ -119,11 +119,7 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
 
     let plan = ab::plan(field, &cfg.robot, cfg.reference.correction_margin).ok()?;
     let segments = plan.route.segments();
-    let seg_of = |s: f64| {
-        segments
-            .partition_point(|g| g.s_end <= s)
-            .min(segments.len() - 1)
-    };
+    let seg_of = |s: f64| plan.route.segment_index_at(s);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); segments.len()];
     for i in 0..a.len() {
         members[seg_of(a.path_s[i])].push(i);

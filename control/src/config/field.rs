@@ -103,7 +103,9 @@ pub struct FieldConfig {
     /// Side of the A-B line the passes go to, seen from A towards B.
     #[serde(default)]
     pub side: Side,
-    /// Headland width beyond A and B (m): every turn must stay inside it.
+    /// Headland width beyond A and B, or inset from a boundary (m): every turn must stay
+    /// inside it. Missing (NaN) with `headland_passes`: their `n·(w − overlap)`.
+    #[serde(default = "headland_from_passes")]
     pub headland_m: f64,
     /// Speed the turn radius is planned for (m/s): the radius at which the outer wheel has
     /// the reference's correction margin left at this speed.
@@ -125,6 +127,12 @@ pub struct FieldConfig {
     /// first with the implement's edge on the boundary, each next one a spacing further in.
     #[serde(default)]
     pub headland_passes: u32,
+}
+
+/// `headland_m` not given: filled from `headland_passes` when the config is loaded
+/// ([`FieldConfig::resolve_files`]), else refused by the validation.
+fn headland_from_passes() -> f64 {
+    f64::NAN
 }
 
 fn default_skip() -> u32 {
@@ -186,6 +194,12 @@ impl FieldConfig {
             self.overlap_m,
         )?;
         finite("field.offset_m", self.offset_m)?;
+        if self.headland_m.is_nan() {
+            return Err(Error::invalid(
+                "field.headland_m is missing: give the headland's width (m), or \
+                 field.headland_passes (the headland is then their width)",
+            ));
+        }
         check(
             self.headland_m > 0.0 && self.headland_m <= MAX_LENGTH_M,
             "field.headland_m",
@@ -245,12 +259,17 @@ impl FieldConfig {
     }
 
     /// Reads `boundary` (relative to `base_dir`) into `boundary_m`, placed in `frame`; a
-    /// `boundary_m` already given (a logged config) is kept.
+    /// `boundary_m` already given (a logged config) is kept. A missing `headland_m` with
+    /// `headland_passes` becomes their width, `n·(w − overlap)`.
     pub fn resolve_files(
         &mut self,
         base_dir: &std::path::Path,
         frame: &crate::geodesy::LocalFrame,
     ) -> Result<(), Error> {
+        if self.headland_m.is_nan() && self.headland_passes > 0 {
+            self.headland_m =
+                self.headland_passes as f64 * (self.implement_width_m - self.overlap_m);
+        }
         let Some(f) = &self.boundary else {
             return Ok(());
         };

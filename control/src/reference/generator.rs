@@ -319,6 +319,7 @@ impl ReferenceGenerator {
         };
         if s.is_finite() {
             self.robot_s = s;
+            self.pivot.skip_behind(self.path.as_ref(), s);
         }
     }
 }

@@ -92,7 +92,8 @@ pub trait Path: Send + Sync {
         None
     }
 
-    /// What the stretch at `s` is, on a route (pass, turn, bypass); None on a plain path.
+    /// What the stretch at `s` is, on a route (pass, turn, bypass, headland pass); None on a
+    /// plain path.
     fn stretch(&self, _s: f64) -> Option<crate::route::SegmentKind> {
         None
     }

@@ -25,8 +25,8 @@ use crate::geometry::{Pose2, RefPoint};
 
 /// How close (m of arc length) the robot's projection must come to a pivot to start it.
 pub const ARRIVE_M: f64 = 0.01;
-/// How close (rad) the robot's heading must come to the pivot's to end it: 0.57°, 1.7 cm
-/// of cross-track after 1 m of pass before the controller corrects it.
+/// How close (rad) the robot's heading must come to the pivot's to end it: 0.57°, 1 cm of
+/// cross-track after 1 m of pass before the controller corrects it.
 pub const DONE_RAD: f64 = 0.01;
 
 /// The pivot being turned, if any, and the last one completed.
@@ -59,6 +59,18 @@ impl PivotTracker {
         self.done_s
     }
 
+    /// Counts the pivots behind `robot_s` (by more than [`ARRIVE_M`]) as done: a reference
+    /// that starts, or restarts, with the robot along the route must not send it back to the
+    /// pivots it has passed.
+    pub fn skip_behind(&mut self, path: &dyn Path, robot_s: f64) {
+        while let Some(p) = path.next_pivot(self.done_s) {
+            if !(p.s < robot_s - ARRIVE_M) {
+                break;
+            }
+            self.done_s = p.s;
+        }
+    }
+
     /// The reference while pivoting at `dt` (s) since the last call, for the robot at `robot`
     /// whose projection is `robot_s` (held at the pivot while it turns); None when the route
     /// is followed as usual. Allocation-free.
@@ -77,10 +89,11 @@ impl PivotTracker {
             // The heading the route arrives with: its tangent just before the pivot.
             let incoming = path.at(p.s - 1e-9).heading;
             // The first sample of the pivot is at τ = 0.
-            self.active = Some((p, incoming, -dt));
+            self.active = Some((p, incoming, f64::NAN));
         }
         let (p, incoming, tau) = self.active?;
-        let tau = tau + if dt.is_finite() { dt.max(0.0) } else { 0.0 };
+        let dt = if dt.is_finite() { dt.max(0.0) } else { 0.0 };
+        let tau = if tau.is_nan() { 0.0 } else { tau + dt };
         let (phi, rate, end) = profile(p.angle.abs(), p.rate, p.accel, tau);
         *robot_s = p.s;
         if tau >= end && wrap(p.heading - robot.theta).abs() < DONE_RAD {
@@ -105,8 +118,17 @@ impl PivotTracker {
     }
 }
 
-/// `φ(τ)`, `φ̇(τ)` and `T` of the module doc's profile for an angle `full` (rad, ≥ 0).
+/// `φ(τ)`, `φ̇(τ)` and `T` of the module doc's profile for an angle `full` (rad, ≥ 0); without
+/// an acceleration limit (wheels without one), at the rate from the start.
 fn profile(full: f64, rate: f64, accel: f64, tau: f64) -> (f64, f64, f64) {
+    if accel == f64::INFINITY && rate > 0.0 && rate.is_finite() {
+        let end = full / rate;
+        return if tau < end {
+            (rate * tau.max(0.0), rate, end)
+        } else {
+            (full, 0.0, end)
+        };
+    }
     let peak = rate.min((accel * full).sqrt());
     if !(peak > 0.0 && peak.is_finite()) {
         return (full, 0.0, 0.0);
@@ -138,22 +160,23 @@ mod tests {
     const ACCEL: f64 = 3.0;
     const DT: f64 = 0.01;
 
-    /// 5 m east, a quarter turn left on the spot at (5, 0), 5 m north.
-    fn route() -> Arc<Route> {
+    /// 5 m east, a quarter turn left on the spot at (5, 0), 5 m north; braking and pivoting
+    /// at `accel` (m/s², rad/s²; ∞: wheels without an acceleration limit).
+    fn route(accel: f64) -> Arc<Route> {
         let mut t = Turtle::new(0.0, 0.0, 0.0);
         t.line(5.0).pivot(FRAC_PI_2).line(5.0);
         let route = Route::new(vec![(SegmentKind::Pass, 0, t.pieces)])
             .unwrap()
-            .with_turn_speed(0.3, 1.8)
-            .with_pivot_rate(RATE, ACCEL);
+            .with_turn_speed(0.3, 0.6 * accel)
+            .with_pivot_rate(RATE, accel);
         Arc::new(route)
     }
 
     /// A unicycle (eq. 2) driven at the reference's own `(v_r, ω_r)` on the path and by the
-    /// pivot command at the pivot, from the route's start; `frozen` never turns it.
-    fn drive(frozen: bool) -> Vec<(RefPoint, Pose2, bool, f64)> {
-        let mut g = ReferenceGenerator::new(route(), Timing::Path, 1.0, 0.0);
-        let mut p = Pose2::default();
+    /// pivot command at the pivot, from `from`; `frozen` never turns it.
+    fn drive_from(from: Pose2, accel: f64, frozen: bool) -> Vec<(RefPoint, Pose2, bool, f64)> {
+        let mut g = ReferenceGenerator::new(route(accel), Timing::Path, 1.0, 0.0);
+        let mut p = from;
         let mut out = Vec::new();
         for k in 0..3000 {
             let r = g.sample(k as f64 * DT, p);
@@ -175,6 +198,10 @@ mod tests {
         out
     }
 
+    fn drive(frozen: bool) -> Vec<(RefPoint, Pose2, bool, f64)> {
+        drive_from(Pose2::default(), ACCEL, frozen)
+    }
+
     /// The reference stops the robot at the pivot, holds the pivot's position while its
     /// heading turns by exactly the pivot's angle within the rate and acceleration, waits for
     /// the robot's heading, and then goes on from the pivot (never back before it) to the
@@ -184,7 +211,13 @@ mod tests {
         let run = drive(false);
         let first = run.iter().position(|x| x.2).expect("the pivot starts");
         let last = run.iter().rposition(|x| x.2).unwrap();
-        assert!(run[first].3 >= 5.0 - ARRIVE_M, "starts on arrival");
+        // On arrival: the robot (on the line y = 0, its projection its x) within ARRIVE_M of
+        // the pivot when it starts, and short of that a period before.
+        let (x0, x1) = (run[first - 1].1.x, run[first].1.x);
+        assert!(
+            x1 >= 5.0 - ARRIVE_M - 1e-9 && x0 < 5.0 - ARRIVE_M,
+            "{x0} {x1}"
+        );
         let mut prev: Option<&RefPoint> = None;
         for (r, _, pivoting, _) in &run[first..=last] {
             assert!(pivoting, "one pivot, without a break");
@@ -219,6 +252,40 @@ mod tests {
         // feedback's wait, under a second more.
         let turned = (last - first) as f64 * DT;
         assert!((1.9..2.9).contains(&turned), "{turned} s");
+    }
+
+    /// Wheels without an acceleration limit: the pivot turns at its rate from the start, every
+    /// reference finite, and the route goes on to its end.
+    #[test]
+    fn without_an_acceleration_limit_a_pivot_turns_at_its_rate() {
+        let run = drive_from(Pose2::default(), f64::INFINITY, false);
+        assert!(run
+            .iter()
+            .all(|(r, ..)| r.pose.theta.is_finite() && r.omega.is_finite()));
+        let pivoting: Vec<f64> = run.iter().filter(|x| x.2).map(|x| x.0.omega).collect();
+        assert!(
+            !pivoting.is_empty() && pivoting[0] == RATE,
+            "{:?}",
+            &pivoting[..1]
+        );
+        assert_eq!(run.last().unwrap().0.s, 10.0);
+    }
+
+    /// A reference that starts (or restarts) with the robot past the pivot, on the second
+    /// line: the pivot behind it is done, and the reference goes on from the robot.
+    #[test]
+    fn a_reference_starting_past_a_pivot_does_not_go_back_to_it() {
+        let from = Pose2 {
+            x: 5.0,
+            y: 2.0,
+            theta: FRAC_PI_2,
+        };
+        let run = drive_from(from, ACCEL, false);
+        assert!(
+            run.iter().all(|x| !x.2 && x.3 >= 7.0 - 1e-9),
+            "never back before s = 7"
+        );
+        assert_eq!(run.last().unwrap().0.s, 10.0);
     }
 
     /// A robot that does not turn (a stalled wheel) keeps the reference waiting at the pivot:

@@ -94,7 +94,9 @@ pub(super) fn plan(
         let pieces = std::mem::take(&mut t.pieces);
         let what = format!("the way from {} to headland pass {k}", after.1);
         check(&pieces, &what)?;
-        out.push((SegmentKind::Turn(TurnShape::Pivot), after.0, pieces));
+        if !pieces.is_empty() {
+            out.push((SegmentKind::Turn(TurnShape::Pivot), after.0, pieces));
+        }
         // Once round from q, on edge j, counter-clockwise: the rest of edge j, the others, and
         // edge j up to q.
         let m = ring.len() - 1;
@@ -319,8 +321,8 @@ mod tests {
                 .filter(|w| w[1].is_pivot())
                 .map(|w| wrap(w[1].h0 - w[0].h0))
                 .collect();
-            // Its corners, counter-clockwise: four quarter turns left, and none else but the
-            // one onto it at its start.
+            // Its corners, counter-clockwise: four quarter turns left, and no other pivot
+            // (its first piece, the turn onto it, is not among these).
             assert_eq!(
                 pivots
                     .iter()
@@ -398,6 +400,25 @@ mod tests {
         let e = ab.validate().unwrap_err().to_string();
         assert!(
             e.contains("field.headland_passes needs a boundary field"),
+            "{e}"
+        );
+    }
+
+    /// Without `headland_m` the headland is its passes' width, `n·(w − overlap)`; without
+    /// either, the config is refused naming both.
+    #[test]
+    fn a_headland_of_passes_needs_no_width() {
+        let frame = crate::geodesy::LocalFrame::new(32.0, 118.0, 0.0);
+        let mut f = field(30.0, 40.0, 3, f64::NAN);
+        f.overlap_m = 0.1;
+        f.resolve_files(std::path::Path::new("."), &frame).unwrap();
+        assert!((f.headland_m - 3.0 * 1.4).abs() < 1e-12, "{}", f.headland_m);
+        assert!(f.validate().is_ok() && plan_of(&f).is_ok());
+        let mut f = field(30.0, 40.0, 0, f64::NAN);
+        f.resolve_files(std::path::Path::new("."), &frame).unwrap();
+        let e = f.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("field.headland_m is missing") && e.contains("field.headland_passes"),
             "{e}"
         );
     }

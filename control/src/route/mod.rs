@@ -86,7 +86,7 @@ pub struct Segment {
     pub end_piece: usize,
 }
 
-/// Passes and turns as one continuous path of lines and arcs.
+/// Passes and turns as one continuous path of lines, arcs, clothoids and pivots.
 #[derive(Debug, Clone)]
 pub struct Route {
     pieces: Vec<Piece>,
@@ -105,11 +105,12 @@ pub struct Route {
     pivot_accel: f64,
 }
 
-/// The speed a route arrives at a pivot with (m/s), over its last [`PIVOT_CREEP_M`]: a
-/// creep, not zero, so that the robot gets there in finite time; from it the wheels stop
-/// within `v_c²/(2a)`, under a millimetre, and a motor lag `τ` adds `v_c·τ` (5 mm at 0.1 s).
-const PIVOT_CREEP_MPS: f64 = 0.05;
-const PIVOT_CREEP_M: f64 = 0.05;
+/// The speed a route arrives at a pivot or its end with (m/s), over its last
+/// [`STOP_CREEP_M`]: a creep, not zero, so that the robot gets there in finite time; from it
+/// the wheels stop within `v_c²/(2a)`, under a millimetre, and a motor lag `τ` adds `v_c·τ`
+/// (5 mm at 0.1 s).
+const STOP_CREEP_MPS: f64 = 0.05;
+const STOP_CREEP_M: f64 = 0.05;
 
 /// Two consecutive pieces may be this far apart (m, rad) and still join.
 const JOIN_TOLERANCE: f64 = 1e-6;
@@ -199,7 +200,7 @@ impl Route {
         &self.segments
     }
 
-    /// The lines and arcs, in driving order.
+    /// The pieces, in driving order.
     pub fn pieces(&self) -> &[Piece] {
         &self.pieces
     }
@@ -215,8 +216,24 @@ impl Route {
 
     /// The segment at arc length `s` (the first before the start, the last after the end).
     pub fn segment_at(&self, s: f64) -> &Segment {
+        &self.segments[self.segment_index_at(s)]
+    }
+
+    /// The index of [`Self::segment_at`]: where a segment ends with a pivot, the pivot's arc
+    /// length is that segment's (the robot turning there is still in it), not the next one's.
+    pub fn segment_index_at(&self, s: f64) -> usize {
         let i = self.segments.partition_point(|g| g.s_end <= s);
-        &self.segments[i.min(self.segments.len() - 1)]
+        let i = i.min(self.segments.len() - 1);
+        match i.checked_sub(1).map(|j| &self.segments[j]) {
+            Some(g)
+                if g.s_end == s
+                    && g.end_piece > g.first_piece
+                    && self.pieces[g.end_piece - 1].is_pivot() =>
+            {
+                i - 1
+            }
+            _ => i,
+        }
     }
 
     /// The piece holding `s` and its local arc length (extrapolated beyond the ends).
@@ -253,9 +270,10 @@ impl Route {
     }
 }
 
-/// Pieces either side of the hint's that a hinted projection looks at: a turn has at most
-/// three, so the next pass is within reach from the last of them, and the neighbouring pass
-/// (a spacing away, four pieces along) is not.
+/// Pieces either side of the hint's that a hinted projection looks at: the pieces of a
+/// stretch follow one another, so the next piece is always in reach, and from a pass's
+/// pieces the neighbouring pass (a spacing away) is not: a turn between them has at least
+/// three pieces (an arc, a line, an arc; a pivot, a line, a pivot; seven in a `cc` turn).
 const HINT_WINDOW: usize = 2;
 
 impl Path for Route {
@@ -297,15 +315,22 @@ impl Path for Route {
     /// In a turn its speed; before one, `√(v_t² + 2·a·(s_t − s))`, the speed from which
     /// braking at `a` reaches the turn's `v_t` at its start `s_t` (forward driving; `a` is the
     /// wheels' limit less the margin, without a slip-compensating controller's wheel gains);
-    /// before a pivot at `s_p`, `√(v_c² + 2·(a/2)·(s_p − d_c − s))` down to the creep `v_c`
-    /// over its last `d_c`: at half the deceleration, so that a robot whose motors lag the
-    /// command by `τ` (`a·τ/2` faster than the cap) still stops on the pivot.
+    /// before a pivot at `s_p` and before the route's end, `√(v_c² + 2·(a/2)·(s_p − d_c − s))`
+    /// down to the creep `v_c` over its last `d_c`: at half the deceleration, so that a robot
+    /// whose motors lag the command by `τ` (`a·τ/2` faster than the cap) still stops there
+    /// (without it a robot reaching the end at full speed stops `v²/(2a)` beyond it).
     fn speed_cap(&self, s: f64) -> f64 {
-        let brake = |v: f64, a: f64, at: f64| (v * v + 2.0 * a * (at - s).max(0.0)).sqrt();
+        // At or past `at` the speed itself (so that an unlimited `a` never makes ∞·0).
+        let brake = |v: f64, a: f64, at: f64| {
+            if at > s {
+                (v * v + 2.0 * a * (at - s)).sqrt()
+            } else {
+                v
+            }
+        };
+        let stop = |at: f64| brake(STOP_CREEP_MPS, 0.5 * self.decel, at - STOP_CREEP_M);
         let i = self.pivots.partition_point(|p| p.0 <= s);
-        let pivot = self.pivots.get(i).map_or(f64::INFINITY, |p| {
-            brake(PIVOT_CREEP_MPS, 0.5 * self.decel, p.0 - PIVOT_CREEP_M)
-        });
+        let pivot = self.pivots.get(i).map_or(stop(self.length), |p| stop(p.0));
         let i = self.segments.partition_point(|g| g.s_end <= s);
         let Some(g) = self.segments.get(i) else {
             return f64::INFINITY;

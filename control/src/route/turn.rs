@@ -1,6 +1,7 @@
 //! Headland turns between two parallel passes driven in opposite directions, spaced `d`
 //! apart, with a turn radius `r` the wheels can drive (written here, not taken from a library:
-//! two shapes of arcs and lines whose geometry is closed-form, checked against it in tests).
+//! four shapes of arcs, lines, clothoids and pivots whose geometry is closed-form, or a
+//! quadrature for the clothoid's, checked against it in tests).
 //!
 //! - `u` (`d ≥ 2r`): a quarter arc towards the next pass, a line of `d − 2r`, a quarter arc;
 //!   length `πr + d − 2r`, reaching `r` beyond the pass end.
