@@ -146,6 +146,12 @@ pub fn from_str(
         .map_err(|e: toml::de::Error| err(Error::Syntax(e.to_string())))?;
     for o in overrides {
         apply_override(&mut table, o).map_err(|e| e.within(format!("--set {o}")))?;
+        // A new boundary file replaces the rings a logged config carries inline.
+        if o.split('=').next().map(str::trim) == Some("field.boundary") {
+            if let Some(toml::Value::Table(f)) = table.get_mut("field") {
+                f.remove("boundary_m");
+            }
+        }
     }
     let mut cfg: Config = match Config::deserialize(table) {
         Ok(c) => c,
@@ -315,6 +321,26 @@ theta_deg = 90
     fn parse(overrides: &[&str]) -> Result<Config, Error> {
         let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
         from_str(MINIMAL, "test.toml", Path::new("."), &o)
+    }
+
+    /// A logged config carries its boundary inline (`boundary_m`) beside the file's name: it
+    /// loads without the file, and `--set field.boundary=…` reads the new file instead of
+    /// keeping the old rings (here one that does not exist, so the error names it).
+    #[test]
+    fn a_new_boundary_file_replaces_a_logged_configs_rings() {
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs"));
+        let text = std::fs::read_to_string(dir.join("field-polygon.toml")).unwrap();
+        let logged = from_str(&text, "field-polygon.toml", dir, &[])
+            .unwrap()
+            .to_toml();
+        let nowhere = Path::new("/nonexistent");
+        let again = from_str(&logged, "run.mcap", nowhere, &[]).unwrap();
+        assert!(again.field.as_ref().unwrap().boundary_m.is_some());
+        let set = ["field.boundary=\"other.geojson\"".to_string()];
+        let e = from_str(&logged, "run.mcap", nowhere, &set)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cannot read /nonexistent/other.geojson"), "{e}");
     }
 
     #[test]
