@@ -28,6 +28,10 @@ use furrow_control::config::{Config, ReferenceKind};
 use furrow_control::route::{ab, polygon, SegmentKind};
 use serde::Serialize;
 
+/// How far past a pivot that ends a turn the samples still count in the turn (m): more than
+/// the robot's offset from the pivot while it turns there (the tracking error, about 1 cm).
+const PIVOT_SLACK_M: f64 = 0.03;
+
 /// Spacing of the stations along the passes (m).
 pub const STATION_M: f64 = 0.1;
 
@@ -119,7 +123,9 @@ pub fn of(a: &Aligned, cfg: &Config, settle_s: f64) -> Option<FieldJob> {
 
     let plan = ab::plan(field, &cfg.robot, cfg.reference.correction_margin).ok()?;
     let segments = plan.route.segments();
-    let seg_of = |s: f64| plan.route.segment_index_at(s);
+    // A robot turning on a pivot that ends a turn projects up to its offset from the pivot
+    // past it: those few centimetres count in the turn, not in the next pass.
+    let seg_of = |s: f64| plan.route.segment_index_at(s, PIVOT_SLACK_M);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); segments.len()];
     for i in 0..a.len() {
         members[seg_of(a.path_s[i])].push(i);

@@ -196,8 +196,8 @@ impl FieldConfig {
         finite("field.offset_m", self.offset_m)?;
         if self.headland_m.is_nan() {
             return Err(Error::invalid(
-                "field.headland_m is missing: give the headland's width (m), or \
-                 field.headland_passes (the headland is then their width)",
+                "field.headland_m is missing: give the headland's width (m), or, for a \
+                 boundary field, field.headland_passes (the headland is then their width)",
             ));
         }
         check(

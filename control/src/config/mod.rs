@@ -343,6 +343,21 @@ theta_deg = 90
         assert!(e.contains("cannot read /nonexistent/other.geojson"), "{e}");
     }
 
+    /// A boundary field without `headland_m` but with headland passes loads with the passes'
+    /// width as its headland (3 × 1.5 m in field-polygon.toml); without either it is refused.
+    #[test]
+    fn a_headland_of_passes_needs_no_width_in_the_file() {
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs"));
+        let text = std::fs::read_to_string(dir.join("field-polygon.toml"))
+            .unwrap()
+            .replace("headland_m = 4.0\n", "");
+        let set = ["field.headland_passes=3".to_string()];
+        let c = from_str(&text, "f.toml", dir, &set).unwrap();
+        assert_eq!(c.field.unwrap().headland_m, 4.5);
+        let e = from_str(&text, "f.toml", dir, &[]).unwrap_err().to_string();
+        assert!(e.contains("field.headland_m is missing"), "{e}");
+    }
+
     #[test]
     fn integers_are_accepted_for_reals_and_defaults_fill_in() {
         let c = parse(&[]).unwrap();

@@ -319,7 +319,9 @@ impl ReferenceGenerator {
         };
         if s.is_finite() {
             self.robot_s = s;
-            self.pivot.skip_behind(self.path.as_ref(), s);
+            if self.timing == Timing::Path && self.speed > 0.0 {
+                self.pivot.skip_behind(self.path.as_ref(), s, robot.theta);
+            }
         }
     }
 }

@@ -25,6 +25,13 @@ use crate::geometry::{Pose2, RefPoint};
 
 /// How close (m of arc length) the robot's projection must come to a pivot to start it.
 pub const ARRIVE_M: f64 = 0.01;
+/// How far past a pivot (m of arc length) a robot has surely driven on after it: more than
+/// its projection can be past the pivot while the robot stands on it (a body's width).
+pub const DRIVEN_ON_M: f64 = 0.5;
+/// How close (rad) to a pivot's heading a robot at the pivot has turned it, for a reference
+/// that starts there: beyond what the path law's heading error reaches on a pass.
+pub const TURNED_RAD: f64 = 0.1;
+
 /// How close (rad) the robot's heading must come to the pivot's to end it: 0.57°, 1 cm of
 /// cross-track after 1 m of pass before the controller corrects it.
 pub const DONE_RAD: f64 = 0.01;
@@ -59,12 +66,16 @@ impl PivotTracker {
         self.done_s
     }
 
-    /// Counts the pivots behind `robot_s` (by more than [`ARRIVE_M`]) as done: a reference
-    /// that starts, or restarts, with the robot along the route must not send it back to the
-    /// pivots it has passed.
-    pub fn skip_behind(&mut self, path: &dyn Path, robot_s: f64) {
+    /// Counts the pivots the robot at `robot_s` heading `theta` has made as done: a reference
+    /// that starts, or restarts, with the robot along the route must not send it back to
+    /// them. A pivot is made once the robot has driven on [`DRIVEN_ON_M`] past it, or has
+    /// arrived and turned to within [`TURNED_RAD`] of its heading; a robot stopped at a pivot
+    /// it has not finished turning (its projection may already lie past it) turns it.
+    pub fn skip_behind(&mut self, path: &dyn Path, robot_s: f64, theta: f64) {
         while let Some(p) = path.next_pivot(self.done_s) {
-            if !(p.s < robot_s - ARRIVE_M) {
+            let driven_on = robot_s > p.s + DRIVEN_ON_M;
+            let turned = robot_s >= p.s - ARRIVE_M && wrap(p.heading - theta).abs() < TURNED_RAD;
+            if !(driven_on || turned) {
                 break;
             }
             self.done_s = p.s;
@@ -272,20 +283,38 @@ mod tests {
     }
 
     /// A reference that starts (or restarts) with the robot past the pivot, on the second
-    /// line: the pivot behind it is done, and the reference goes on from the robot.
+    /// line: the pivot behind it is done, and the reference goes on from the robot; so it is
+    /// for a robot on the pivot that has turned it. A robot stopped on the pivot before
+    /// turning, 1.5 cm to its left and 1 cm short (so that it projects onto the line after
+    /// the pivot, 1.5 cm past it), turns it first.
     #[test]
-    fn a_reference_starting_past_a_pivot_does_not_go_back_to_it() {
-        let from = Pose2 {
+    fn a_reference_starting_past_a_pivot_goes_back_to_it_only_if_not_turned() {
+        let past = Pose2 {
             x: 5.0,
             y: 2.0,
             theta: FRAC_PI_2,
         };
-        let run = drive_from(from, ACCEL, false);
+        let run = drive_from(past, ACCEL, false);
         assert!(
             run.iter().all(|x| !x.2 && x.3 >= 7.0 - 1e-9),
             "never back before s = 7"
         );
         assert_eq!(run.last().unwrap().0.s, 10.0);
+        let turned = Pose2 {
+            x: 5.0,
+            y: 0.0,
+            theta: FRAC_PI_2 - 0.05,
+        };
+        assert!(drive_from(turned, ACCEL, false).iter().all(|x| !x.2));
+        let stopped = Pose2 {
+            x: 4.99,
+            y: 0.015,
+            theta: 0.0,
+        };
+        let run = drive_from(stopped, ACCEL, false);
+        assert!(run[0].2, "turns the pivot first");
+        let end = run.iter().position(|x| !x.2).unwrap();
+        assert!(wrap(run[end].1.theta - FRAC_PI_2).abs() < DONE_RAD);
     }
 
     /// A robot that does not turn (a stalled wheel) keeps the reference waiting at the pivot:

@@ -216,17 +216,18 @@ impl Route {
 
     /// The segment at arc length `s` (the first before the start, the last after the end).
     pub fn segment_at(&self, s: f64) -> &Segment {
-        &self.segments[self.segment_index_at(s)]
+        &self.segments[self.segment_index_at(s, 0.0)]
     }
 
-    /// The index of [`Self::segment_at`]: where a segment ends with a pivot, the pivot's arc
-    /// length is that segment's (the robot turning there is still in it), not the next one's.
-    pub fn segment_index_at(&self, s: f64) -> usize {
+    /// The index of the segment at `s`, where a segment that ends with a pivot keeps the arc
+    /// lengths up to `slack` past its end (the robot turning there is still in it, and a
+    /// robot standing on the pivot projects up to its offset from it past it).
+    pub fn segment_index_at(&self, s: f64, slack: f64) -> usize {
         let i = self.segments.partition_point(|g| g.s_end <= s);
         let i = i.min(self.segments.len() - 1);
         match i.checked_sub(1).map(|j| &self.segments[j]) {
             Some(g)
-                if g.s_end == s
+                if s - g.s_end <= slack
                     && g.end_piece > g.first_piece
                     && self.pieces[g.end_piece - 1].is_pivot() =>
             {
@@ -374,5 +375,56 @@ impl Path for Route {
             }
             None => self.nearest_in(x, y, 0, self.pieces.len()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::piece::Turtle;
+    use super::*;
+    use crate::reference::Path;
+
+    /// A pivot turn's segment (a line and a pivot at its end), then a pass: the pivot's arc
+    /// length, and up to the slack past it, belong to the turn; beyond, to the pass.
+    #[test]
+    fn a_pivot_that_ends_a_segment_belongs_to_it() {
+        let mut t = Turtle::new(0.0, 0.0, 0.0);
+        t.line(1.0).pivot(1.0);
+        let turn = std::mem::take(&mut t.pieces);
+        t.line(5.0);
+        let r = Route::new(vec![
+            (SegmentKind::Turn(TurnShape::Pivot), 0, turn),
+            (SegmentKind::Pass, 1, t.pieces),
+        ])
+        .unwrap();
+        assert_eq!(r.segment_index_at(0.5, 0.0), 0);
+        assert_eq!(r.segment_index_at(1.0, 0.0), 0, "the pivot, with no slack");
+        assert_eq!(r.segment_index_at(1.02, 0.03), 0);
+        assert_eq!(r.segment_index_at(1.04, 0.03), 1);
+        assert_eq!(r.segment_index_at(1.02, 0.0), 1);
+        assert_eq!(r.segment_at(1.0).kind, SegmentKind::Turn(TurnShape::Pivot));
+    }
+
+    /// A route brakes for its end as for a pivot: at `s` before the end `L`,
+    /// `√(v_c² + 2·(a/2)·(L − d_c − s))`, the creep over the last `d_c`, and the speed
+    /// itself without a deceleration limit.
+    #[test]
+    fn a_route_brakes_to_rest_at_its_end() {
+        let mut t = Turtle::new(0.0, 0.0, 0.0);
+        t.line(10.0);
+        let pieces = t.pieces;
+        let r = Route::new(vec![(SegmentKind::Pass, 0, pieces.clone())])
+            .unwrap()
+            .with_turn_speed(0.3, 1.8);
+        for s in [0.0, 5.0, 9.9] {
+            let want = (STOP_CREEP_MPS.powi(2) + 1.8 * (10.0 - STOP_CREEP_M - s)).sqrt();
+            assert!((r.speed_cap(s) - want).abs() < 1e-12, "{s}");
+        }
+        assert_eq!(r.speed_cap(9.97), STOP_CREEP_MPS);
+        let free = Route::new(vec![(SegmentKind::Pass, 0, pieces)])
+            .unwrap()
+            .with_turn_speed(0.3, f64::INFINITY);
+        assert_eq!(free.speed_cap(9.97), STOP_CREEP_MPS, "no ∞·0");
+        assert_eq!(free.speed_cap(5.0), f64::INFINITY);
     }
 }
