@@ -39,8 +39,8 @@ pub const DONE_RAD: f64 = 0.01;
 /// The pivot being turned, if any, and the last one completed.
 #[derive(Debug, Clone, Copy)]
 pub struct PivotTracker {
-    /// The pivot, its incoming heading, and the time `τ` since it began (s).
-    active: Option<(Pivot, f64, f64)>,
+    /// The pivot and the time `τ` since it began (s).
+    active: Option<(Pivot, f64)>,
     /// Arc length of the last pivot completed (−∞ before the first).
     done_s: f64,
 }
@@ -97,12 +97,10 @@ impl PivotTracker {
             if !(*robot_s >= p.s - ARRIVE_M) {
                 return None;
             }
-            // The heading the route arrives with: its tangent just before the pivot.
-            let incoming = path.at(p.s - 1e-9).heading;
             // The first sample of the pivot is at τ = 0.
-            self.active = Some((p, incoming, f64::NAN));
+            self.active = Some((p, f64::NAN));
         }
-        let (p, incoming, tau) = self.active?;
+        let (p, tau) = self.active?;
         let dt = if dt.is_finite() { dt.max(0.0) } else { 0.0 };
         let tau = if tau.is_nan() { 0.0 } else { tau + dt };
         let (phi, rate, end) = profile(p.angle.abs(), p.rate, p.accel, tau);
@@ -112,14 +110,15 @@ impl PivotTracker {
             self.done_s = p.s;
             return None;
         }
-        self.active = Some((p, incoming, tau));
+        self.active = Some((p, tau));
         let at = path.at(p.s);
         let sign = p.angle.signum();
         Some(RefPoint {
             pose: Pose2 {
                 x: at.x,
                 y: at.y,
-                theta: wrap(incoming + sign * phi),
+                // From the heading the route arrives with, `heading − angle`.
+                theta: wrap(p.heading - p.angle + sign * phi),
             },
             v: 0.0,
             omega: sign * rate,
