@@ -43,6 +43,14 @@ enum Command {
     Logger(cli::process::LoggerArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
     Report(cli::report::ReportArgs),
+    /// Identify the plant a log was driven on (slip, track, motor lag, GNSS noise and latency)
+    /// and write it as DIR/plant.toml and DIR/identification.json.
+    Identify(cli::identify::IdentifyArgs),
+    /// Re-run a logged scenario on the simulator (its own or the identified plant, any
+    /// override) and compare it with the log.
+    Replay(cli::replay::ReplayArgs),
+    /// Tune gains with CMA-ES over scenarios and seeds, checked on held-out seeds.
+    Tune(cli::tune::TuneArgs),
     /// Plan a field job ([field]: passes and headland turns) and write DIR/route.geojson,
     /// DIR/route.svg and DIR/route.mcap (a Foxglove scene).
     Plan(cli::plan::PlanArgs),
@@ -66,6 +74,9 @@ fn main() -> ExitCode {
         Command::Report(a) => cli::report::run(a),
         Command::Emulate(a) => cli::emulate::run(a),
         Command::Plan(a) => cli::plan::run(a),
+        Command::Identify(a) => cli::identify::run(a),
+        Command::Replay(a) => cli::replay::run(a),
+        Command::Tune(a) => cli::tune::run(a),
         Command::Bench(a) => cli::bench::run(a),
     };
     match result {

@@ -6,6 +6,11 @@
 //! - [`events`]: the scripted field events (`/events`) as time spans;
 //! - [`metrics`]: pose against path: cross-track, along-track, heading, position error;
 //! - [`fits`]: slip, kinematic calibration, error distribution (faer least squares);
+//! - [`identify`]: the plant a log was driven on (slip, track, motor lag, GNSS noise), as a
+//!   config fragment;
+//! - [`replay`]: a log re-run on the simulator ([`simulator`]), on its own or the identified
+//!   plant, compared with the log;
+//! - [`tune`]: CMA-ES over gains on the simulator, checked on held-out seeds;
 //! - [`report`]: one log analysed ([`report::analyze`]) and the report files; the run summary
 //!   is recomputed from the log by `furrow_log::summary`, the code `furrow sim` uses, so the two
 //!   agree to rounding.
@@ -20,9 +25,13 @@ pub mod error;
 pub mod events;
 pub mod fits;
 pub mod frame;
+pub mod identify;
 pub mod metrics;
 pub mod read;
+pub mod replay;
 pub mod report;
 pub mod run;
+pub mod simulator;
+pub mod tune;
 
 pub use error::Error;

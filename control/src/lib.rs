@@ -3,7 +3,8 @@
 //! - [`msg`]: the fixed-size `#[repr(C)]` messages every process exchanges and logs, and the
 //!   [`msg::Process`] identity;
 //! - [`angle`], [`geometry`], [`kinematics`]: eq. (2) and (5) of Xue, Dong & Yan (2018), the
-//!   differential-drive wheel mapping and actuator limits; [`geodesy`]: WGS84 ↔ local ENU;
+//!   differential-drive wheel mapping and actuator limits; [`motor`]: a wheel's lagged,
+//!   acceleration-limited response; [`geodesy`]: WGS84 ↔ local ENU;
 //! - [`reference`](mod@reference): paths and the reference robot, consistent with eq. (3);
 //! - [`controller`]: the paper's law as printed and better ones behind one interface;
 //! - [`estimator`]: the complementary GPS/odometry filter and the EKF;
@@ -37,6 +38,7 @@ pub mod fuzz;
 pub mod geodesy;
 pub mod geometry;
 pub mod kinematics;
+pub mod motor;
 pub mod msg;
 pub mod node;
 pub mod reference;

@@ -64,6 +64,24 @@ impl Scenario {
         Self::build(config::from_str(text, origin, base_dir, overrides)?, origin)
     }
 
+    /// As [`Scenario::build`], reusing this scenario's path when `config` describes the same
+    /// one (the same `[reference]`, `[field]` and `[robot]`, all the path is built from): a
+    /// tuning runs thousands of gains on one path, and building a spline or a field plan costs
+    /// more than simulating it.
+    pub fn with_config(&self, config: Config, origin: &str) -> Result<Self, Error> {
+        let c = &self.config;
+        if config.reference != c.reference || config.field != c.field || config.robot != c.robot {
+            return Self::build(config, origin);
+        }
+        let err = |e: Error| e.within(origin);
+        Ok(Scenario {
+            law: AnyController::from_config(&config.controller).map_err(err)?,
+            limits: Limits::of(&config.robot),
+            path: Arc::clone(&self.path),
+            config,
+        })
+    }
+
     /// Builds the path and the law of a validated config; errors are reported as from
     /// `origin`.
     pub fn build(config: Config, origin: &str) -> Result<Self, Error> {

@@ -18,6 +18,8 @@ pub fn plant_params(cfg: &Config) -> PlantParams {
         slip_ratio_left: sl,
         slip_ratio_right: sr,
         side_slip_gain_rad_per_mps2: g,
+        wheel_radius_multiplier: cfg.plant.wheel_radius_multiplier,
+        track_width_multiplier: cfg.plant.track_width_multiplier,
         ground_factor: 1.0,
     }
 }

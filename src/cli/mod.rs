@@ -2,11 +2,15 @@
 
 pub mod bench;
 pub mod emulate;
+pub mod identify;
 pub mod plan;
 pub mod process;
+pub mod replay;
 pub mod report;
 pub mod run;
 pub mod sim;
+pub mod simulator;
+pub mod tune;
 
 use furrow_control::config::ControllerKind;
 use furrow_runtime::clock::ClockMode;

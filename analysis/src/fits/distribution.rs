@@ -157,27 +157,15 @@ pub fn distribution(x: &[f64]) -> Option<Distribution> {
         (t_loglik(x, mu, s, nu), mu, s, nu)
     };
     // Golden-section search for the maximum over ln ν.
-    let (mut a, mut b) = (0.5f64.ln(), 1000f64.ln());
-    let r = 0.5 * (5f64.sqrt() - 1.0);
-    let mut c = b - r * (b - a);
-    let mut d = a + r * (b - a);
-    let (mut fc, mut fd) = (eval(c), eval(d));
-    for _ in 0..30 {
-        if fc.0 > fd.0 {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - r * (b - a);
-            fc = eval(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + r * (b - a);
-            fd = eval(d);
-        }
-    }
-    let best = if fc.0 > fd.0 { fc } else { fd };
+    let (_, _, best) = super::golden::golden_min(
+        |lnu| {
+            let e = eval(lnu);
+            (-e.0, e)
+        },
+        0.5f64.ln(),
+        1000f64.ln(),
+        30,
+    );
     let student_t = StudentTFit {
         location: best.1,
         scale: best.2,

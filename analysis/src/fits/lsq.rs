@@ -29,6 +29,10 @@ pub struct LinearFit {
     pub residual_std: f64,
     pub residual_rms: f64,
     pub residual_max_abs: f64,
+    /// The coefficients' covariance `σ²·(XᵀX)⁻¹` (row-major, `p × p`), for quantities derived
+    /// from several coefficients; not written to `summary.json` (the standard errors are).
+    #[serde(skip)]
+    pub covariance: Vec<Vec<f64>>,
 }
 
 impl LinearFit {
@@ -119,9 +123,15 @@ pub fn fit(terms: &[&str], x: &[Vec<f64>], y: &[f64]) -> Result<LinearFit, Error
             rinv[i][c] = s / r[(i, i)];
         }
     }
-    let se: Vec<f64> = (0..p)
-        .map(|i| (sigma2 * rinv[i].iter().map(|v| v * v).sum::<f64>()).sqrt())
+    // (XᵀX)⁻¹ = R⁻¹·R⁻ᵀ: entry (i, j) is the dot product of rows i and j of R⁻¹.
+    let covariance: Vec<Vec<f64>> = (0..p)
+        .map(|i| {
+            (0..p)
+                .map(|j| sigma2 * (0..p).map(|k| rinv[i][k] * rinv[j][k]).sum::<f64>())
+                .collect()
+        })
         .collect();
+    let se: Vec<f64> = (0..p).map(|i| covariance[i][i].sqrt()).collect();
     let nf = n as f64;
     let mean = res.iter().sum::<f64>() / nf;
     Ok(LinearFit {
@@ -142,6 +152,7 @@ pub fn fit(terms: &[&str], x: &[Vec<f64>], y: &[f64]) -> Result<LinearFit, Error
         residual_std: (res.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / nf).sqrt(),
         residual_rms: (rss / nf).sqrt(),
         residual_max_abs: res.iter().map(|r| r.abs()).fold(0.0, f64::max),
+        covariance,
     })
 }
 

@@ -6,11 +6,13 @@
 //! - [`calibration`]: wheel-radius and track-width multipliers of odometry;
 //! - [`distribution`], [`autocorr`]: the cross-track error's distribution and correlation time.
 //!
-//! [`gps_intervals`] prepares the GPS-based data; [`lsq`] is the solver.
+//! [`gps_intervals`] prepares the GPS-based data; [`lsq`] is the solver, [`golden`] the
+//! one-parameter search.
 
 pub mod autocorr;
 pub mod calibration;
 pub mod distribution;
+pub mod golden;
 pub mod gps_intervals;
 pub mod lateral_slip;
 pub mod longitudinal_slip;

@@ -38,7 +38,7 @@ pub use gps::GpsConfig;
 pub use gyro::GyroConfig;
 pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};
 pub use log::LogConfig;
-pub use plant::{EncoderConfig, Ground, PlantConfig};
+pub use plant::{EncoderConfig, Ground, PlantConfig, MULTIPLIER_RANGE};
 pub use reference::{Direction, ReferenceConfig, ReferenceKind, TimingKind};
 pub use robot::RobotConfig;
 pub use runtime::{RestartConfig, RestartPolicy, RtProcesses, RtSettings, RuntimeConfig};

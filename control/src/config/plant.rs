@@ -31,6 +31,25 @@ pub struct PlantConfig {
     pub slip_ratio_left: Option<f64>,
     pub slip_ratio_right: Option<f64>,
     pub side_slip_gain_rad_per_mps2: Option<f64>,
+    /// The robot as built against its config: true rolling radius over `robot.wheel_radius_m`
+    /// and true track over `robot.track_width_m` (1 = as configured). What `furrow identify`
+    /// finds a real robot's odometry to be off by.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub wheel_radius_multiplier: f64,
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub track_width_multiplier: f64,
+}
+
+/// Accepted true-geometry multipliers: a wheel or a track half or twice its configured size
+/// is a wrong config, not a worn tyre.
+pub const MULTIPLIER_RANGE: std::ops::RangeInclusive<f64> = 0.5..=2.0;
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 fn default_substeps() -> u32 {
@@ -46,6 +65,8 @@ impl Default for PlantConfig {
             slip_ratio_left: None,
             slip_ratio_right: None,
             side_slip_gain_rad_per_mps2: None,
+            wheel_radius_multiplier: 1.0,
+            track_width_multiplier: 1.0,
         }
     }
 }
@@ -105,6 +126,24 @@ impl PlantConfig {
             sr,
         )?;
         non_negative("plant.side_slip_gain_rad_per_mps2", g)?;
+        for (field, m) in [
+            (
+                "plant.wheel_radius_multiplier",
+                self.wheel_radius_multiplier,
+            ),
+            ("plant.track_width_multiplier", self.track_width_multiplier),
+        ] {
+            check(
+                MULTIPLIER_RANGE.contains(&m),
+                field,
+                &format!(
+                    "in [{}, {}] (1 = the robot as configured)",
+                    MULTIPLIER_RANGE.start(),
+                    MULTIPLIER_RANGE.end()
+                ),
+                m,
+            )?;
+        }
         Ok(())
     }
 }

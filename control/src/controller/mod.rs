@@ -20,6 +20,7 @@ use crate::geometry::{Pose2, RefPoint, TrackingError, Twist};
 use crate::kinematics::Priority;
 use crate::reference::Path;
 
+pub use from_config::default_gain;
 pub use kanayama::Kanayama;
 pub use pure_pursuit::PurePursuit;
 pub use smc::Smc;

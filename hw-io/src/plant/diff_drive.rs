@@ -8,10 +8,11 @@
 //!    `v_l = v − ω·b/2`, `v_r = v + ω·b/2`, each clamped to `±max_wheel_speed`
 //!    (the controller keeps curvature when it saturates; the plant simply cannot go faster);
 //! 2. per substep `h`, each wheel follows its command through the motor model of
-//!    [`motor`](super::motor) (first-order lag, acceleration limit), solved exactly;
-//! 3. ground speeds with longitudinal slip, `v_gl = (1 − s_l·g)·r·ω_l`,
-//!    `v_gr = (1 − s_r·g)·r·ω_r`, give the body twist `v = (v_gl + v_gr)/2`,
-//!    `ω = (v_gr − v_gl)/b`;
+//!    [`motor`](furrow_control::motor) (first-order lag, acceleration limit), solved exactly;
+//! 3. ground speeds with longitudinal slip, `v_gl = (1 − s_l·g)·m_r·r·ω_l`,
+//!    `v_gr = (1 − s_r·g)·m_r·r·ω_r`, give the body twist `v = (v_gl + v_gr)/2`,
+//!    `ω = (v_gr − v_gl)/(m_b·b)`; `m_r`, `m_b` are the true geometry's multipliers of the
+//!    configured radius and track (1 unless the config says the robot is not as built);
 //! 4. side slip: the velocity points along `θ + β` instead of `θ`, with
 //!    `β = −clamp(k·g·|v|·ω, ±0.5)`. Its magnitude is `k·g·|a_lat|`, `a_lat = v·ω`; its sign
 //!    makes the robot skid *out of* the turn: on a left turn forwards (`v > 0, ω > 0`) the
@@ -28,11 +29,11 @@
 //! means, so the distance rolled is exact and only the coupling of a changing speed with
 //! turning is approximated — more substeps resolve it.
 
-use super::motor::respond;
 use super::params::{PlantParams, MAX_SIDE_SLIP_RAD, WHEEL_SPEED_CEILING_MPS};
 use crate::error::Error;
 use furrow_control::angle::wrap;
 use furrow_control::geometry::{Pose2, Twist};
+use furrow_control::motor::respond;
 
 /// Longest `dt` one [`step`](DiffDrivePlant::step) integrates (s); longer steps are clamped.
 /// A step of 11.6 days is not a control period, and the bound keeps `v·h` and `ω·h` finite.
@@ -68,6 +69,8 @@ pub struct DiffDrivePlant {
     speed_limit_mps: f64,
     alpha_radps2: f64,
     ground_gain: WheelPair,
+    /// `1/(b·m_b)`: the true track's inverse.
+    inv_ground_track: f64,
     side_slip_gain: f64,
 }
 
@@ -83,6 +86,7 @@ impl DiffDrivePlant {
             speed_limit_mps: 0.0,
             alpha_radps2: 0.0,
             ground_gain: WheelPair::default(),
+            inv_ground_track: 0.0,
             side_slip_gain: 0.0,
         };
         plant.derive();
@@ -101,10 +105,12 @@ impl DiffDrivePlant {
             .max_wheel_accel_mps2
             .map_or(f64::INFINITY, |a| a / p.wheel_radius_m);
         let g = p.ground_factor;
+        let m = p.wheel_radius_multiplier;
         self.ground_gain = WheelPair {
-            left: 1.0 - p.slip_ratio_left * g,
-            right: 1.0 - p.slip_ratio_right * g,
+            left: m * (1.0 - p.slip_ratio_left * g),
+            right: m * (1.0 - p.slip_ratio_right * g),
         };
+        self.inv_ground_track = 1.0 / (p.track_width_m * p.track_width_multiplier);
         self.side_slip_gain = p.side_slip_gain_rad_per_mps2 * g;
     }
 
@@ -207,7 +213,7 @@ impl DiffDrivePlant {
         let vgr = self.ground_gain.right * r * w.right;
         Twist {
             v: 0.5 * (vgl + vgr),
-            omega: (vgr - vgl) / self.params.track_width_m,
+            omega: (vgr - vgl) * self.inv_ground_track,
         }
     }
 

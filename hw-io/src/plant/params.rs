@@ -5,6 +5,7 @@
 //! wheels limited to 2 m/s, error 0.21 m) is not explained by that model; these parameters add
 //! what is missing: actuator limits, motor lag and slip.
 use crate::error::Error;
+use furrow_control::config::MULTIPLIER_RANGE;
 
 /// Wheel surface speed no motor in this simulation exceeds (m/s), with or without a configured
 /// limit. It keeps every intermediate finite for any finite command (3600 km/h is far beyond
@@ -61,6 +62,12 @@ pub struct PlantParams {
     /// Side-slip gain `k` (rad per m/s² of lateral acceleration), `>= 0`:
     /// `|β| = min(k·g·|v·ω|, 0.5)`, directed out of the turn.
     pub side_slip_gain_rad_per_mps2: f64,
+    /// True rolling radius over `wheel_radius_m`, in `[0.5, 2]` (1 = as configured): the
+    /// ground sees `r·m_r·ω_w` while the encoders, and the odometry, assume `r`.
+    pub wheel_radius_multiplier: f64,
+    /// True track width over `track_width_m`, in `[0.5, 2]` (1 = as configured): the body
+    /// turns at `(v_gr − v_gl)/(b·m_b)` while the wheel mapping and the odometry use `b`.
+    pub track_width_multiplier: f64,
     /// Ground factor `g >= 0` multiplying both slips (1 = dry; wet ground from the config);
     /// `s·g` must stay below 1 for both wheels.
     pub ground_factor: f64,
@@ -85,6 +92,8 @@ impl PlantParams {
             slip_ratio_left: 0.0,
             slip_ratio_right: 0.0,
             side_slip_gain_rad_per_mps2: 0.0,
+            wheel_radius_multiplier: 1.0,
+            track_width_multiplier: 1.0,
             ground_factor: 1.0,
         }
     }
@@ -137,6 +146,21 @@ impl PlantParams {
                 "plant.side_slip_gain_rad_per_mps2 must be >= 0 and finite \
                  (0 = no side slip), got {k}"
             )));
+        }
+        for (field, m) in [
+            (
+                "plant.wheel_radius_multiplier",
+                self.wheel_radius_multiplier,
+            ),
+            ("plant.track_width_multiplier", self.track_width_multiplier),
+        ] {
+            if !(MULTIPLIER_RANGE.contains(&m)) {
+                return Err(Error::Param(format!(
+                    "{field} must be in [{}, {}] (1 = the robot as configured), got {m}",
+                    MULTIPLIER_RANGE.start(),
+                    MULTIPLIER_RANGE.end()
+                )));
+            }
         }
         let g = self.ground_factor;
         if !(g >= 0.0 && g.is_finite()) {

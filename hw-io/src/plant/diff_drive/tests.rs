@@ -350,9 +350,10 @@ fn params() -> impl Strategy<Value = PlantParams> {
         (0.0..0.99f64, 0.0..0.99f64),
         prop_oneof![Just(0.0), 0.0..1e6f64],
         0.0..1.0f64,
+        (0.5..=2.0f64, 0.5..=2.0f64),
     )
         .prop_map(
-            |((b, r), vmax, amax, tau, substeps, (sl, sr), k, g)| PlantParams {
+            |((b, r), vmax, amax, tau, substeps, (sl, sr), k, g, (mr, mb))| PlantParams {
                 track_width_m: b,
                 wheel_radius_m: r,
                 max_wheel_speed_mps: vmax,
@@ -362,6 +363,8 @@ fn params() -> impl Strategy<Value = PlantParams> {
                 slip_ratio_left: sl,
                 slip_ratio_right: sr,
                 side_slip_gain_rad_per_mps2: k,
+                wheel_radius_multiplier: mr,
+                track_width_multiplier: mb,
                 ground_factor: g,
             },
         )
@@ -391,14 +394,14 @@ proptest! {
     fn arbitrary_parameters_never_panic(
         b in any_f64(), r in any_f64(), vmax in prop::option::of(any_f64()),
         amax in prop::option::of(any_f64()), tau in any_f64(), substeps in any::<u32>(),
-        sl in any_f64(), k in any_f64(), g in any_f64(),
+        (sl, mr, mb) in (any_f64(), any_f64(), any_f64()), k in any_f64(), g in any_f64(),
         v in any_f64(), omega in any_f64(), dt in any_f64(),
     ) {
         let p = PlantParams {
             track_width_m: b, wheel_radius_m: r, max_wheel_speed_mps: vmax,
             max_wheel_accel_mps2: amax, motor_time_constant_s: tau, substeps,
             slip_ratio_left: sl, slip_ratio_right: sl, side_slip_gain_rad_per_mps2: k,
-            ground_factor: g,
+            wheel_radius_multiplier: mr, track_width_multiplier: mb, ground_factor: g,
         };
         match DiffDrivePlant::new(p, Pose2::default()) {
             Err(msg) => prop_assert!(msg.to_string().starts_with("plant.")),
@@ -408,6 +411,34 @@ proptest! {
             }
         }
     }
+}
+
+#[test]
+fn the_true_geometry_scales_the_ground_speed_and_the_yaw_rate() {
+    // Wheels at 1 and 1.2 m/s by their encoders (r·ω); the ground sees m_r·r·ω and the body
+    // turns over the true track m_b·b: v = m_r·1.1, ω = m_r·0.2/(m_b·b).
+    let (mr, mb) = (0.97, 1.04);
+    let p = PlantParams {
+        wheel_radius_multiplier: mr,
+        track_width_multiplier: mb,
+        ..PlantParams::ideal(B, R)
+    };
+    let mut pl = plant(p, Pose2::default());
+    pl.step(
+        Twist {
+            v: 1.1,
+            omega: 0.2 / B,
+        },
+        0.01,
+    );
+    let t = pl.twist();
+    assert!((t.v - mr * 1.1).abs() < 1e-12, "{t:?}");
+    assert!((t.omega - mr * 0.2 / (mb * B)).abs() < 1e-12, "{t:?}");
+    let s = pl.wheel_surface_speeds();
+    assert!(
+        (s.left - 1.0).abs() < 1e-12 && (s.right - 1.2).abs() < 1e-12,
+        "{s:?}"
+    );
 }
 
 #[test]

@@ -1,4 +1,6 @@
-//! One wheel's motor: a first-order response with an acceleration limit, solved exactly.
+//! One wheel's motor: a first-order response with an acceleration limit, solved exactly. The
+//! simulated plant drives its wheels with it, and the identification of a log fits its time
+//! constant with the same model.
 //!
 //! The wheel angular speed `ω` follows the command `ω_c` as
 //!
@@ -30,7 +32,7 @@ pub struct WheelResponse {
 /// constant `tau >= 0` and acceleration limit `alpha > 0` (rad/s², `f64::INFINITY` = none).
 ///
 /// ```
-/// use furrow_hw_io::plant::motor::respond;
+/// use furrow_control::motor::respond;
 /// // One time constant of a step from rest: 1 − e^{−1} of the command.
 /// let r = respond(0.0, 10.0, 0.5, f64::INFINITY, 0.5);
 /// assert!((r.end - 10.0 * (1.0 - (-1.0f64).exp())).abs() < 1e-12);

@@ -1,0 +1,42 @@
+//! `furrow replay LOG [--set K=V]... [--plant logged|identified] [--out DIR] [--quiet]`.
+
+use std::path::PathBuf;
+
+use furrow_analysis::replay::{replay, PlantSource, ReplayOptions};
+
+/// Arguments of `furrow replay`.
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// An MCAP log of `furrow sim`, `furrow run` or a robot.
+    log: PathBuf,
+    /// Override a field of the logged config, e.g. --set controller.kind=kanayama (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// The plant to replay on [default: the logged one for a simulator's log, the identified
+    /// one for a robot's].
+    #[arg(long, value_parser = ["logged", "identified"])]
+    plant: Option<String>,
+    /// Output directory.
+    #[arg(long, default_value = "replay")]
+    out: PathBuf,
+    /// Do not print the comparison.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Runs `furrow replay`.
+pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
+    let r = replay(
+        &ReplayOptions {
+            log: a.log,
+            set: a.set,
+            out: a.out,
+            plant: a.plant.as_deref().and_then(PlantSource::from_name),
+        },
+        &super::simulator::Builtin,
+    )?;
+    if !a.quiet {
+        print!("{}", r.markdown());
+    }
+    Ok(())
+}
