@@ -61,7 +61,7 @@ fn check_common(name: &str, v: &Value) {
     }
     let mut n = 0;
     check_stats(name, &v["results"], &mut n);
-    if name != "sim" && name != "analysis" {
+    if !["sim", "analysis", "tune"].contains(&name) {
         assert!(n > 0, "{name}: no percentiles");
     }
 }
@@ -190,6 +190,18 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
         positive(&l["messages_per_s_median"], "messages/s");
         positive(&l["peak_rss_mib_median"], "peak RSS");
         assert!(l["messages"].as_u64().unwrap() > 0);
+    }
+
+    let tune = bench("tune", 4, &out);
+    let r = &tune["results"];
+    assert_eq!(r["candidates"], 4);
+    for f in [
+        "bare_simulations_per_s",
+        "evaluations_per_s_one_thread",
+        "evaluations_per_s_all_cores",
+        "parallel_efficiency",
+    ] {
+        positive(&r[f], f);
     }
 
     let left = shm_entries("furrow-bench-");

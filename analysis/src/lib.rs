@@ -8,8 +8,8 @@
 //! - [`fits`]: slip, kinematic calibration, error distribution (faer least squares);
 //! - [`identify`]: the plant a log was driven on (slip, track, motor lag, GNSS noise), as a
 //!   config fragment;
-//! - [`replay`]: a log re-run on the simulator ([`simulator`]), on its own or the identified
-//!   plant, compared with the log;
+//! - [`replay`]: a log re-run on a simulator (`furrow_log::simulator`), on its own or the
+//!   identified plant, compared with the log;
 //! - [`tune`]: CMA-ES over gains on the simulator, checked on held-out seeds;
 //! - [`report`]: one log analysed ([`report::analyze`]) and the report files; the run summary
 //!   is recomputed from the log by `furrow_log::summary`, the code `furrow sim` uses, so the two
@@ -31,7 +31,6 @@ pub mod read;
 pub mod replay;
 pub mod report;
 pub mod run;
-pub mod simulator;
 pub mod tune;
 
 pub use error::Error;

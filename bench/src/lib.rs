@@ -18,6 +18,7 @@ pub mod periodic;
 pub mod sim;
 mod stats;
 mod table;
+mod tune;
 
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -40,16 +41,19 @@ pub enum Bench {
     Sim,
     /// `furrow report` throughput.
     Analysis,
+    /// `furrow tune` evaluations per second.
+    Tune,
 }
 
 impl Bench {
     /// Every benchmark, in the order `furrow bench all` runs them.
-    pub const ALL: [Bench; 5] = [
+    pub const ALL: [Bench; 6] = [
         Bench::Ipc,
         Bench::Loop,
         Bench::E2e,
         Bench::Sim,
         Bench::Analysis,
+        Bench::Tune,
     ];
 
     /// Its name (the subcommand and the JSON file's stem).
@@ -60,6 +64,7 @@ impl Bench {
             Bench::E2e => "e2e",
             Bench::Sim => "sim",
             Bench::Analysis => "analysis",
+            Bench::Tune => "tune",
         }
     }
 }
@@ -188,6 +193,7 @@ pub fn run(benches: &[Bench], opts: &Options) -> Result<()> {
             Bench::E2e => e2e::run(n, &opts.out),
             Bench::Sim => sim::run(n, &opts.out),
             Bench::Analysis => analysis::run(n, &opts.out),
+            Bench::Tune => tune::run(n, &opts.out),
         }
         .with_context(|| format!("bench {}", b.name()))?;
         let other = mark.other_load();

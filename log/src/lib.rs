@@ -8,7 +8,9 @@
 //! - [`recorder`]: what one control period writes, the same for `furrow sim` and the logger;
 //! - [`summary`]: the typed run summary (`summary.json`: tracking, latency, CPU), written by
 //!   one function; [`stats`]: its statistics and the one percentile definition (linear
-//!   interpolation, numpy's default) that the sim, the logger, the report and the benches use.
+//!   interpolation, numpy's default) that the sim, the logger, the report and the benches use;
+//! - [`simulator`]: a scenario run to its summary (and log), the interface replay and tuning
+//!   use and the runtime's in-process simulation implements.
 //!
 //! What it may not depend on: of Furrow's crates only `furrow-control` (the messages and the
 //! scenario); no IPC, no tables (polars), nothing of the analysis.
@@ -17,6 +19,7 @@ pub mod error;
 pub mod recorder;
 pub mod records;
 pub mod schema;
+pub mod simulator;
 pub mod stats;
 pub mod summary;
 pub mod views;

@@ -42,6 +42,23 @@ pub fn run(opts: &SimOptions) -> Result<RunSummary> {
     Ok(summary)
 }
 
+/// The in-process lockstep simulation as the simulator replay and tuning run on.
+pub struct InProcess;
+
+impl furrow_log::simulator::Simulator for InProcess {
+    fn simulate(
+        &self,
+        scenario: &Scenario,
+        log: Option<&std::path::Path>,
+    ) -> std::result::Result<furrow_log::summary::TrackingSummary, String> {
+        let writer = log
+            .map(|p| LogWriter::create(p, scenario.config.log.compress))
+            .transpose()
+            .map_err(|e| e.to_string())?;
+        simulate(scenario, writer).map_err(|e| e.to_string())
+    }
+}
+
 /// Runs the scenario, logging every message when `log` is given, and returns the tracking
 /// summary (true pose against the reference).
 pub fn simulate<W: Write + Seek>(

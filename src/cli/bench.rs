@@ -1,4 +1,4 @@
-//! `furrow bench <ipc|loop|e2e|sim|analysis|all> [--out DIR] [--samples N]`, and the hidden
+//! `furrow bench <ipc|loop|e2e|sim|analysis|tune|all> [--out DIR] [--samples N]`, and the hidden
 //! workers the benchmarks start.
 
 use std::path::PathBuf;
@@ -31,6 +31,9 @@ enum Which {
     /// Messages per second through `furrow report` on logs of 1 min, 10 min and 1 h at
     /// 100 Hz, with peak memory. N = steps of the longest [default: 360000].
     Analysis(Opts),
+    /// Evaluations per second of `furrow tune` on a 100 s, 100 Hz scenario, on one thread and
+    /// on every core, next to the bare simulation. N = candidates [default: 64].
+    Tune(Opts),
     /// Every benchmark above, in that order (N, if given, applies to each).
     All(Opts),
     #[command(hide = true)]
@@ -101,6 +104,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Which::E2e(o) => benches(&[Bench::E2e], o)?,
         Which::Sim(o) => benches(&[Bench::Sim], o)?,
         Which::Analysis(o) => benches(&[Bench::Analysis], o)?,
+        Which::Tune(o) => benches(&[Bench::Tune], o)?,
         Which::All(o) => benches(&Bench::ALL, o)?,
         Which::Peer(p) => {
             let transport = ipc::Transport::from_key(&p.transport)

@@ -9,7 +9,6 @@ pub mod replay;
 pub mod report;
 pub mod run;
 pub mod sim;
-pub mod simulator;
 pub mod tune;
 
 use furrow_control::config::ControllerKind;

@@ -33,7 +33,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
             out: a.out,
             plant: a.plant.as_deref().and_then(PlantSource::from_name),
         },
-        &super::simulator::Builtin,
+        &furrow_runtime::sim::InProcess,
     )?;
     if !a.quiet {
         print!("{}", r.markdown());

@@ -1,4 +1,4 @@
-//! `furrow tune CONFIG|LOG --param K=LO..HI... [--objective E] [--scenarios A,B] [--seeds N]
+//! `furrow tune CONFIG|LOG --param K=LO..HI... [--set K=V]... [--objective E] [--scenarios A,B] [--seeds N]
 //! [--held-out N] [--budget N] [--seed S] [--max-saturation F] [--lost M] [--out DIR]`.
 
 use std::path::PathBuf;
@@ -19,6 +19,10 @@ pub struct TuneArgs {
     /// A metric or a weighted sum, e.g. cross_track_p95 + 0.1*saturated_fraction.
     #[arg(long, default_value = "cross_track_p95")]
     objective: String,
+    /// Override a field of every scenario before tuning, e.g. --set controller.kind=smc
+    /// (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// More scenarios every candidate also runs on, comma-separated.
     #[arg(long, value_delimiter = ',')]
     scenarios: Vec<PathBuf>,
@@ -54,6 +58,7 @@ pub fn run(a: TuneArgs) -> anyhow::Result<()> {
         &TuneOptions {
             target: a.target,
             scenarios: a.scenarios,
+            set: a.set,
             params: a.params,
             objective: a.objective,
             seeds: a.seeds,
@@ -67,7 +72,7 @@ pub fn run(a: TuneArgs) -> anyhow::Result<()> {
             out: a.out.clone(),
             quiet: a.quiet,
         },
-        &super::simulator::Builtin,
+        &furrow_runtime::sim::InProcess,
     )?;
     if !a.quiet {
         println!("{}", verdict_line(&t.verdict));

@@ -19,12 +19,12 @@ use crate::error::Error;
 use crate::identify::{identify, Identification};
 use crate::report::analyze::{analyze, AnalysisOptions, RunReport};
 use crate::report::write_report;
-use crate::simulator::Simulator;
 use fidelity::Fidelity;
 use furrow_control::config::HwKind;
 use furrow_control::msg::topic;
 use furrow_control::Scenario;
 use furrow_log::records::{CONFIG as CONFIG_RECORD, CONFIG_KEY};
+use furrow_log::simulator::Simulator;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 

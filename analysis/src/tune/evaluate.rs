@@ -3,7 +3,7 @@
 use super::objective::Objective;
 use super::param::Param;
 use super::scenario::Base;
-use crate::simulator::Simulator;
+use furrow_log::simulator::Simulator;
 use rayon::prelude::*;
 use serde::Serialize;
 

@@ -28,8 +28,8 @@ pub mod scenario;
 
 use crate::error::Error;
 use crate::identify::Identification;
-use crate::simulator::Simulator;
 use evaluate::{search_value, Constraints, Evaluation, Evaluator};
+use furrow_log::simulator::Simulator;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use objective::Objective;
 use param::{reflect, Param};
@@ -53,6 +53,8 @@ pub struct TuneOptions {
     pub target: PathBuf,
     /// More scenarios every candidate is also run on.
     pub scenarios: Vec<PathBuf>,
+    /// Overrides (`key=value`) of every scenario, before the tuned values.
+    pub set: Vec<String>,
     pub params: Vec<String>,
     pub objective: String,
     /// Tuning seeds per scenario.
@@ -170,10 +172,10 @@ pub fn tune(opts: &TuneOptions, sim: &dyn Simulator) -> Result<Tuning, Error> {
             return Err(Error::Usage(format!("--param {}: given twice", p.key)));
         }
     }
-    let (target, identification) = Base::load(&opts.target)?;
+    let (target, identification) = Base::load_with(&opts.target, &opts.set)?;
     let mut bases = vec![target];
     for s in &opts.scenarios {
-        bases.push(Base::load(s)?.0);
+        bases.push(Base::load_with(s, &opts.set)?.0);
     }
     check_params(&bases, &params)?;
     let start_values: Vec<f64> = params

@@ -37,6 +37,12 @@ impl Base {
     /// A config file, or an MCAP log (told apart by the file's first bytes): a log's config
     /// runs on the plant identified from it, on the simulated hardware.
     pub fn load(path: &Path) -> Result<(Base, Option<Identification>), Error> {
+        Self::load_with(path, &[])
+    }
+
+    /// As [`Base::load`], with `set` (`key=value`) applied to the config (after a log's
+    /// identified plant).
+    pub fn load_with(path: &Path, set: &[String]) -> Result<(Base, Option<Identification>), Error> {
         let name = path.display().to_string();
         let mut head = [0u8; 8];
         let is_log = std::fs::File::open(path)
@@ -46,7 +52,7 @@ impl Base {
             && head == MCAP_MAGIC;
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         if !is_log {
-            let s = Scenario::load(path, &[]).map_err(|e| Error::Usage(e.to_string()))?;
+            let s = Scenario::load(path, set).map_err(|e| Error::Usage(e.to_string()))?;
             return Ok((
                 Base::new(name, s.config.to_toml(), base_dir, Vec::new())?,
                 None,
@@ -59,6 +65,7 @@ impl Base {
         if run.config.hw.kind != HwKind::Sim {
             overrides.push("hw.kind=\"sim\"".into());
         }
+        overrides.extend(set.iter().cloned());
         let text = log
             .metadata
             .get(CONFIG_RECORD)

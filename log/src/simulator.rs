@@ -1,9 +1,10 @@
-//! The simulator replay and tuning run their scenarios on, as a trait: the simulation loop
-//! lives with the on-robot nodes (`furrow-runtime`), which this crate may not depend on, so the
-//! `furrow` binary hands its in-process lockstep simulation in.
+//! A simulator as a trait: what the offline tools (replay, tuning) run scenarios on. The
+//! simulation loop lives with the on-robot nodes (`furrow-runtime`, which implements this),
+//! and the analysis may not depend on it; both depend on the log contract, which is where a
+//! run's summary is defined.
 
+use crate::summary::TrackingSummary;
 use furrow_control::Scenario;
-use furrow_log::summary::TrackingSummary;
 use std::path::Path;
 
 /// Runs a scenario to its end.
