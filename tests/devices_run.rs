@@ -206,6 +206,61 @@ fn serial_run_tracks_within_20_percent_of_the_simulated_hw_io() {
     assert_eq!(u(&dv, dev::MOTOR_ENABLES), 1);
 }
 
+/// A real-time serial log replayed (`furrow replay`) on the plant identified from it, on the
+/// simulated hardware in lockstep: the mean cross-track p95 of replays on 8 seeds within 10 %
+/// of the log's, both on the estimate (the log has no truth). One seed is not enough: the
+/// emulator's noise is not the simulator's. The receiver is a 2 mm one: with the config's 1 cm
+/// the p95 of 20 s after settling is itself a ±10 % draw of the noise (two serial logs:
+/// 0.0165 and 0.0156 m; replays on 8 seeds 0.0167 ± 0.0016 m), which no replay can match to
+/// 10 %; at 2 mm the dynamics dominate it (logs 0.0066 m, replays ± 0.0003 m).
+#[test]
+fn a_serial_log_replays_on_its_identified_plant_within_ten_percent() {
+    let d = 30.0;
+    let run = serial_run(
+        "dev_replay",
+        d,
+        &["--set", "gps.noise_sigma_m=0.002"],
+        &["controller.kind=smc", "gps.noise_sigma_m=0.002"],
+    );
+    let (truth_p95, _) = run.truth_p95(d);
+    let log = common::fresh_dir_path("dev_replay").join("out/run.mcap");
+    let out = fresh_dir("dev_replay_out");
+    let o = common::furrow(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--seeds",
+        "8",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("replay.json")).unwrap()).unwrap();
+    assert_eq!(r["plant"], "identified");
+    let f = &r["fidelity"];
+    assert_eq!(f["logged"]["error_source"], "estimate");
+    assert_eq!(f["replay"]["error_source"], "estimate");
+    let k = &f["seeds"];
+    assert_eq!(k["p95_m"].as_array().unwrap().len(), 8);
+    let logged = f["logged"]["cross_track_p95_m"].as_f64().unwrap();
+    let mean = k["mean_m"].as_f64().unwrap();
+    println!(
+        "estimate p95: log {logged:.5} m, replays {mean:.5} ± {:.5} m ({:+.1} %); the emulator's \
+         true p95 {truth_p95:.5} m",
+        k["std_m"].as_f64().unwrap(),
+        100.0 * (mean - logged) / logged
+    );
+    assert!((mean - logged).abs() <= 0.10 * logged, "{f:#}");
+    assert_eq!(f["within_bound"], true);
+    // The circle is one curvature: the wheels cannot be told apart, and the identification
+    // says so by giving both the common scale (the emulator's plant: 5 % slip on both).
+    let id: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identification.json")).unwrap())
+            .unwrap();
+    assert_eq!(id["wheels"]["per_wheel"], false, "{id:#}");
+}
+
 /// The config's own law, the paper's, through the devices. Saturated and chattering all the
 /// time it is chaotic: a period's different timing puts it on another orbit (two 30 s runs:
 /// 0.204 m and 0.563 m against the simulated hw-io's 0.493 m). So the bound it meets is the

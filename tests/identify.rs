@@ -10,9 +10,9 @@
 //!   say), a 3 % narrower track, 0.25 s motor lag and 5 cm, 100 ms GNSS.
 //!
 //! Each identified value must cover the plant's within its reported 95 % interval, or lie
-//! within 5 % of it (the issue's bound for values whose interval is tighter than the model's
-//! own approximations: the side-slip fit reads the chord's direction against the mid heading,
-//! exact only for constant ω). The plant's ground speed over encoder speed is `m_r·(1 − s)`:
+//! within 5 % of it (the issue's bound), both measured against how far the plant departs
+//! from a robot as configured (see `check`), so that a fit that returned the config would
+//! fail. The plant's ground speed over encoder speed is `m_r·(1 − s)`:
 //! a radius error and an equal slip cannot be told apart from GPS and encoders, so that
 //! product is what is checked per wheel.
 
@@ -23,6 +23,8 @@ use serde_json::Value;
 
 struct Plant {
     sets: &'static [&'static str],
+    /// The wheels slip differently.
+    unequal: bool,
     ground_scale: (f64, f64),
     track: f64,
     side_slip: f64,
@@ -54,31 +56,43 @@ fn identified(dir: &str, sets: &[&str]) -> Value {
         .unwrap()
 }
 
-fn check(id: &Value, pointer: &str, truth: f64) {
+/// `truth` must be recovered relative to how far it lies from `nominal` (the value of a
+/// robot as configured: 1 for scales and multipliers, 0 for slip, lag, noise and latency), so
+/// that a fit returning the nominal value fails: within the reported 95 % interval when that
+/// interval is narrower than half the departure, or within 5 % of the departure.
+fn check(id: &Value, pointer: &str, truth: f64, nominal: f64) {
     let e = id
         .pointer(pointer)
         .unwrap_or_else(|| panic!("{pointer} missing in {id:#}"));
     let (v, ci) = (e["value"].as_f64().unwrap(), e["ci95"].as_f64().unwrap());
-    let covered = (v - truth).abs() <= ci;
-    let close = (v - truth).abs() <= 0.05 * truth.abs();
+    let departure = (truth - nominal).abs();
+    assert!(
+        departure > 0.0,
+        "{pointer}: a plant at its nominal value tests nothing"
+    );
+    let covered = (v - truth).abs() <= ci && ci <= 0.5 * departure;
+    let close = (v - truth).abs() <= 0.05 * departure;
     println!(
-        "{pointer}: {v:.5} ± {ci:.2e} against {truth:.5}: covered {covered}, within 5 % {close}"
+        "{pointer}: {v:.5} ± {ci:.2e} against {truth:.5} (nominal {nominal}): covered {covered}, \
+         within 5 % of the departure {close}"
     );
     assert!(
         covered || close,
-        "{pointer}: identified {v} ± {ci} (95 %), the plant's is {truth}"
+        "{pointer}: identified {v} ± {ci} (95 %), the plant's is {truth} (nominal {nominal})"
     );
 }
 
 fn recovers(dir: &str, p: &Plant) {
     let id = identified(dir, p.sets);
-    check(&id, "/wheels/ground_scale_left", p.ground_scale.0);
-    check(&id, "/wheels/ground_scale_right", p.ground_scale.1);
-    check(&id, "/wheels/track_width_multiplier", p.track);
-    check(&id, "/side_slip_gain", p.side_slip);
-    check(&id, "/motor_time_constant_s", p.tau);
-    check(&id, "/gnss/noise_sigma_m", p.sigma);
-    check(&id, "/gnss/latency_s", p.latency);
+    // Passes and a turn: the data tell the wheels apart when, and only when, they differ.
+    assert_eq!(id["wheels"]["per_wheel"], p.unequal, "{:#}", id["wheels"]);
+    check(&id, "/wheels/ground_scale_left", p.ground_scale.0, 1.0);
+    check(&id, "/wheels/ground_scale_right", p.ground_scale.1, 1.0);
+    check(&id, "/track_width_multiplier", p.track, 1.0);
+    check(&id, "/side_slip_gain", p.side_slip, 0.0);
+    check(&id, "/motor_time_constant_s", p.tau, 0.0);
+    check(&id, "/gnss/noise_sigma_m", p.sigma, 0.0);
+    check(&id, "/gnss/latency_s", p.latency, 0.0);
 }
 
 #[test]
@@ -93,6 +107,7 @@ fn a_wet_robot_with_unequal_slip_and_the_wrong_geometry_is_recovered() {
                 "plant.wheel_radius_multiplier=0.98",
                 "gps.noise_sigma_m=0.02",
             ],
+            unequal: true,
             ground_scale: (0.98 * (1.0 - 0.03), 0.98 * (1.0 - 0.06)),
             track: 1.04,
             // ground = "wet": 0.05 rad per m/s² (PlantConfig::slip).
@@ -118,6 +133,7 @@ fn a_dry_robot_with_large_wheels_and_a_slow_receiver_is_recovered() {
                 "gps.latency_s=0.1",
                 "sim.seed=5",
             ],
+            unequal: false,
             // dry: 1 % slip on both wheels, 0.01 rad per m/s².
             ground_scale: (1.02 * 0.99, 1.02 * 0.99),
             track: 0.97,

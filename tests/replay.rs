@@ -79,6 +79,27 @@ fn a_replay_on_the_identified_plant_is_within_the_fidelity_bound() {
     ] {
         assert!(out.join(file).exists(), "{file} missing");
     }
+    // The control: the same log replayed on the robot the config describes before anything
+    // is identified (the wet preset's 5 % on both wheels, the configured track) is far outside
+    // the bound, so the bound tells a right plant from a plausible wrong one.
+    let r = replay(
+        &log,
+        &d.join("nominal"),
+        &[
+            "--plant",
+            "logged",
+            "--set",
+            "plant.slip_ratio_left=0.05",
+            "--set",
+            "plant.slip_ratio_right=0.05",
+            "--set",
+            "plant.track_width_multiplier=1.0",
+        ],
+    );
+    let nominal = r["fidelity"]["p95_relative_difference"].as_f64().unwrap();
+    println!("on the nominal plant: {:+.1} %", 100.0 * nominal);
+    assert!(nominal.abs() > 0.10, "{:#}", r["fidelity"]);
+    assert_eq!(r["fidelity"]["within_bound"], false);
 }
 
 /// Another controller on the same log: the report puts both runs side by side, and the

@@ -194,6 +194,7 @@ fn constant_offset_beside_a_straight_row() {
         &AnalysisOptions {
             settle_s: Some(1.0),
             band_m: 0.2,
+            source: None,
         },
         None,
     )

@@ -1,4 +1,5 @@
-//! `furrow replay LOG [--set K=V]... [--plant logged|identified] [--out DIR] [--quiet]`.
+//! `furrow replay LOG [--set K=V]... [--plant logged|identified] [--seeds N] [--out DIR]
+//! [--quiet]`.
 
 use std::path::PathBuf;
 
@@ -16,6 +17,10 @@ pub struct ReplayArgs {
     /// one for a robot's].
     #[arg(long, value_parser = ["logged", "identified"])]
     plant: Option<String>,
+    /// Replays on this many seeds from the logged one; the fidelity bound is then judged on
+    /// their mean p95 (a robot's noise is not the simulator's).
+    #[arg(long, default_value_t = 1)]
+    seeds: u64,
     /// Output directory.
     #[arg(long, default_value = "replay")]
     out: PathBuf,
@@ -32,6 +37,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
             set: a.set,
             out: a.out,
             plant: a.plant.as_deref().and_then(PlantSource::from_name),
+            seeds: a.seeds,
         },
         &furrow_runtime::sim::InProcess,
     )?;

@@ -90,6 +90,13 @@ pub fn gnss(f: &Fixes, dt: f64) -> Result<Gnss, Error> {
         .filter(|v| v.abs() <= 4.0 * robust)
         .map(|v| v * v)
         .collect();
+    if z2.len() < 2 * BATCH {
+        return Err(Error::Fit(format!(
+            "GNSS noise: {} residuals left after trimming outliers, need {}",
+            z2.len(),
+            2 * BATCH
+        )));
+    }
     let mean = z2.iter().sum::<f64>() / z2.len() as f64;
     let sigma = mean.sqrt();
     let batches: Vec<f64> = z2

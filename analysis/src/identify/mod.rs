@@ -29,6 +29,7 @@ use crate::fits::{lateral_slip, Outcome, MIN_SPEED_MPS};
 use crate::frame::{f64s, u64s};
 use crate::read::Log;
 use crate::run::Run;
+use furrow_control::config::MULTIPLIER_RANGE;
 use furrow_control::msg::topic;
 use serde::Serialize;
 use std::fmt::Write;
@@ -39,87 +40,215 @@ pub struct Identification {
     /// The log it came from.
     pub log: String,
     pub wheels: Outcome<wheels::Wheels>,
+    /// True track over `robot.track_width_m`.
+    pub track_width_multiplier: Outcome<Estimate>,
     /// Side-slip gain `k` (rad per m/s² of lateral acceleration), `β = −k·|v|·ω`.
     pub side_slip_gain: Outcome<Estimate>,
     pub motor_time_constant_s: Outcome<Estimate>,
     pub gnss: Outcome<gnss::Gnss>,
     /// GPS intervals the wheel and side-slip fits used.
     pub intervals: u64,
+    /// Values identified but not admitted into the plant (`key: why`): outside what the
+    /// config accepts, or without a finite uncertainty.
+    pub rejected: Vec<String>,
+    /// The logged config's slip ratios and side-slip gain after its ground preset: what the
+    /// fragment, which turns the preset off, keeps where they are not identified.
+    #[serde(skip)]
+    logged_slip: (f64, f64, f64),
 }
+
+/// Why the heading-based fits need the true pose: the estimate's yaw integrates the same
+/// encoders with the configured track, so a fit against it returns the configured track.
+const NEEDS_TRUTH: &str = "needs a heading independent of the wheel odometry (the log's \
+    /pose/truth); the estimate's yaw integrates the encoders with the configured track, so \
+    a fit against it would return the config";
 
 /// Identifies the plant of `log` (whose run is `run`).
 pub fn identify(log: &Log, run: &Run) -> Result<Identification, Error> {
     let name = log.path.display().to_string();
+    let within = |e: Error| e.within(name.clone());
     let cfg = &run.config;
     let dt = cfg.sim.control_period_s;
     let iv: Vec<Interval> = gps_intervals::intervals(log)?;
     let accel = cfg.robot.max_wheel_accel_mps2.unwrap_or(f64::INFINITY);
-    let side = lateral_slip::lateral_slip(&iv, MIN_SPEED_MPS).map(|f| {
-        Estimate::new(
-            f.side_slip_gain_rad_per_mps2,
-            f.side_slip_gain_std_error,
-            f.fit.n as usize,
-        )
-    });
-    Ok(Identification {
+    let truth = log.channel(topic::POSE_TRUTH).is_some();
+    let needs_truth = || Error::Fit(NEEDS_TRUTH.into());
+    let side = if truth {
+        lateral_slip::lateral_slip(&iv, MIN_SPEED_MPS).map(|f| {
+            Estimate::new(
+                f.side_slip_gain_rad_per_mps2,
+                f.side_slip_gain_std_error,
+                f.fit.n as usize,
+            )
+        })
+    } else {
+        Err(needs_truth())
+    };
+    let track = if truth {
+        wheels::track(&iv, cfg.robot.track_width_m, MIN_SPEED_MPS)
+    } else {
+        Err(needs_truth())
+    };
+    let mut id = Identification {
         log: name.clone(),
-        wheels: Outcome::from(wheels::wheels(&iv, cfg.robot.track_width_m, MIN_SPEED_MPS)),
-        side_slip_gain: Outcome::from(side),
+        wheels: Outcome::from(wheels::wheels(&iv, MIN_SPEED_MPS).map_err(within)),
+        track_width_multiplier: Outcome::from(track.map_err(within)),
+        side_slip_gain: Outcome::from(side.map_err(within)),
         motor_time_constant_s: Outcome::from(
             wheel_series(log, run)
-                .and_then(|s| motor_lag::motor_lag(&s, accel, dt))
-                .map_err(|e| e.within(name.clone())),
+                .and_then(|s| motor_lag::motor_lag(&s, accel))
+                .map_err(within),
         ),
-        gnss: Outcome::from(fixes(log).and_then(|f| gnss::gnss(&f, dt))),
+        gnss: Outcome::from(fixes(log).and_then(|f| gnss::gnss(&f, dt)).map_err(within)),
         intervals: iv.len() as u64,
-    })
+        rejected: Vec::new(),
+        logged_slip: cfg.plant.slip(),
+    };
+    id.rejected = id.checked().1;
+    Ok(id)
+}
+
+/// `(key, value, comment)` of one plant value.
+type Value = (&'static str, f64, String);
+
+/// The values admitted into the fragment and the reasons for those refused.
+#[derive(Default)]
+struct Admitted {
+    out: Vec<Value>,
+    rejected: Vec<String>,
+}
+
+impl Admitted {
+    /// Admits `key = v` when it and its interval `ci` are finite and `ok`; else records why
+    /// not (`rule`).
+    fn admit(
+        &mut self,
+        key: &'static str,
+        v: f64,
+        ci: f64,
+        ok: bool,
+        rule: &str,
+        c: String,
+    ) -> bool {
+        if v.is_finite() && ci.is_finite() && ok {
+            self.out.push((key, v, c));
+            true
+        } else {
+            self.rejected
+                .push(format!("{key}: identified {v} ± {ci}, {rule}"));
+            false
+        }
+    }
 }
 
 impl Identification {
-    /// `(key, value, comment)` of every identified plant value, in fragment order.
-    fn values(&self) -> Vec<(&'static str, f64, String)> {
+    /// Every plant value of the fragment, in order, and the identified values not admitted.
+    fn checked(&self) -> (Vec<Value>, Vec<String>) {
         let pm = |e: &Estimate| format!("± {:.3e} (95 %), {} samples", e.ci95, e.n);
-        let mut out = Vec::new();
+        let mut acc = Admitted::default();
+        let (ll, lr, lg) = self.logged_slip;
+        let logged = "the logged config's (not identified)".to_string();
+        let multiplier = |m: f64| MULTIPLIER_RANGE.contains(&m);
+        let mut slips = false;
         if let Some(w) = self.wheels.fitted() {
             let (m, sl, sr) = w.plant_slip();
+            let ci = w.ground_scale_left.ci95.max(w.ground_scale_right.ci95);
             let k = |e: &Estimate| format!("ground/encoder speed {:.5} {}", e.value, pm(e));
-            out.push(("plant.slip_ratio_left", sl, k(&w.ground_scale_left)));
-            out.push(("plant.slip_ratio_right", sr, k(&w.ground_scale_right)));
-            out.push((
-                "plant.wheel_radius_multiplier",
-                m,
-                "1 unless a wheel rolls further than its encoder says".into(),
-            ));
-            out.push((
-                "plant.track_width_multiplier",
-                w.track_width_multiplier.value,
-                pm(&w.track_width_multiplier),
-            ));
+            let ok = multiplier(m) && (0.0..0.95).contains(&sl) && (0.0..0.95).contains(&sr);
+            let rule = "a slip in [0, 0.95) and a radius multiplier in [0.5, 2]";
+            slips = acc.admit(
+                "plant.slip_ratio_left",
+                sl,
+                ci,
+                ok,
+                rule,
+                k(&w.ground_scale_left),
+            );
+            if slips {
+                acc.admit(
+                    "plant.slip_ratio_right",
+                    sr,
+                    ci,
+                    ok,
+                    rule,
+                    k(&w.ground_scale_right),
+                );
+                acc.admit(
+                    "plant.wheel_radius_multiplier",
+                    m,
+                    ci,
+                    ok,
+                    rule,
+                    "1 unless a wheel rolls further than its encoder says".into(),
+                );
+            }
         }
-        if let Some(e) = self.side_slip_gain.fitted() {
-            out.push(("plant.side_slip_gain_rad_per_mps2", e.value.max(0.0), pm(e)));
+        if !slips {
+            acc.out.push(("plant.slip_ratio_left", ll, logged.clone()));
+            acc.out.push(("plant.slip_ratio_right", lr, logged.clone()));
+        }
+        if let Some(e) = self.track_width_multiplier.fitted() {
+            let rule = "the multiplier must be in [0.5, 2]";
+            acc.admit(
+                "plant.track_width_multiplier",
+                e.value,
+                e.ci95,
+                multiplier(e.value),
+                rule,
+                pm(e),
+            );
+        }
+        let side = self.side_slip_gain.fitted().is_some_and(|e| {
+            acc.admit(
+                "plant.side_slip_gain_rad_per_mps2",
+                e.value.max(0.0),
+                e.ci95,
+                e.value < 1.0,
+                "the gain must be below 1 rad per m/s²",
+                pm(e),
+            )
+        });
+        if !side {
+            acc.out
+                .push(("plant.side_slip_gain_rad_per_mps2", lg, logged));
         }
         if let Some(e) = self.motor_time_constant_s.fitted() {
-            out.push(("plant.motor_time_constant_s", e.value.max(0.0), pm(e)));
+            let rule = "the search's range";
+            acc.admit(
+                "plant.motor_time_constant_s",
+                e.value.max(0.0),
+                e.ci95,
+                true,
+                rule,
+                pm(e),
+            );
         }
         if let Some(g) = self.gnss.fitted() {
-            out.push((
-                "gps.noise_sigma_m",
-                g.noise_sigma_m.value,
-                format!(
-                    "{} (quality {}; the receiver reported {:.4})",
-                    pm(&g.noise_sigma_m),
-                    g.quality,
-                    g.reported_sigma_m
-                ),
-            ));
-            out.push((
+            let e = &g.noise_sigma_m;
+            let c = format!(
+                "{} (quality {}; the receiver reported {:.4})",
+                pm(e),
+                g.quality,
+                g.reported_sigma_m
+            );
+            acc.admit("gps.noise_sigma_m", e.value, e.ci95, true, "", c);
+            let l = &g.latency_s;
+            // The simulated receiver holds at most 1024 fixes in flight.
+            let ok = l.value < 10.0;
+            acc.admit(
                 "gps.latency_s",
-                g.latency_s.value.max(0.0),
-                pm(&g.latency_s),
-            ));
+                l.value.max(0.0),
+                l.ci95,
+                ok,
+                "a latency below 10 s",
+                pm(l),
+            );
         }
-        out
+        (acc.out, acc.rejected)
+    }
+
+    fn values(&self) -> Vec<Value> {
+        self.checked().0
     }
 
     /// The `--set` overrides that give a config this plant: the ground preset off (`ideal`)
@@ -143,7 +272,8 @@ impl Identification {
             self.log
         );
         for (why, e) in [
-            ("wheel slip and track width", self.wheels.error()),
+            ("wheel slip", self.wheels.error()),
+            ("track width", self.track_width_multiplier.error()),
             ("side-slip gain", self.side_slip_gain.error()),
             ("motor time constant", self.motor_time_constant_s.error()),
             ("GNSS noise and latency", self.gnss.error()),
@@ -151,6 +281,9 @@ impl Identification {
             if let Some(e) = e {
                 let _ = writeln!(s, "# not identified, {why}: {e}");
             }
+        }
+        for r in &self.rejected {
+            let _ = writeln!(s, "# not admitted, {r}");
         }
         let values = self.values();
         for section in ["plant", "gps"] {
@@ -198,7 +331,17 @@ impl<T> Outcome<T> {
 /// it would read as an integer).
 pub(crate) fn toml_float(v: f64) -> String {
     let s = format!("{v:?}");
-    if s.contains(['.', 'e', 'n', 'i']) {
+    if !v.is_finite() {
+        // Never admitted into a fragment (see `checked`); TOML's own spelling regardless.
+        return if v.is_nan() {
+            "nan".into()
+        } else if v > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        };
+    }
+    if s.contains(['.', 'e']) {
         s
     } else {
         format!("{s}.0")
@@ -231,9 +374,8 @@ fn fixes(log: &Log) -> Result<gnss::Fixes, Error> {
     })
 }
 
-/// Per wheel, each control period's command and the encoder reading at its end: the reading
-/// stamped one period after the command. A run of periods restarts wherever a reading or a
-/// command is missing.
+/// Per wheel, each control period's command and the encoder reading at its end (see
+/// [`motor_lag`] for the pairing).
 fn wheel_series(log: &Log, run: &Run) -> Result<Vec<motor_lag::WheelSeries>, Error> {
     let name = log.path.display();
     let (c, w) = (topic::COMMAND, topic::WHEELS);
@@ -249,6 +391,7 @@ fn wheel_series(log: &Log, run: &Run) -> Result<Vec<motor_lag::WheelSeries>, Err
     let wl = f64s(wh, w, "left_mps")?;
     let wr = f64s(wh, w, "right_mps")?;
     let dt = run.dt_ns;
+    let half = dt / 2;
     let mut out = [
         motor_lag::WheelSeries::default(),
         motor_lag::WheelSeries::default(),
@@ -257,10 +400,12 @@ fn wheel_series(log: &Log, run: &Run) -> Result<Vec<motor_lag::WheelSeries>, Err
     let mut running = false;
     for j in 1..wt.len() {
         let (ta, tb) = (wt[j - 1], wt[j]);
-        while ci < ct.len() && ct[ci] < ta {
+        // The command stamped nearest the opening reading, within half a period.
+        while ci + 1 < ct.len() && ct[ci + 1] <= ta.saturating_add(half) {
             ci += 1;
         }
-        let paired = tb.saturating_sub(ta) == dt && ci < ct.len() && ct[ci] == ta;
+        let h = tb.saturating_sub(ta);
+        let paired = ci < ct.len() && ct[ci].abs_diff(ta) <= half && h.abs_diff(dt) <= half;
         if !paired {
             running = false;
             continue;
@@ -275,6 +420,7 @@ fn wheel_series(log: &Log, run: &Run) -> Result<Vec<motor_lag::WheelSeries>, Err
             series.start_speed.push(m.0);
             series.u.push(u);
             series.measured.push(m.1);
+            series.h.push(h as f64 * 1e-9);
         }
         running = true;
     }

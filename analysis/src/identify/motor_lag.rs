@@ -11,8 +11,12 @@
 //! `[1 ms, 3 s]` and at 0, then minimised by golden section in the best bracket. The standard
 //! error is the Gauss–Newton one, `se² = 2σ²/S''(τ̂)` with `σ² = S(τ̂)/(n − 1)`.
 //!
-//! Where the encoder period is not the control period, or a period is missing, the model
-//! restarts from the next reading.
+//! Pairing: each reading opens a period that ends at the next reading (its length `h` is the
+//! time between them, within half a control period of it), driven by the command stamped
+//! within half a period of the reading that opens it (a simulator stamps both on the control
+//! grid; a robot's hw-io stamps readings when it reads them). Where a reading or its command
+//! is missing, or the readings come slower than the control rate (`[encoders] rate_hz`), the
+//! model restarts at the next pair.
 
 use super::estimate::Estimate;
 use crate::error::Error;
@@ -30,20 +34,22 @@ pub struct WheelSeries {
     pub u: Vec<f64>,
     /// Encoder mean over period `i`.
     pub measured: Vec<f64>,
+    /// Length of period `i` (s).
+    pub h: Vec<f64>,
 }
 
 /// Largest time constant searched (s): a motor slower than that is a fault, not a lag.
 pub const MAX_TAU_S: f64 = 3.0;
 
 /// The residual sum of squares of the readings against the model with time constant `tau`.
-pub fn sse(series: &[WheelSeries], tau: f64, accel: f64, dt: f64) -> f64 {
+pub fn sse(series: &[WheelSeries], tau: f64, accel: f64) -> f64 {
     let mut s = 0.0;
     for w in series {
         for (r, &start) in w.starts.iter().enumerate() {
             let end = w.starts.get(r + 1).copied().unwrap_or(w.u.len());
             let mut x = w.start_speed[start];
             for i in start..end {
-                let step = respond(x, w.u[i], tau, accel, dt);
+                let step = respond(x, w.u[i], tau, accel, w.h[i]);
                 x = step.end;
                 let e = w.measured[i] - step.mean;
                 s += e * e;
@@ -53,13 +59,15 @@ pub fn sse(series: &[WheelSeries], tau: f64, accel: f64, dt: f64) -> f64 {
     s
 }
 
-/// Fits `τ` for the wheels `series` with acceleration limit `accel` (m/s², ∞ = none) and
-/// control period `dt` (s).
-pub fn motor_lag(series: &[WheelSeries], accel: f64, dt: f64) -> Result<Estimate, Error> {
+/// Fits `τ` for the wheels `series` with acceleration limit `accel` (m/s², ∞ = none).
+pub fn motor_lag(series: &[WheelSeries], accel: f64) -> Result<Estimate, Error> {
     let n: usize = series.iter().map(|w| w.u.len()).sum();
-    if n < 20 {
+    let periods = series.first().map_or(0, |w| w.u.len());
+    if periods < 20 {
         return Err(Error::Fit(format!(
-            "motor lag: {n} periods with a command and a wheel reading, need 20"
+            "motor lag: {periods} control periods pair a command with the wheel readings \
+             around it, need 20 (the encoders must read at the control rate, and both /command \
+             and /wheels be logged)"
         )));
     }
     let moving = series
@@ -71,7 +79,7 @@ pub fn motor_lag(series: &[WheelSeries], accel: f64, dt: f64) -> Result<Estimate
             "motor lag: the wheels were never commanded to move".into(),
         ));
     }
-    let f = |tau: f64| sse(series, tau, accel, dt);
+    let f = |tau: f64| sse(series, tau, accel);
     // Grid on log τ, and τ = 0 (no lag).
     let grid: Vec<f64> = std::iter::once(0.0)
         .chain((0..=48).map(|i| 1e-3 * (MAX_TAU_S / 1e-3).powf(i as f64 / 48.0)))
@@ -118,9 +126,10 @@ mod tests {
             w.start_speed.push(x);
             w.u.push(u);
             w.measured.push(r.mean);
+            w.h.push(dt);
             x = r.end;
         }
-        let e = motor_lag(&[w], 2.0, dt).unwrap();
+        let e = motor_lag(&[w], 2.0).unwrap();
         assert!((e.value - 0.12).abs() < 1e-6, "{e:?}");
     }
 
@@ -131,8 +140,9 @@ mod tests {
             start_speed: vec![0.0; 30],
             u: vec![0.0; 30],
             measured: vec![0.0; 30],
+            h: vec![0.01; 30],
         };
-        let e = motor_lag(&[w], f64::INFINITY, 0.01).unwrap_err();
+        let e = motor_lag(&[w], f64::INFINITY).unwrap_err();
         assert!(e.to_string().contains("never commanded to move"), "{e}");
     }
 }

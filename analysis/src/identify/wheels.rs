@@ -11,7 +11,9 @@
 //!
 //! 1. `V_arc = a_l·v_l + a_r·v_r` (no intercept): `k_l = 2a_l`, `k_r = 2a_r`. The two columns
 //!    separate only if the run drives at more than one curvature (passes and turns, not a
-//!    single circle); otherwise the fit says so;
+//!    single circle): the fit is kept only where the Bayesian information criterion prefers it
+//!    to one common scale, `V_arc = κ·(v_l + v_r)/2` (a single curvature's collinear columns
+//!    would otherwise turn noise into a slip difference the plant does not have);
 //! 2. `ω = β_r·v_r − β_l·v_l` (no intercept), where `β = k/(m_b·b)`: then
 //!    `m_b = (k_l + k_r)/((β_l + β_r)·b)`, its standard error by first-order propagation of
 //!    both fits' covariances (the two fits' residuals are independent).
@@ -27,7 +29,7 @@
 use super::estimate::Estimate;
 use crate::error::Error;
 use crate::fits::gps_intervals::Interval;
-use crate::fits::lsq::fit;
+use crate::fits::lsq::{fit, LinearFit};
 use serde::Serialize;
 
 /// `wheels` of the identification.
@@ -36,8 +38,12 @@ pub struct Wheels {
     /// Ground speed over encoder speed of each wheel, `m_r·(1 − s)`.
     pub ground_scale_left: Estimate,
     pub ground_scale_right: Estimate,
-    /// True track over `robot.track_width_m`.
-    pub track_width_multiplier: Estimate,
+    /// Whether the data tell the wheels apart: the two-wheel fit against one common scale
+    /// `V = κ·(v_l + v_r)/2`, by the Bayesian information criterion
+    /// (`n·ln(RSS/n) + p·ln n`, lower is better). When they do not, both wheels get `κ`.
+    pub per_wheel: bool,
+    pub bic_per_wheel: f64,
+    pub bic_common: f64,
 }
 
 impl Wheels {
@@ -51,37 +57,93 @@ impl Wheels {
     }
 }
 
-/// Fits the ground scales and the track multiplier; `track_width` is the configured `b`.
-pub fn wheels(iv: &[Interval], track_width: f64, min_speed: f64) -> Result<Wheels, Error> {
+/// The intervals moving forwards at speed, and their wheel speeds.
+struct Data {
+    vl: Vec<f64>,
+    vr: Vec<f64>,
+    v: Vec<f64>,
+    omega: Vec<f64>,
+}
+
+fn data(iv: &[Interval], min_speed: f64) -> Data {
     let use_: Vec<&Interval> = iv
         .iter()
         .filter(|i| i.speed >= min_speed && i.v_mid >= min_speed)
         .collect();
-    let vl: Vec<f64> = use_.iter().map(|i| i.v_left).collect();
-    let vr: Vec<f64> = use_.iter().map(|i| i.v_right).collect();
-    let v: Vec<f64> = use_.iter().map(|i| i.arc_speed).collect();
-    let sf = fit(&["v_left", "v_right"], &[vl.clone(), vr.clone()], &v)
-        .map_err(|e| e.within("wheel ground scales"))?;
-    let (kl, kr) = (2.0 * sf.coefficients[0], 2.0 * sf.coefficients[1]);
-    let neg_vl: Vec<f64> = vl.iter().map(|v| -v).collect();
-    let w: Vec<f64> = use_.iter().map(|i| i.omega).collect();
-    let wf = fit(&["minus_v_left", "v_right"], &[neg_vl, vr], &w).map_err(|e| {
+    Data {
+        vl: use_.iter().map(|i| i.v_left).collect(),
+        vr: use_.iter().map(|i| i.v_right).collect(),
+        v: use_.iter().map(|i| i.arc_speed).collect(),
+        omega: use_.iter().map(|i| i.omega).collect(),
+    }
+}
+
+/// Fit 1, `V_arc = a_l·v_l + a_r·v_r`.
+fn speed_fit(d: &Data) -> Result<LinearFit, Error> {
+    fit(&["v_left", "v_right"], &[d.vl.clone(), d.vr.clone()], &d.v)
+        .map_err(|e| e.within("wheel ground scales"))
+}
+
+/// Fits the ground scales (fit 1), per wheel where the data tell the wheels apart.
+pub fn wheels(iv: &[Interval], min_speed: f64) -> Result<Wheels, Error> {
+    let d = data(iv, min_speed);
+    let sf = speed_fit(&d)?;
+    let mean: Vec<f64> = d.vl.iter().zip(&d.vr).map(|(l, r)| 0.5 * (l + r)).collect();
+    let cf =
+        fit(&["mean_wheel_speed"], &[mean], &d.v).map_err(|e| e.within("wheel ground scale"))?;
+    let n = d.v.len();
+    let bic = |rms: f64, p: f64| {
+        let nf = n as f64;
+        nf * (rms * rms).max(f64::MIN_POSITIVE).ln() + p * nf.ln()
+    };
+    let (bic_per_wheel, bic_common) = (bic(sf.residual_rms, 2.0), bic(cf.residual_rms, 1.0));
+    let per_wheel = bic_per_wheel < bic_common;
+    let (l, r) = if per_wheel {
+        (
+            Estimate::new(2.0 * sf.coefficients[0], 2.0 * sf.std_errors[0], n),
+            Estimate::new(2.0 * sf.coefficients[1], 2.0 * sf.std_errors[1], n),
+        )
+    } else {
+        let k = Estimate::new(cf.coefficients[0], cf.std_errors[0], n);
+        (k, k)
+    };
+    Ok(Wheels {
+        ground_scale_left: l,
+        ground_scale_right: r,
+        per_wheel,
+        bic_per_wheel,
+        bic_common,
+    })
+}
+
+/// Fits the track multiplier (fits 1 and 2); `track_width` is the configured `b`. The yaw
+/// rate must not come from the wheel odometry (see [`super::identify`]).
+pub fn track(iv: &[Interval], track_width: f64, min_speed: f64) -> Result<Estimate, Error> {
+    let d = data(iv, min_speed);
+    let sf = speed_fit(&d)?;
+    let neg_vl: Vec<f64> = d.vl.iter().map(|v| -v).collect();
+    let wf = fit(
+        &["minus_v_left", "v_right"],
+        &[neg_vl, d.vr.clone()],
+        &d.omega,
+    )
+    .map_err(|e| {
         Error::Fit(format!(
             "track width: {e} (the run must turn both ways or at more than one curvature)"
         ))
     })?;
     let (sa, sb) = (&sf.covariance, &wf.covariance);
     // S = k_l + k_r = 2(a_l + a_r); T = β_l + β_r; m_b = S/(T·b).
-    let s_sum = kl + kr;
+    let s_sum = 2.0 * (sf.coefficients[0] + sf.coefficients[1]);
     let var_s = 4.0 * (sa[0][0] + sa[1][1] + 2.0 * sa[0][1]);
     let t_sum = wf.coefficients[0] + wf.coefficients[1];
     let var_t = sb[0][0] + sb[1][1] + 2.0 * sb[0][1];
+    if !(t_sum.abs() > 0.0) {
+        return Err(Error::Fit(
+            "track width: the yaw rate does not follow the wheel speeds (β_l + β_r = 0)".into(),
+        ));
+    }
     let mb = s_sum / (t_sum * track_width);
     let se_mb = mb.abs() * (var_s / (s_sum * s_sum) + var_t / (t_sum * t_sum)).sqrt();
-    let n = use_.len();
-    Ok(Wheels {
-        ground_scale_left: Estimate::new(kl, 2.0 * sf.std_errors[0], n),
-        ground_scale_right: Estimate::new(kr, 2.0 * sf.std_errors[1], n),
-        track_width_multiplier: Estimate::new(mb, se_mb, n),
-    })
+    Ok(Estimate::new(mb, se_mb, d.v.len()))
 }

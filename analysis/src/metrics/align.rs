@@ -99,8 +99,19 @@ fn as_of(times: &[u64], t: u64, i: &mut usize) -> Option<usize> {
 /// Aligns pose, reference and command of `log`. Pose samples before the first reference are
 /// left out; a missing `/command` gives zero commands.
 pub fn align(log: &Log, run: &Run) -> Result<(Aligned, PoseSource), Error> {
+    align_on(log, run, None)
+}
+
+/// As [`align`], on the estimate when `source` says so even where the log has the truth (a
+/// replay compared with a robot's log, which has only its estimate).
+pub fn align_on(
+    log: &Log,
+    run: &Run,
+    source: Option<PoseSource>,
+) -> Result<(Aligned, PoseSource), Error> {
     let name = log.path.display();
-    let (pose_topic, source) = if log.channel(topic::POSE_TRUTH).is_some() {
+    let estimate_asked = source == Some(PoseSource::Estimate) && log.channel(topic::POSE).is_some();
+    let (pose_topic, source) = if log.channel(topic::POSE_TRUTH).is_some() && !estimate_asked {
         (topic::POSE_TRUTH, PoseSource::Truth)
     } else if log.channel(topic::POSE).is_some() {
         (topic::POSE, PoseSource::Estimate)

@@ -1,7 +1,6 @@
 //! How close a replay came to its log: the cross-track statistics side by side, and whether
 //! every message is the same.
 
-use super::PlantSource;
 use crate::frame::{f64s, u64s};
 use crate::report::analyze::RunReport;
 use polars::prelude::DataType;
@@ -43,7 +42,8 @@ impl RunStats {
 /// Whether the replay's messages are the log's, channel by channel.
 #[derive(Debug, Clone, Serialize)]
 pub struct Identity {
-    /// Every field of every message of the compared channels is bit for bit the same.
+    /// Both logs have the same channels, and every field of every message is bit for bit the
+    /// same.
     pub identical: bool,
     /// Channels in both logs, compared.
     pub compared: Vec<String>,
@@ -65,19 +65,29 @@ pub struct Fidelity {
     pub p95_bound: f64,
     pub within_bound: bool,
     pub messages: Identity,
-    /// True when the replay ran the log's own config and plant (no override but the ones a
-    /// robot's log needs): the messages should then be identical.
+    /// True when the replay ran a simulator's whole log on its own config and plant: the
+    /// messages should then be identical.
     pub own_config: bool,
+    /// With several replay seeds: the replays' p95 spread, and the bound judged on its mean.
+    pub seeds: Option<SeedSpread>,
+}
+
+/// The cross-track p95 of replays on consecutive seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct SeedSpread {
+    /// The first seed (the logged one); the others follow it.
+    pub first_seed: u64,
+    pub p95_m: Vec<f64>,
+    pub mean_m: f64,
+    /// Sample standard deviation.
+    pub std_m: f64,
+    /// `(mean − logged)/logged`.
+    pub mean_relative_difference: f64,
 }
 
 impl Fidelity {
     /// Compares `logged` and `replayed`.
-    pub fn of(
-        logged: &RunReport,
-        replayed: &RunReport,
-        plant: PlantSource,
-        no_user_overrides: bool,
-    ) -> Self {
+    pub fn of(logged: &RunReport, replayed: &RunReport, own_config: bool) -> Self {
         let (a, b) = (RunStats::of(logged), RunStats::of(replayed));
         let rel = (b.cross_track_p95_m - a.cross_track_p95_m) / a.cross_track_p95_m;
         Fidelity {
@@ -85,10 +95,29 @@ impl Fidelity {
             p95_bound: P95_BOUND,
             within_bound: rel.abs() <= P95_BOUND,
             messages: identity(logged, replayed),
-            own_config: plant == PlantSource::Logged && no_user_overrides,
+            own_config,
             logged: a,
             replay: b,
+            seeds: None,
         }
+    }
+
+    /// Judges the bound on the mean p95 of replays on `p95.len()` seeds from `first_seed`
+    /// (the first being this replay's).
+    pub fn over_seeds(&mut self, first_seed: u64, p95: &[f64]) {
+        let n = p95.len() as f64;
+        let mean = p95.iter().sum::<f64>() / n;
+        let std = (p95.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+        let logged = self.logged.cross_track_p95_m;
+        let rel = (mean - logged) / logged;
+        self.within_bound = rel.abs() <= self.p95_bound;
+        self.seeds = Some(SeedSpread {
+            first_seed,
+            p95_m: p95.to_vec(),
+            mean_m: mean,
+            std_m: std,
+            mean_relative_difference: rel,
+        });
     }
 
     /// The fidelity section of `replay.md`.
@@ -118,22 +147,38 @@ impl Fidelity {
             a.saturated_fraction,
             b.saturated_fraction,
         );
+        let verdict = if self.within_bound {
+            "within"
+        } else {
+            "outside"
+        };
+        s += &match &self.seeds {
+            None => format!(
+                "\nCross-track p95 differs by {:+.2} % ({verdict} the ±{:.0} % fidelity bound).\n",
+                100.0 * self.p95_relative_difference,
+                100.0 * self.p95_bound
+            ),
+            Some(k) => format!(
+                "\nOver {} replay seeds from {} the cross-track p95 is {:.6} ± {:.6} m (mean ± \
+                 sd); the mean differs from the log's by {:+.2} % ({verdict} the ±{:.0} % \
+                 fidelity bound); the first seed's by {:+.2} %.\n",
+                k.p95_m.len(),
+                k.first_seed,
+                k.mean_m,
+                k.std_m,
+                100.0 * k.mean_relative_difference,
+                100.0 * self.p95_bound,
+                100.0 * self.p95_relative_difference
+            ),
+        };
         s += &format!(
-            "\nCross-track p95 differs by {:+.2} % ({} the ±{:.0} % fidelity bound).\n",
-            100.0 * self.p95_relative_difference,
-            if self.within_bound {
-                "within"
+            "Both runs' errors are of their {} pose.\n",
+            if a.error_source == b.error_source {
+                a.error_source.clone()
             } else {
-                "outside"
-            },
-            100.0 * self.p95_bound
+                format!("{} and {}", a.error_source, b.error_source)
+            }
         );
-        if a.error_source != b.error_source {
-            s += &format!(
-                "The log's errors are of its {} pose, the replay's of its {} pose.\n",
-                a.error_source, b.error_source
-            );
-        }
         let m = &self.messages;
         s += &if m.identical {
             format!(
@@ -185,12 +230,17 @@ fn identity(a: &RunReport, b: &RunReport) -> Identity {
                 first_difference = Some(format!("{t}.{f}: not in the replay"));
                 break 'topics;
             };
-            let same = if cb_col.dtype() == &DataType::UInt64 {
+            let Ok(ca_col) = fa.column(f) else {
+                continue;
+            };
+            let same = if ca_col.dtype() != cb_col.dtype() {
+                Some(0)
+            } else if cb_col.dtype() == &DataType::UInt64 {
                 match (u64s(fa, t, f), u64s(fb, t, f)) {
                     (Ok(x), Ok(y)) => x.iter().zip(&y).position(|(p, q)| p != q),
                     _ => Some(0),
                 }
-            } else {
+            } else if cb_col.dtype() == &DataType::Float64 {
                 match (f64s(fa, t, f), f64s(fb, t, f)) {
                     (Ok(x), Ok(y)) => x
                         .iter()
@@ -198,6 +248,12 @@ fn identity(a: &RunReport, b: &RunReport) -> Identity {
                         .position(|(p, q)| p.to_bits() != q.to_bits()),
                     _ => Some(0),
                 }
+            } else {
+                // Booleans and narrower integers: exact as stored.
+                (!ca_col
+                    .as_materialized_series()
+                    .equals_missing(cb_col.as_materialized_series()))
+                .then_some(0)
             };
             if let Some(i) = same {
                 first_difference = Some(format!("{t}.{f}[{i}]"));
@@ -205,10 +261,14 @@ fn identity(a: &RunReport, b: &RunReport) -> Identity {
             }
         }
     }
+    let (only_in_log, only_in_replay) = (only(ca, cb), only(cb, ca));
     Identity {
-        identical: first_difference.is_none() && !compared.is_empty(),
-        only_in_log: only(ca, cb),
-        only_in_replay: only(cb, ca),
+        identical: first_difference.is_none()
+            && !compared.is_empty()
+            && only_in_log.is_empty()
+            && only_in_replay.is_empty(),
+        only_in_log,
+        only_in_replay,
         compared,
         first_difference,
     }

@@ -17,7 +17,8 @@ pub mod fidelity;
 
 use crate::error::Error;
 use crate::identify::{identify, Identification};
-use crate::report::analyze::{analyze, AnalysisOptions, RunReport};
+use crate::read::Log;
+use crate::report::analyze::{analyze, AnalysisOptions};
 use crate::report::write_report;
 use fidelity::Fidelity;
 use furrow_control::config::HwKind;
@@ -58,7 +59,13 @@ pub struct ReplayOptions {
     pub out: PathBuf,
     /// `None`: the logged plant for a simulator's log, the identified one for a robot's.
     pub plant: Option<PlantSource>,
+    /// Replays, each on the next seed from the logged one (1 to [`MAX_SEEDS`]): a robot's
+    /// noise is not the simulator's, so its p95 is judged against the replays' mean.
+    pub seeds: u64,
 }
+
+/// Most replays of one log.
+pub const MAX_SEEDS: u64 = 100;
 
 /// What a replay did (`replay.json`).
 #[derive(Debug, Clone, Serialize)]
@@ -77,6 +84,12 @@ pub struct Replay {
 /// Replays `opts.log` on `sim`. Everything that can be checked (the log, its config, the
 /// overrides) is checked before the simulation starts.
 pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error> {
+    if !(1..=MAX_SEEDS).contains(&opts.seeds) {
+        return Err(Error::Usage(format!(
+            "--seeds {}: replay on 1 to {MAX_SEEDS} seeds",
+            opts.seeds
+        )));
+    }
     let logged = analyze(&opts.log, &AnalysisOptions::default(), None)?;
     let name = opts.log.display().to_string();
     let cfg = &logged.run.config;
@@ -96,8 +109,7 @@ pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error
         }
     };
     if !from_sim {
-        overrides.push("hw.kind=\"sim\"".into());
-        overrides.extend(start_overrides(&logged)?);
+        overrides.extend(robot_overrides(&logged.log)?);
     }
     let truncated_at_s = logged.log.truncation.as_ref().map(|_| {
         let periods = logged.aligned.len() as f64;
@@ -135,8 +147,40 @@ pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error
         .simulate(&scenario, Some(&replay_log))
         .map_err(|e| Error::Output(format!("the replay of {name} failed: {e}")))?;
     put("summary.json", json(&summary)?)?;
-    let replayed = analyze(&replay_log, &AnalysisOptions::default(), None)?;
-    let fidelity = Fidelity::of(&logged, &replayed, plant, opts.set.is_empty());
+    // Like with like: a robot's log has only its estimate, so the replay is measured on its
+    // estimate too.
+    let measure = |log: &Path| {
+        let on = AnalysisOptions {
+            source: Some(logged.source),
+            ..AnalysisOptions::default()
+        };
+        analyze(log, &on, None)
+    };
+    let replayed = measure(&replay_log)?;
+    // Only a simulator's whole log, on its own plant and config, can be reproduced exactly.
+    let own_config =
+        plant == PlantSource::Logged && opts.set.is_empty() && from_sim && truncated_at_s.is_none();
+    let mut fidelity = Fidelity::of(&logged, &replayed, own_config);
+    if opts.seeds > 1 {
+        let dir = opts.out.join("seeds");
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| Error::Output(format!("cannot create {}: {e}", dir.display())))?;
+        let mut p95 = vec![fidelity.replay.cross_track_p95_m];
+        for k in 1..opts.seeds {
+            let seed = scenario.config.sim.seed.wrapping_add(k);
+            let mut o = overrides.clone();
+            o.push(format!("sim.seed={seed}"));
+            let sc = Scenario::from_str(text, &format!("the config of {name}"), &base, &o)
+                .map_err(|e| Error::Usage(format!("cannot replay {name}: {e}")))?;
+            let log = dir.join(format!("run-{seed}.mcap"));
+            sim.simulate(&sc, Some(&log)).map_err(|e| {
+                Error::Output(format!("the replay of {name} on seed {seed} failed: {e}"))
+            })?;
+            let r = measure(&log)?;
+            p95.push(r.tracking.all.cross_track_m.p95_abs);
+        }
+        fidelity.over_seeds(scenario.config.sim.seed, &p95);
+    }
     let out = Replay {
         log: name,
         plant,
@@ -157,22 +201,24 @@ fn json<T: Serialize>(v: &T) -> Result<String, Error> {
         .map_err(|e| Error::Output(format!("cannot encode JSON: {e}")))
 }
 
-/// `[start]` from the first logged pose: a robot's run starts wherever the robot stood.
-fn start_overrides(r: &RunReport) -> Result<Vec<String>, Error> {
+/// What a robot's log needs to run on the simulator: the simulated hardware, and `[start]`
+/// from the first logged pose (a robot's run starts wherever the robot stood).
+pub fn robot_overrides(log: &Log) -> Result<Vec<String>, Error> {
     let t = topic::POSE;
-    let df = r.log.channel(t).ok_or_else(|| {
+    let name = log.path.display();
+    let df = log.channel(t).ok_or_else(|| {
         Error::Log(format!(
-            "{}: no {t} channel to take the start pose from",
-            r.log.path.display()
+            "{name}: no {t} channel to take the start pose from"
         ))
     })?;
     let first = |f: &str| -> Result<f64, Error> {
         crate::frame::f64s(df, t, f)?
             .first()
             .copied()
-            .ok_or_else(|| Error::Log(format!("{}: {t} is empty", r.log.path.display())))
+            .ok_or_else(|| Error::Log(format!("{name}: {t} is empty")))
     };
     Ok(vec![
+        "hw.kind=\"sim\"".into(),
         format!("start.x_m={:?}", first("x")?),
         format!("start.y_m={:?}", first("y")?),
         format!("start.theta_deg={:?}", first("theta")?.to_degrees()),

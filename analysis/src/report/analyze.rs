@@ -3,7 +3,7 @@
 use crate::error::Error;
 use crate::events::{event_spans, EventSpan};
 use crate::fits::{self, gps_intervals, Fits};
-use crate::metrics::align::{align, Aligned, PoseSource};
+use crate::metrics::align::{align_on, Aligned, PoseSource};
 use crate::metrics::{self, Tracking};
 use crate::read::{read_log, Log, ReadOptions};
 use crate::run::Run;
@@ -19,6 +19,8 @@ pub struct AnalysisOptions {
     pub settle_s: Option<f64>,
     /// Band of the settling time (m).
     pub band_m: f64,
+    /// The pose the errors are of: `None`, the truth where the log has it, else the estimate.
+    pub source: Option<PoseSource>,
 }
 
 impl Default for AnalysisOptions {
@@ -26,6 +28,7 @@ impl Default for AnalysisOptions {
         AnalysisOptions {
             settle_s: None,
             band_m: 0.05,
+            source: None,
         }
     }
 }
@@ -119,7 +122,7 @@ pub fn analyze(
         warnings.push(format!("{}: channel {s}", path.display()));
     }
     let run = Run::from_log(&log)?;
-    let (aligned, source) = align(&log, &run)?;
+    let (aligned, source) = align_on(&log, &run, opts.source)?;
     let cfg = &run.config;
     let settle_s = opts.settle_s.unwrap_or(cfg.metrics.settle_s);
     let dt = cfg.sim.control_period_s;

@@ -41,6 +41,7 @@ pub fn run(opts: &ReportOptions) -> Result<(), Error> {
     let analysis = AnalysisOptions {
         settle_s: opts.settle_s,
         band_m: opts.band_m,
+        source: None,
     };
     let size = |p: &PathBuf| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
     let total: u64 = opts.logs.iter().map(size).sum();

@@ -76,8 +76,14 @@ impl Evaluator<'_> {
         let one = |&(b, off): &(usize, u64)| -> Result<RunScore, String> {
             let base = &self.bases[b];
             let seed = base.seed.wrapping_add(off);
-            let sc = base.scenario(&o, seed).map_err(|e| e.to_string())?;
-            let s = self.sim.simulate(&sc, None)?;
+            let what = || format!("{} with {} on seed {seed}", base.name, o.join(", "));
+            let sc = base
+                .scenario(&o, seed)
+                .map_err(|e| format!("{}: {e}", what()))?;
+            let s = self
+                .sim
+                .simulate(&sc, None)
+                .map_err(|e| format!("{}: {e}", what()))?;
             let objective = self.objective.of(&s);
             let c = &s.cross_track_error_m;
             let sat = s.command.saturated_fraction;

@@ -41,6 +41,9 @@ use std::sync::Mutex;
 /// Initial CMA-ES step in the unit cube.
 pub const SIGMA0: f64 = 0.3;
 
+/// Most tuning or held-out seeds per scenario.
+pub const MAX_SEEDS: u64 = 1000;
+
 /// Relative gain on the held-out seeds that counts as an improvement.
 pub const IMPROVED: f64 = 0.15;
 /// Relative gap to the best found within which the starting values are "already there".
@@ -98,6 +101,8 @@ pub enum Verdict {
     /// Neither: the best found is better on the tuning seeds but not by enough on held-out
     /// ones.
     NotImproved { gap: f64, held_out_gain: f64 },
+    /// No candidate the search found beats the starting values, which are feasible.
+    StartIsBest,
     /// No candidate met the constraints.
     NoFeasible,
 }
@@ -121,6 +126,8 @@ pub struct Tuning {
     /// Starting values on the tuning and the held-out seeds.
     pub start: Evaluation,
     pub start_held_out: Evaluation,
+    /// Starting values outside their `--param` range (the search starts at the range's end).
+    pub start_outside: Vec<String>,
     /// Best feasible candidate on the tuning and the held-out seeds.
     pub best: Option<Evaluation>,
     pub best_held_out: Option<Evaluation>,
@@ -139,8 +146,12 @@ pub fn tune(opts: &TuneOptions, sim: &dyn Simulator) -> Result<Tuning, Error> {
             "--budget 0: the search needs at least one generation of evaluations".into(),
         ));
     }
-    if opts.seeds == 0 {
-        return Err(Error::Usage("--seeds 0: tune on at least one seed".into()));
+    for (flag, n) in [("--seeds", opts.seeds), ("--held-out", opts.held_out)] {
+        if !(1..=MAX_SEEDS).contains(&n) {
+            return Err(Error::Usage(format!(
+                "{flag} {n}: give 1 to {MAX_SEEDS} seeds (each is one more run per candidate)"
+            )));
+        }
     }
     if opts.params.is_empty() {
         return Err(Error::Usage(
@@ -178,12 +189,17 @@ pub fn tune(opts: &TuneOptions, sim: &dyn Simulator) -> Result<Tuning, Error> {
         bases.push(Base::load_with(s, &opts.set)?.0);
     }
     check_params(&bases, &params)?;
+    // The start is the scenario as it is; only the search's first mean is clamped into the
+    // ranges (`check_params` made sure every scenario has a value).
     let start_values: Vec<f64> = params
         .iter()
-        .map(|p| {
-            let v = bases[0].current(&p.key).unwrap_or(p.value(0.5));
-            p.value(p.unit(v))
-        })
+        .map(|p| bases[0].current(&p.key).unwrap_or(p.value(0.5)))
+        .collect();
+    let start_outside: Vec<String> = params
+        .iter()
+        .zip(&start_values)
+        .filter(|(p, v)| !(p.lo..=p.hi).contains(*v))
+        .map(|(p, v)| format!("{} = {v} lies outside {}..{}", p.key, p.lo, p.hi))
         .collect();
     let dim = params.len();
     let population = 4 + (3.0 * (dim as f64).ln()).floor() as usize;
@@ -257,7 +273,12 @@ pub fn tune(opts: &TuneOptions, sim: &dyn Simulator) -> Result<Tuning, Error> {
         .max_function_evals(usize::MAX)
         .max_generations(usize::MAX)
         .build(&f)
-        .map_err(|e| Error::Usage(format!("CMA-ES options: {e:?}")))?;
+        .map_err(|e| {
+            Error::Usage(format!(
+                "CMA-ES refused its options ({e:?}): {dim} parameters, population {population}, \
+                 step {SIGMA0}"
+            ))
+        })?;
     let mut history: Vec<Generation> = Vec::new();
     let mut best: Option<Evaluation> = None;
     let mut evaluations = 0usize;
@@ -310,16 +331,26 @@ pub fn tune(opts: &TuneOptions, sim: &dyn Simulator) -> Result<Tuning, Error> {
     };
     let start = run(&start_values, &tuning_seeds)?;
     let start_held_out = run(&start_values, &held_out_seeds)?;
+    // The start is a candidate too: when nothing the search found beats it, it is the best.
+    let start_is_best =
+        start.feasible && best.as_ref().is_none_or(|b| start.objective <= b.objective);
+    if start_is_best {
+        best = Some(start.clone());
+    }
     let best_held_out = best
         .as_ref()
         .map(|b| run(&b.values, &held_out_seeds))
         .transpose()?;
-    let verdict = verdict(
-        &start,
-        &start_held_out,
-        best.as_ref(),
-        best_held_out.as_ref(),
-    );
+    let verdict = if start_is_best {
+        Verdict::StartIsBest
+    } else {
+        verdict(
+            &start,
+            &start_held_out,
+            best.as_ref(),
+            best_held_out.as_ref(),
+        )
+    };
     let t = Tuning {
         target: bases[0].name.clone(),
         scenarios: bases.iter().map(|b| b.name.clone()).collect(),
@@ -341,6 +372,7 @@ pub fn tune(opts: &TuneOptions, sim: &dyn Simulator) -> Result<Tuning, Error> {
             .collect(),
         start,
         start_held_out,
+        start_outside,
         best,
         best_held_out,
         verdict,
@@ -407,8 +439,21 @@ fn verdict(
     let (Some(b), Some(bh)) = (best, best_held_out) else {
         return Verdict::NoFeasible;
     };
-    let held_out_gain = (start_held_out.objective - bh.objective) / start_held_out.objective;
-    let gap = (start.objective - b.objective) / b.objective;
+    // Relative to the magnitude: an objective may be negative (a weighted difference) or
+    // zero (nothing saturated); a zero start or best leaves nothing to compare against.
+    let rel = |from: f64, to: f64, of: f64| {
+        if of.abs() > 0.0 {
+            (from - to) / of.abs()
+        } else {
+            0.0
+        }
+    };
+    let held_out_gain = rel(
+        start_held_out.objective,
+        bh.objective,
+        start_held_out.objective,
+    );
+    let gap = rel(start.objective, b.objective, b.objective);
     if held_out_gain >= IMPROVED && bh.feasible {
         Verdict::Improved { held_out_gain }
     } else if gap <= ALREADY_WITHIN {

@@ -62,14 +62,17 @@ pub fn best_toml(t: &Tuning) -> String {
         return s;
     };
     let _ = writeln!(s, "# {}", verdict_line(&t.verdict));
-    let mut section = "";
+    // One table per section, however the parameters were ordered (TOML refuses a table twice).
+    let mut sections: std::collections::BTreeMap<&str, Vec<(&str, f64)>> = Default::default();
     for (p, v) in t.params.iter().zip(&b.values) {
         let (sec, field) = p.key.rsplit_once('.').unwrap_or(("", &p.key));
-        if sec != section {
-            let _ = writeln!(s, "\n[{sec}]");
-            section = sec;
+        sections.entry(sec).or_default().push((field, *v));
+    }
+    for (sec, fields) in sections {
+        let _ = writeln!(s, "\n[{sec}]");
+        for (field, v) in fields {
+            let _ = writeln!(s, "{field} = {}", crate::identify::toml_float(v));
         }
-        let _ = writeln!(s, "{field} = {}", crate::identify::toml_float(*v));
     }
     s
 }
@@ -97,6 +100,10 @@ pub fn verdict_line(v: &Verdict) -> String {
             100.0 * held_out_gain,
             100.0 * IMPROVED
         ),
+        Verdict::StartIsBest => {
+            "The starting values are the best found: no candidate beat them on the tuning seeds."
+                .into()
+        }
         Verdict::NoFeasible => "No candidate met the constraints.".into(),
     }
 }
@@ -165,6 +172,12 @@ pub fn report(t: &Tuning) -> String {
         t.evaluations,
         t.stopped
     );
+    for o in &t.start_outside {
+        let _ = writeln!(
+            s,
+            "Note: the start {o}; the search began at the range's end.\n"
+        );
+    }
     s += "| parameter | range | start | tuned |\n|---|---|---:|---:|\n";
     for (i, p) in t.params.iter().enumerate() {
         let _ = writeln!(

@@ -63,7 +63,7 @@ impl Base {
         let id = identify(&log, &run)?;
         let mut overrides = id.overrides();
         if run.config.hw.kind != HwKind::Sim {
-            overrides.push("hw.kind=\"sim\"".into());
+            overrides.extend(crate::replay::robot_overrides(&log)?);
         }
         overrides.extend(set.iter().cloned());
         let text = log

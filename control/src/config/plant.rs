@@ -34,9 +34,9 @@ pub struct PlantConfig {
     /// The robot as built against its config: true rolling radius over `robot.wheel_radius_m`
     /// and true track over `robot.track_width_m` (1 = as configured). What `furrow identify`
     /// finds a real robot's odometry to be off by.
-    #[serde(default = "one", skip_serializing_if = "is_one")]
+    #[serde(default = "one")]
     pub wheel_radius_multiplier: f64,
-    #[serde(default = "one", skip_serializing_if = "is_one")]
+    #[serde(default = "one")]
     pub track_width_multiplier: f64,
 }
 
@@ -46,10 +46,6 @@ pub const MULTIPLIER_RANGE: std::ops::RangeInclusive<f64> = 0.5..=2.0;
 
 fn one() -> f64 {
     1.0
-}
-
-fn is_one(x: &f64) -> bool {
-    *x == 1.0
 }
 
 fn default_substeps() -> u32 {

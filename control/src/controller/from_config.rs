@@ -26,49 +26,54 @@ impl AnyController {
     pub fn from_config(c: &ControllerConfig) -> Result<Self, Error> {
         c.validate()?;
         use ControllerKind as K;
-        // Every name below is in `default_gain`'s table for its law.
+        // Every name below is in `default_gain`'s table for its law; the error guards that.
         let g = |kind: K, field: &str, v: Option<f64>| {
-            v.or_else(|| default_gain(kind, field)).unwrap_or(f64::NAN)
+            v.or_else(|| default_gain(kind, field)).ok_or_else(|| {
+                Error::invalid(format!(
+                    "controller.{field}: {} has no default for it; set it",
+                    kind.name()
+                ))
+            })
         };
-        let switching = |kind: K| {
+        let switching = |kind: K| -> Result<Switching, Error> {
             let default = ControllerConfig::default_switching(c.kind).unwrap_or(SwitchingKind::Sat);
-            match c.switching.unwrap_or(default) {
+            Ok(match c.switching.unwrap_or(default) {
                 SwitchingKind::Sign => Switching::Sign,
                 SwitchingKind::Sat => Switching::Saturation {
-                    phi: g(kind, "phi", c.phi),
+                    phi: g(kind, "phi", c.phi)?,
                 },
-            }
+            })
         };
         // smc_adaptive is smc with slip compensation: the same gains.
         let smc = Smc {
-            k1: g(K::Smc, "k1", c.k1),
-            k2: g(K::Smc, "k2", c.k2),
-            k3: g(K::Smc, "k3", c.k3),
-            c: g(K::Smc, "c", c.c),
-            switching: switching(K::Smc),
+            k1: g(K::Smc, "k1", c.k1)?,
+            k2: g(K::Smc, "k2", c.k2)?,
+            k3: g(K::Smc, "k3", c.k3)?,
+            c: g(K::Smc, "c", c.c)?,
+            switching: switching(K::Smc)?,
         };
         Ok(match c.kind {
             K::Xue2018 => AnyController::Xue2018(Xue2018 {
-                k1: g(K::Xue2018, "k1", c.k1),
-                k2: g(K::Xue2018, "k2", c.k2),
-                k3: g(K::Xue2018, "k3", c.k3),
-                switching: switching(K::Xue2018),
+                k1: g(K::Xue2018, "k1", c.k1)?,
+                k2: g(K::Xue2018, "k2", c.k2)?,
+                k3: g(K::Xue2018, "k3", c.k3)?,
+                switching: switching(K::Xue2018)?,
             }),
             K::Smc => AnyController::Smc(smc),
             K::SmcAdaptive => AnyController::SmcAdaptive(SmcAdaptive { smc }),
             K::Kanayama => AnyController::Kanayama(Kanayama {
-                kx: g(K::Kanayama, "kx", c.kx),
-                ky: g(K::Kanayama, "ky", c.ky),
-                ktheta: g(K::Kanayama, "ktheta", c.ktheta),
+                kx: g(K::Kanayama, "kx", c.kx)?,
+                ky: g(K::Kanayama, "ky", c.ky)?,
+                ktheta: g(K::Kanayama, "ktheta", c.ktheta)?,
             }),
             K::PurePursuit => AnyController::PurePursuit(PurePursuit {
-                lookahead_min_m: g(K::PurePursuit, "lookahead_min_m", c.lookahead_min_m),
-                lookahead_time_s: g(K::PurePursuit, "lookahead_time_s", c.lookahead_time_s),
+                lookahead_min_m: g(K::PurePursuit, "lookahead_min_m", c.lookahead_min_m)?,
+                lookahead_time_s: g(K::PurePursuit, "lookahead_time_s", c.lookahead_time_s)?,
             }),
             K::Stanley => AnyController::Stanley(Stanley {
-                k: g(K::Stanley, "k", c.k),
-                k_soft: g(K::Stanley, "k_soft", c.k_soft),
-                k_yaw: g(K::Stanley, "k_yaw", c.k_yaw),
+                k: g(K::Stanley, "k", c.k)?,
+                k_soft: g(K::Stanley, "k_soft", c.k_soft)?,
+                k_yaw: g(K::Stanley, "k_yaw", c.k_yaw)?,
             }),
         })
     }
