@@ -29,30 +29,44 @@ fn held_out_p95(t: &Value, which: &str) -> f64 {
 
 /// smc on field-rows, three tuning seeds, 200 evaluations: the tuned gains beat the defaults
 /// by 15 % or more of cross-track p95 on four seeds the search never saw, or the defaults
-/// are within 5 % of the best found (the two acceptable outcomes).
+/// are within 5 % of the best found (the two acceptable outcomes); the held-out
+/// figures are recomputed here from the runs `tune.json` lists. The same command twice gives
+/// the same files, bit for bit.
 #[test]
 fn tuning_smc_on_field_rows_improves_held_out_seeds_or_says_the_defaults_are_there() {
-    let d = fresh_dir("tune_smc");
-    let t = tune(
-        &d,
-        &[
-            "configs/field-rows.toml",
-            "--param",
-            "controller.k1=0.05..5",
-            "--param",
-            "controller.k2=0.2..20",
-            "--param",
-            "controller.k3=0.2..20",
-            "--param",
-            "controller.c=0.2..20",
-            "--seeds",
-            "3",
-            "--held-out",
-            "4",
-            "--budget",
-            "200",
-        ],
-    );
+    let (d, again) = (fresh_dir("tune_smc"), fresh_dir("tune_smc_again"));
+    let args = [
+        "configs/field-rows.toml",
+        "--param",
+        "controller.k1=0.05..5",
+        "--param",
+        "controller.k2=0.2..20",
+        "--param",
+        "controller.k3=0.2..20",
+        "--param",
+        "controller.c=0.2..20",
+        "--seeds",
+        "3",
+        "--held-out",
+        "4",
+        "--budget",
+        "200",
+    ];
+    let t = tune(&d, &args);
+    tune(&again, &args);
+    for f in [
+        "tune.json",
+        "history.json",
+        "best.toml",
+        "report.md",
+        "convergence.svg",
+    ] {
+        assert_eq!(
+            std::fs::read(d.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+            "{f} differs between two runs with the same seed"
+        );
+    }
     assert!(t["evaluations"].as_u64().unwrap() <= 200);
     assert_eq!(t["held_out_seeds"].as_array().unwrap().len(), 4);
     let (start, best) = (
@@ -80,8 +94,8 @@ fn tuning_smc_on_field_rows_improves_held_out_seeds_or_says_the_defaults_are_the
 }
 
 /// The paper's law on its own field test: its k1, k2, k3 and φ tuned bring the cross-track
-/// p95 under 10 cm on held-out seeds (from 0.42 m with the paper's gains), and the same
-/// options give the same search, bit for bit.
+/// p95 under 10 cm on held-out seeds (from 0.42 m with the paper's gains); the same options
+/// give the same search, bit for bit, and another search seed another search.
 #[test]
 fn tuning_xue2018_on_the_field_circle_brings_it_under_ten_centimetres_and_repeats() {
     let args = [
@@ -99,9 +113,21 @@ fn tuning_xue2018_on_the_field_circle_brings_it_under_ten_centimetres_and_repeat
         "--budget",
         "200",
     ];
-    let (a, b) = (fresh_dir("tune_xue_a"), fresh_dir("tune_xue_b"));
+    let (a, b, c) = (
+        fresh_dir("tune_xue_a"),
+        fresh_dir("tune_xue_b"),
+        fresh_dir("tune_xue_c"),
+    );
     let t = tune(&a, &args);
     tune(&b, &args);
+    let mut other = args.to_vec();
+    other.extend(["--seed", "2"]);
+    tune(&c, &other);
+    assert_ne!(
+        std::fs::read(a.join("history.json")).unwrap(),
+        std::fs::read(c.join("history.json")).unwrap(),
+        "the search seed changes nothing"
+    );
     let p95 = held_out_p95(&t, "best_held_out");
     println!(
         "xue2018 tuned: held-out p95 {p95:.4} m, best {}",

@@ -11,9 +11,10 @@
 //!
 //! 1. `V_arc = a_l·v_l + a_r·v_r` (no intercept): `k_l = 2a_l`, `k_r = 2a_r`. The two columns
 //!    separate only if the run drives at more than one curvature (passes and turns, not a
-//!    single circle): the fit is kept only where the Bayesian information criterion prefers it
-//!    to one common scale, `V_arc = κ·(v_l + v_r)/2` (a single curvature's collinear columns
-//!    would otherwise turn noise into a slip difference the plant does not have);
+//!    single circle): the fit is kept only where it resolves the wheels' difference and the
+//!    Bayesian information criterion prefers it to one common scale, `V_arc = κ·(v_l + v_r)/2`
+//!    (see [`Wheels::per_wheel`]; a single curvature's collinear columns would otherwise turn
+//!    noise into a slip difference the plant does not have);
 //! 2. `ω = β_r·v_r − β_l·v_l` (no intercept), where `β = k/(m_b·b)`: then
 //!    `m_b = (k_l + k_r)/((β_l + β_r)·b)`, its standard error by first-order propagation of
 //!    both fits' covariances (the two fits' residuals are independent).
@@ -38,13 +39,24 @@ pub struct Wheels {
     /// Ground speed over encoder speed of each wheel, `m_r·(1 − s)`.
     pub ground_scale_left: Estimate,
     pub ground_scale_right: Estimate,
-    /// Whether the data tell the wheels apart: the two-wheel fit against one common scale
-    /// `V = κ·(v_l + v_r)/2`, by the Bayesian information criterion
-    /// (`n·ln(RSS/n) + p·ln n`, lower is better). When they do not, both wheels get `κ`.
+    /// Whether the data tell the wheels apart: the two-wheel fit resolves their difference
+    /// `k_r − k_l` to within [`RESOLVED`] (95 %), and the Bayesian information criterion
+    /// (`n·ln(RSS/n) + p·ln n`, lower is better) prefers it to one common scale
+    /// `V = κ·(v_l + v_r)/2`. When they do not, both wheels get `κ`.
     pub per_wheel: bool,
+    /// The two-wheel fit's `k_r − k_l` with its 95 % half-width.
+    pub difference: f64,
+    pub difference_ci95: f64,
     pub bic_per_wheel: f64,
     pub bic_common: f64,
 }
+
+/// Widest 95 % interval of `k_r − k_l` that counts as telling the wheels apart: one percent of
+/// ground speed, a yaw bias of 0.017 rad/s at 1 m/s on a 0.6 m track. A single curvature's
+/// nearly collinear columns give intervals of several percent, and there the criterion alone
+/// can be swayed by a systematic error (the receiver's timing against the encoders') that one
+/// more coefficient absorbs.
+pub const RESOLVED: f64 = 0.01;
 
 impl Wheels {
     /// The plant's `(wheel_radius_multiplier, slip_ratio_left, slip_ratio_right)` that rolls
@@ -97,7 +109,10 @@ pub fn wheels(iv: &[Interval], min_speed: f64) -> Result<Wheels, Error> {
         nf * (rms * rms).max(f64::MIN_POSITIVE).ln() + p * nf.ln()
     };
     let (bic_per_wheel, bic_common) = (bic(sf.residual_rms, 2.0), bic(cf.residual_rms, 1.0));
-    let per_wheel = bic_per_wheel < bic_common;
+    let c = &sf.covariance;
+    let difference = 2.0 * (sf.coefficients[1] - sf.coefficients[0]);
+    let difference_ci95 = 1.96 * 2.0 * (c[0][0] + c[1][1] - 2.0 * c[0][1]).max(0.0).sqrt();
+    let per_wheel = bic_per_wheel < bic_common && difference_ci95 <= RESOLVED;
     let (l, r) = if per_wheel {
         (
             Estimate::new(2.0 * sf.coefficients[0], 2.0 * sf.std_errors[0], n),
@@ -111,6 +126,8 @@ pub fn wheels(iv: &[Interval], min_speed: f64) -> Result<Wheels, Error> {
         ground_scale_left: l,
         ground_scale_right: r,
         per_wheel,
+        difference,
+        difference_ci95,
         bic_per_wheel,
         bic_common,
     })
