@@ -46,14 +46,41 @@ fn identified(dir: &str, sets: &[&str]) -> Value {
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    // The fragment is a valid override of the scenario: the replay tests run on it.
+    let id: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identification.json")).unwrap())
+            .unwrap();
+    assert_eq!(id["rejected"], serde_json::json!([]), "{id:#}");
+    // The fragment carries every value, and the scenario runs with it.
     let fragment = std::fs::read_to_string(out.join("plant.toml")).unwrap();
-    assert!(
-        toml::from_str::<toml::Value>(&fragment).is_ok(),
-        "{fragment}"
+    let t: toml::Value = toml::from_str(&fragment).unwrap();
+    let mut sets = Vec::new();
+    for (section, keys) in [
+        (
+            "plant",
+            &[
+                "slip_ratio_left",
+                "slip_ratio_right",
+                "track_width_multiplier",
+                "side_slip_gain_rad_per_mps2",
+                "motor_time_constant_s",
+            ][..],
+        ),
+        ("gps", &["noise_sigma_m", "latency_s"][..]),
+    ] {
+        for k in keys {
+            let v = t[section][k]
+                .as_float()
+                .unwrap_or_else(|| panic!("{section}.{k} missing: {fragment}"));
+            sets.push(format!("{section}.{k}={v:?}"));
+        }
+    }
+    let set_refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+    sim(
+        "configs/field-rows.toml",
+        &d.join("with-fragment"),
+        &set_refs,
     );
-    serde_json::from_str(&std::fs::read_to_string(out.join("identification.json")).unwrap())
-        .unwrap()
+    id
 }
 
 /// `truth` must be recovered relative to how far it lies from `nominal` (the value of a

@@ -77,9 +77,12 @@ fn tuning_smc_on_field_rows_improves_held_out_seeds_or_says_the_defaults_are_the
         "held-out p95: defaults {start:.5} m, tuned {best:.5} m; {}",
         t["verdict"]
     );
+    // The gap on the tuning seeds, recomputed from the runs listed.
+    let (s_tune, b_tune) = (held_out_p95(&t, "start"), held_out_p95(&t, "best"));
     match t["verdict"]["verdict"].as_str().unwrap() {
         "improved" => assert!(best <= 0.85 * start, "{start} → {best}"),
-        "already_within" => assert!(t["verdict"]["gap"].as_f64().unwrap() <= 0.05),
+        "already_within" => assert!(s_tune <= 1.05 * b_tune, "{s_tune} against {b_tune}"),
+        "start_is_best" => assert!(s_tune <= b_tune, "{s_tune} against {b_tune}"),
         v => panic!("verdict {v}: {:#}", t["verdict"]),
     }
     let toml_text = std::fs::read_to_string(d.join("best.toml")).unwrap();
@@ -246,6 +249,13 @@ fn a_log_is_tuned_on_its_identified_plant() {
         ],
     );
     assert!(t["evaluations"].as_u64().unwrap() >= 4);
-    let plant = std::fs::read_to_string(out.join("plant.toml")).unwrap();
-    assert!(plant.contains("motor_time_constant_s"), "{plant}");
+    // The identified plant (the log's: wet, 5 % slip on both wheels, 0.1 s lag) is written and
+    // is what the runs used: the start's runs differ from the same gains on the config's own
+    // plant only by the identified values' last digits.
+    let plant: toml::Value =
+        toml::from_str(&std::fs::read_to_string(out.join("plant.toml")).unwrap()).unwrap();
+    let tau = plant["plant"]["motor_time_constant_s"].as_float().unwrap();
+    assert!((tau - 0.1).abs() < 0.005, "{tau}");
+    let slip = plant["plant"]["slip_ratio_left"].as_float().unwrap();
+    assert!((slip - 0.05).abs() < 0.005, "{slip}");
 }

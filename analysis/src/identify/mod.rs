@@ -29,7 +29,7 @@ use crate::fits::{lateral_slip, Outcome, MIN_SPEED_MPS};
 use crate::frame::{f64s, u64s};
 use crate::read::Log;
 use crate::run::Run;
-use furrow_control::config::MULTIPLIER_RANGE;
+use furrow_control::config::{MAX_FIXES_IN_FLIGHT, MULTIPLIER_RANGE};
 use furrow_control::msg::topic;
 use serde::Serialize;
 use std::fmt::Write;
@@ -55,6 +55,9 @@ pub struct Identification {
     /// fragment, which turns the preset off, keeps where they are not identified.
     #[serde(skip)]
     logged_slip: (f64, f64, f64),
+    /// The logged `gps.rate_hz`, which bounds the latency the simulator can delay fixes by.
+    #[serde(skip)]
+    logged_gps_rate_hz: f64,
 }
 
 /// Why the heading-based fits need the true pose: the estimate's yaw integrates the same
@@ -103,6 +106,7 @@ pub fn identify(log: &Log, run: &Run) -> Result<Identification, Error> {
         intervals: iv.len() as u64,
         rejected: Vec::new(),
         logged_slip: cfg.plant.slip(),
+        logged_gps_rate_hz: cfg.gps.rate_hz,
     };
     id.rejected = id.checked().1;
     Ok(id)
@@ -147,15 +151,30 @@ impl Identification {
         let pm = |e: &Estimate| format!("± {:.3e} (95 %), {} samples", e.ci95, e.n);
         let mut acc = Admitted::default();
         let (ll, lr, lg) = self.logged_slip;
-        let logged = "the logged config's (not identified)".to_string();
+        let logged = |fitted: bool| {
+            if fitted {
+                "the logged config's (the identified value was not admitted)".to_string()
+            } else {
+                "the logged config's (not identified)".to_string()
+            }
+        };
         let multiplier = |m: f64| MULTIPLIER_RANGE.contains(&m);
         let mut slips = false;
         if let Some(w) = self.wheels.fitted() {
             let (m, sl, sr) = w.plant_slip();
-            let ci = w.ground_scale_left.ci95.max(w.ground_scale_right.ci95);
+            // Not `f64::max`, which would let one NaN through.
+            let (a, b) = (w.ground_scale_left.ci95, w.ground_scale_right.ci95);
+            let ci = if a.is_nan() || b.is_nan() {
+                f64::NAN
+            } else {
+                a.max(b)
+            };
             let k = |e: &Estimate| format!("ground/encoder speed {:.5} {}", e.value, pm(e));
             let ok = multiplier(m) && (0.0..0.95).contains(&sl) && (0.0..0.95).contains(&sr);
-            let rule = "a slip in [0, 0.95) and a radius multiplier in [0.5, 2]";
+            let rule = &format!(
+                "the slips ({sl}, {sr}) must be in [0, 0.95) and the radius multiplier ({m}) in \
+                 [0.5, 2]"
+            );
             slips = acc.admit(
                 "plant.slip_ratio_left",
                 sl,
@@ -184,8 +203,9 @@ impl Identification {
             }
         }
         if !slips {
-            acc.out.push(("plant.slip_ratio_left", ll, logged.clone()));
-            acc.out.push(("plant.slip_ratio_right", lr, logged.clone()));
+            let why = logged(self.wheels.fitted().is_some());
+            acc.out.push(("plant.slip_ratio_left", ll, why.clone()));
+            acc.out.push(("plant.slip_ratio_right", lr, why));
         }
         if let Some(e) = self.track_width_multiplier.fitted() {
             let rule = "the multiplier must be in [0.5, 2]";
@@ -198,19 +218,21 @@ impl Identification {
                 pm(e),
             );
         }
+        // A gain of a few standard errors below 0 (the robot skidding into its turns) is not
+        // the plant's model: refused, not clamped.
         let side = self.side_slip_gain.fitted().is_some_and(|e| {
             acc.admit(
                 "plant.side_slip_gain_rad_per_mps2",
                 e.value.max(0.0),
                 e.ci95,
-                e.value < 1.0,
-                "the gain must be below 1 rad per m/s²",
+                e.value >= -e.ci95 && e.value < 1.0,
+                "the gain must be in [0, 1) rad per m/s² within its interval",
                 pm(e),
             )
         });
         if !side {
-            acc.out
-                .push(("plant.side_slip_gain_rad_per_mps2", lg, logged));
+            let why = logged(self.side_slip_gain.fitted().is_some());
+            acc.out.push(("plant.side_slip_gain_rad_per_mps2", lg, why));
         }
         if let Some(e) = self.motor_time_constant_s.fitted() {
             let rule = "the search's range";
@@ -218,7 +240,7 @@ impl Identification {
                 "plant.motor_time_constant_s",
                 e.value.max(0.0),
                 e.ci95,
-                true,
+                e.value.is_finite(),
                 rule,
                 pm(e),
             );
@@ -233,14 +255,15 @@ impl Identification {
             );
             acc.admit("gps.noise_sigma_m", e.value, e.ci95, true, "", c);
             let l = &g.latency_s;
-            // The simulated receiver holds at most 1024 fixes in flight.
-            let ok = l.value < 10.0;
+            // The simulated receiver holds at most MAX_FIXES_IN_FLIGHT fixes in flight.
+            let ok =
+                l.value.is_finite() && l.value * self.logged_gps_rate_hz <= MAX_FIXES_IN_FLIGHT;
             acc.admit(
                 "gps.latency_s",
                 l.value.max(0.0),
                 l.ci95,
                 ok,
-                "a latency below 10 s",
+                "latency × gps.rate_hz must be within the simulated receiver's fixes in flight",
                 pm(l),
             );
         }
@@ -400,12 +423,16 @@ fn wheel_series(log: &Log, run: &Run) -> Result<Vec<motor_lag::WheelSeries>, Err
     let mut running = false;
     for j in 1..wt.len() {
         let (ta, tb) = (wt[j - 1], wt[j]);
-        // The command stamped nearest the opening reading, within half a period.
-        while ci + 1 < ct.len() && ct[ci + 1] <= ta.saturating_add(half) {
+        // The command stamped in [ta − dt/2, ta + dt/2): the period's, not the next one's.
+        while ci + 1 < ct.len() && ct[ci + 1] < ta.saturating_add(half) {
             ci += 1;
         }
         let h = tb.saturating_sub(ta);
-        let paired = ci < ct.len() && ct[ci].abs_diff(ta) <= half && h.abs_diff(dt) <= half;
+        // A reading a quarter period early or late is jitter; more is another encoder rate.
+        let paired = ci < ct.len()
+            && ct[ci] < ta.saturating_add(half)
+            && ct[ci].saturating_add(half) >= ta
+            && h.abs_diff(dt) <= dt / 4;
         if !paired {
             running = false;
             continue;

@@ -12,8 +12,8 @@
 //! error is the Gauss–Newton one, `se² = 2σ²/S''(τ̂)` with `σ² = S(τ̂)/(n − 1)`.
 //!
 //! Pairing: each reading opens a period that ends at the next reading (its length `h` is the
-//! time between them, within half a control period of it), driven by the command stamped
-//! within half a period of the reading that opens it (a simulator stamps both on the control
+//! time between them, within a quarter of a control period of it), driven by the command
+//! stamped in the half-open half period around the reading that opens it (a simulator stamps both on the control
 //! grid; a robot's hw-io stamps readings when it reads them). Where a reading or its command
 //! is missing, or the readings come slower than the control rate (`[encoders] rate_hz`), the
 //! model restarts at the next pair.

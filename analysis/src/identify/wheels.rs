@@ -99,16 +99,30 @@ fn speed_fit(d: &Data) -> Result<LinearFit, Error> {
 /// Fits the ground scales (fit 1), per wheel where the data tell the wheels apart.
 pub fn wheels(iv: &[Interval], min_speed: f64) -> Result<Wheels, Error> {
     let d = data(iv, min_speed);
-    let sf = speed_fit(&d)?;
     let mean: Vec<f64> = d.vl.iter().zip(&d.vr).map(|(l, r)| 0.5 * (l + r)).collect();
     let cf =
         fit(&["mean_wheel_speed"], &[mean], &d.v).map_err(|e| e.within("wheel ground scale"))?;
     let n = d.v.len();
+    let common = Estimate::new(cf.coefficients[0], cf.std_errors[0], n);
     let bic = |rms: f64, p: f64| {
         let nf = n as f64;
         nf * (rms * rms).max(f64::MIN_POSITIVE).ln() + p * nf.ln()
     };
-    let (bic_per_wheel, bic_common) = (bic(sf.residual_rms, 2.0), bic(cf.residual_rms, 1.0));
+    let bic_common = bic(cf.residual_rms, 1.0);
+    // Exactly collinear wheels (one curvature, no corrections) have no two-wheel fit; the
+    // common scale stands.
+    let Ok(sf) = speed_fit(&d) else {
+        return Ok(Wheels {
+            ground_scale_left: common,
+            ground_scale_right: common,
+            per_wheel: false,
+            difference: f64::NAN,
+            difference_ci95: f64::INFINITY,
+            bic_per_wheel: f64::NAN,
+            bic_common,
+        });
+    };
+    let bic_per_wheel = bic(sf.residual_rms, 2.0);
     let c = &sf.covariance;
     let difference = 2.0 * (sf.coefficients[1] - sf.coefficients[0]);
     let difference_ci95 = 1.96 * 2.0 * (c[0][0] + c[1][1] - 2.0 * c[0][1]).max(0.0).sqrt();
@@ -119,8 +133,7 @@ pub fn wheels(iv: &[Interval], min_speed: f64) -> Result<Wheels, Error> {
             Estimate::new(2.0 * sf.coefficients[1], 2.0 * sf.std_errors[1], n),
         )
     } else {
-        let k = Estimate::new(cf.coefficients[0], cf.std_errors[0], n);
-        (k, k)
+        (common, common)
     };
     Ok(Wheels {
         ground_scale_left: l,

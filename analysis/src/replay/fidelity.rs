@@ -63,7 +63,11 @@ pub struct Fidelity {
     pub p95_relative_difference: f64,
     /// [`P95_BOUND`].
     pub p95_bound: f64,
+    /// Whether the bound holds for the figure it is judged on (`judged_on`): this replay's
+    /// p95, or with several seeds their mean.
     pub within_bound: bool,
+    /// `first_seed` or `mean_over_seeds`.
+    pub judged_on: &'static str,
     pub messages: Identity,
     /// True when the replay ran a simulator's whole log on its own config and plant: the
     /// messages should then be identical.
@@ -89,11 +93,12 @@ impl Fidelity {
     /// Compares `logged` and `replayed`.
     pub fn of(logged: &RunReport, replayed: &RunReport, own_config: bool) -> Self {
         let (a, b) = (RunStats::of(logged), RunStats::of(replayed));
-        let rel = (b.cross_track_p95_m - a.cross_track_p95_m) / a.cross_track_p95_m;
+        let rel = relative(b.cross_track_p95_m, a.cross_track_p95_m);
         Fidelity {
             p95_relative_difference: rel,
             p95_bound: P95_BOUND,
             within_bound: rel.abs() <= P95_BOUND,
+            judged_on: "first_seed",
             messages: identity(logged, replayed),
             own_config,
             logged: a,
@@ -109,8 +114,9 @@ impl Fidelity {
         let mean = p95.iter().sum::<f64>() / n;
         let std = (p95.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
         let logged = self.logged.cross_track_p95_m;
-        let rel = (mean - logged) / logged;
+        let rel = relative(mean, logged);
         self.within_bound = rel.abs() <= self.p95_bound;
+        self.judged_on = "mean_over_seeds";
         self.seeds = Some(SeedSpread {
             first_seed,
             p95_m: p95.to_vec(),
@@ -195,6 +201,17 @@ impl Fidelity {
             )
         };
         s
+    }
+}
+
+/// `(x − of)/of`; 0 when both are 0 (a path tracked exactly), unbounded when only `of` is.
+fn relative(x: f64, of: f64) -> f64 {
+    if of != 0.0 {
+        (x - of) / of
+    } else if x == 0.0 {
+        0.0
+    } else {
+        f64::INFINITY
     }
 }
 

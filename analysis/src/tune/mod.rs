@@ -440,12 +440,14 @@ fn verdict(
         return Verdict::NoFeasible;
     };
     // Relative to the magnitude: an objective may be negative (a weighted difference) or
-    // zero (nothing saturated); a zero start or best leaves nothing to compare against.
+    // zero (nothing saturated); a change from or to zero is unbounded, no change is none.
     let rel = |from: f64, to: f64, of: f64| {
         if of.abs() > 0.0 {
             (from - to) / of.abs()
-        } else {
+        } else if from == to {
             0.0
+        } else {
+            f64::INFINITY.copysign(from - to)
         }
     };
     let held_out_gain = rel(
@@ -456,7 +458,7 @@ fn verdict(
     let gap = rel(start.objective, b.objective, b.objective);
     if held_out_gain >= IMPROVED && bh.feasible {
         Verdict::Improved { held_out_gain }
-    } else if gap <= ALREADY_WITHIN {
+    } else if gap <= ALREADY_WITHIN && start.feasible && start_held_out.feasible {
         Verdict::AlreadyWithin { gap, held_out_gain }
     } else {
         Verdict::NotImproved { gap, held_out_gain }

@@ -62,6 +62,20 @@ pub fn best_toml(t: &Tuning) -> String {
         return s;
     };
     let _ = writeln!(s, "# {}", verdict_line(&t.verdict));
+    if let Some(h) = t.best_held_out.as_ref().filter(|h| !h.feasible) {
+        let broken: Vec<&str> = h
+            .runs
+            .iter()
+            .filter_map(|r| r.violation.as_deref())
+            .collect();
+        let _ = writeln!(
+            s,
+            "# Warning: these values break a constraint on {} of {} held-out runs ({}).",
+            broken.len(),
+            h.runs.len(),
+            broken.join("; ")
+        );
+    }
     // One table per section, however the parameters were ordered (TOML refuses a table twice).
     let mut sections: std::collections::BTreeMap<&str, Vec<(&str, f64)>> = Default::default();
     for (p, v) in t.params.iter().zip(&b.values) {
