@@ -188,26 +188,7 @@ fn a_log_without_its_config_or_of_another_tool_is_refused_by_name() {
     );
     // An MCAP file another tool wrote: a channel, no Furrow config record.
     let foreign = d.join("foreign.mcap");
-    {
-        let mut w = mcap::Writer::new(std::io::BufWriter::new(
-            std::fs::File::create(&foreign).unwrap(),
-        ))
-        .unwrap();
-        let ch = w
-            .add_channel(0, "/chatter", "json", &Default::default())
-            .unwrap();
-        w.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id: ch,
-                sequence: 0,
-                log_time: 1,
-                publish_time: 1,
-            },
-            b"{}",
-        )
-        .unwrap();
-        w.finish().unwrap();
-    }
+    common::foreign_mcap(&foreign);
     common::fails_with(
         &[
             "identify",

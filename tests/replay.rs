@@ -153,15 +153,7 @@ fn a_truncated_log_is_replayed_up_to_its_end() {
 fn bad_input_is_refused_before_anything_is_written() {
     let d = fresh_dir("replay_bad");
     let foreign = d.join("foreign.mcap");
-    {
-        let mut w = mcap::Writer::new(std::io::BufWriter::new(
-            std::fs::File::create(&foreign).unwrap(),
-        ))
-        .unwrap();
-        w.add_channel(0, "/chatter", "json", &Default::default())
-            .unwrap();
-        w.finish().unwrap();
-    }
+    common::foreign_mcap(&foreign);
     let out = d.join("out");
     let o = out.to_str().unwrap();
     fails_with(

@@ -203,13 +203,7 @@ fn bad_options_are_refused_before_any_work() {
         fails_with(&a, &expected);
     }
     let foreign = d.join("foreign.mcap");
-    {
-        let mut w = mcap::Writer::new(std::io::BufWriter::new(
-            std::fs::File::create(&foreign).unwrap(),
-        ))
-        .unwrap();
-        w.finish().unwrap();
-    }
+    common::foreign_mcap(&foreign);
     fails_with(
         &[
             "tune",

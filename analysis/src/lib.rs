@@ -23,6 +23,7 @@
 
 pub mod error;
 pub mod events;
+pub mod files;
 pub mod fits;
 pub mod frame;
 pub mod identify;

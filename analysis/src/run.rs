@@ -28,22 +28,28 @@ pub struct Run {
     pub dt_ns: u64,
 }
 
+/// The resolved config `log` stores (TOML); the error names the file and the record.
+pub fn config_text(log: &Log) -> Result<&str, Error> {
+    let name = log.path.display();
+    log.metadata
+        .get(CONFIG_RECORD)
+        .and_then(|m| m.get(CONFIG_KEY))
+        .map(String::as_str)
+        .ok_or_else(|| {
+            Error::Log(format!(
+                "{name}: no `{CONFIG_RECORD}` metadata record with key `{CONFIG_KEY}`: the log \
+                 does not say which path was followed (logs of `furrow sim` and the logger \
+                 have it; for another writer add the resolved config as that record)"
+            ))
+        })
+}
+
 impl Run {
     /// Reads the config from `log` and rebuilds the path. Errors name the file and say what
     /// is missing.
     pub fn from_log(log: &Log) -> Result<Run, Error> {
         let name = log.path.display().to_string();
-        let text = log
-            .metadata
-            .get(CONFIG_RECORD)
-            .and_then(|m| m.get(CONFIG_KEY))
-            .ok_or_else(|| {
-                Error::Log(format!(
-                    "{name}: no `{CONFIG_RECORD}` metadata record with key `{CONFIG_KEY}`: the log \
-                     does not say which path was followed (logs of `furrow sim` and the logger \
-                     have it; for another writer add the resolved config as that record)"
-                ))
-            })?;
+        let text = config_text(log)?;
         let base = log
             .path
             .parent()

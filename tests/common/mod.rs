@@ -307,3 +307,26 @@ pub fn wait_pid(process: &str, prefix: &str) -> i32 {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// Writes at `path` an MCAP file another tool could have written: one JSON message on
+/// `/chatter`, no Furrow config record.
+pub fn foreign_mcap(path: &Path) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(path).unwrap(),
+    ))
+    .unwrap();
+    let ch = w
+        .add_channel(0, "/chatter", "json", &Default::default())
+        .unwrap();
+    w.write_to_known_channel(
+        &mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: 0,
+            log_time: 1,
+            publish_time: 1,
+        },
+        b"{}",
+    )
+    .unwrap();
+    w.finish().unwrap();
+}

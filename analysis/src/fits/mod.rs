@@ -47,6 +47,14 @@ impl<T> Outcome<T> {
             Outcome::Failed { .. } => None,
         }
     }
+
+    /// Why the fit was not made, if it was not.
+    pub fn error(&self) -> Option<&str> {
+        match self {
+            Outcome::Fitted(_) => None,
+            Outcome::Failed { error } => Some(error),
+        }
+    }
 }
 
 /// `fits` in `summary.json`.

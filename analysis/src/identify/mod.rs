@@ -270,16 +270,13 @@ impl Identification {
         (acc.out, acc.rejected)
     }
 
-    fn values(&self) -> Vec<Value> {
-        self.checked().0
-    }
-
     /// The `--set` overrides that give a config this plant: the ground preset off (`ideal`)
     /// and every identified value set.
     pub fn overrides(&self) -> Vec<String> {
         let mut out = vec!["plant.ground=\"ideal\"".to_string()];
         out.extend(
-            self.values()
+            self.checked()
+                .0
                 .into_iter()
                 .map(|(k, v, _)| format!("{k}={}", toml_float(v))),
         );
@@ -308,7 +305,7 @@ impl Identification {
         for r in &self.rejected {
             let _ = writeln!(s, "# not admitted, {r}");
         }
-        let values = self.values();
+        let values = self.checked().0;
         for section in ["plant", "gps"] {
             let _ = writeln!(s, "\n[{section}]");
             if section == "plant" {
@@ -326,27 +323,8 @@ impl Identification {
 impl Identification {
     /// Writes `identification.json` and `plant.toml` into `out` (which exists).
     pub fn write(&self, out: &std::path::Path) -> Result<(), Error> {
-        let json = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::Output(format!("cannot encode JSON: {e}")))?;
-        for (name, text) in [
-            ("identification.json", json + "\n"),
-            ("plant.toml", self.fragment()),
-        ] {
-            let p = out.join(name);
-            std::fs::write(&p, text)
-                .map_err(|e| Error::Output(format!("cannot write {}: {e}", p.display())))?;
-        }
-        Ok(())
-    }
-}
-
-impl<T> Outcome<T> {
-    /// Why the fit was not made, if it was not.
-    pub fn error(&self) -> Option<&str> {
-        match self {
-            Outcome::Fitted(_) => None,
-            Outcome::Failed { error } => Some(error),
-        }
+        crate::files::write_json(out, "identification.json", self)?;
+        crate::files::write_text(out, "plant.toml", &self.fragment())
     }
 }
 

@@ -16,6 +16,7 @@
 pub mod fidelity;
 
 use crate::error::Error;
+use crate::files::{write_json, write_text};
 use crate::identify::{identify, Identification};
 use crate::read::Log;
 use crate::report::analyze::{analyze, AnalysisOptions};
@@ -24,7 +25,6 @@ use fidelity::Fidelity;
 use furrow_control::config::HwKind;
 use furrow_control::msg::topic;
 use furrow_control::Scenario;
-use furrow_log::records::{CONFIG as CONFIG_RECORD, CONFIG_KEY};
 use furrow_log::simulator::Simulator;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -119,12 +119,7 @@ pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error
         overrides.push(format!("sim.duration_s={d:?}"));
     }
     overrides.extend(opts.set.iter().cloned());
-    let text = logged
-        .log
-        .metadata
-        .get(CONFIG_RECORD)
-        .and_then(|m| m.get(CONFIG_KEY))
-        .ok_or_else(|| Error::Log(format!("{name}: no config record")))?;
+    let text = crate::run::config_text(&logged.log)?;
     let base = opts.log.parent().map(Path::to_path_buf).unwrap_or_default();
     let scenario = Scenario::from_str(text, &format!("the config of {name}"), &base, &overrides)
         .map_err(|e| Error::Usage(format!("cannot replay {name}: {e}")))?;
@@ -134,11 +129,6 @@ pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error
             opts.out.display()
         ))
     })?;
-    let put = |file: &str, text: String| {
-        let p = opts.out.join(file);
-        std::fs::write(&p, text)
-            .map_err(|e| Error::Output(format!("cannot write {}: {e}", p.display())))
-    };
     if let Some(id) = &identification {
         id.write(&opts.out)?;
     }
@@ -146,7 +136,7 @@ pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error
     let summary = sim
         .simulate(&scenario, Some(&replay_log))
         .map_err(|e| Error::Output(format!("the replay of {name} failed: {e}")))?;
-    put("summary.json", json(&summary)?)?;
+    write_json(&opts.out, "summary.json", &summary)?;
     // Like with like: a robot's log has only its estimate, so the replay is measured on its
     // estimate too.
     let measure = |log: &Path| {
@@ -168,10 +158,9 @@ pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error
         let mut p95 = vec![fidelity.replay.cross_track_p95_m];
         for k in 1..opts.seeds {
             let seed = scenario.config.sim.seed.wrapping_add(k);
-            let mut o = overrides.clone();
-            o.push(format!("sim.seed={seed}"));
-            let sc = Scenario::from_str(text, &format!("the config of {name}"), &base, &o)
-                .map_err(|e| Error::Usage(format!("cannot replay {name}: {e}")))?;
+            // The seed is read only when the simulation starts: the built scenario serves.
+            let mut sc = scenario.clone();
+            sc.config.sim.seed = seed;
             let log = dir.join(format!("run-{seed}.mcap"));
             sim.simulate(&sc, Some(&log)).map_err(|e| {
                 Error::Output(format!("the replay of {name} on seed {seed} failed: {e}"))
@@ -189,16 +178,10 @@ pub fn replay(opts: &ReplayOptions, sim: &dyn Simulator) -> Result<Replay, Error
         fidelity,
         identification,
     };
-    put("replay.json", json(&out)?)?;
-    put("replay.md", out.markdown())?;
+    write_json(&opts.out, "replay.json", &out)?;
+    write_text(&opts.out, "replay.md", &out.markdown())?;
     write_report(&opts.out.join("report"), &[logged, replayed])?;
     Ok(out)
-}
-
-fn json<T: Serialize>(v: &T) -> Result<String, Error> {
-    serde_json::to_string_pretty(v)
-        .map(|s| s + "\n")
-        .map_err(|e| Error::Output(format!("cannot encode JSON: {e}")))
 }
 
 /// What a robot's log needs to run on the simulator: the simulated hardware, and `[start]`

@@ -6,42 +6,22 @@
 use super::evaluate::Evaluation;
 use super::{Tuning, Verdict, ALREADY_WITHIN, IMPROVED};
 use crate::error::Error;
+use crate::files::{write_json, write_text};
 use crate::report::plots::{chart, series, PALETTE};
 use std::fmt::Write;
 use std::path::Path;
 
 /// Writes every file into `out` (which exists).
 pub fn write(out: &Path, t: &Tuning) -> Result<(), Error> {
-    let put = |file: &str, text: String| {
-        let p = out.join(file);
-        std::fs::write(&p, text)
-            .map_err(|e| Error::Output(format!("cannot write {}: {e}", p.display())))
-    };
-    let json = |v: &dyn erased::Json| v.json();
-    put("tune.json", json(t)?)?;
-    put("history.json", json(&t.history)?)?;
-    put("best.toml", best_toml(t))?;
-    put("convergence.svg", convergence(t))?;
-    put("report.md", report(t))?;
+    write_json(out, "tune.json", t)?;
+    write_json(out, "history.json", &t.history)?;
+    write_text(out, "best.toml", &best_toml(t))?;
+    write_text(out, "convergence.svg", &convergence(t))?;
+    write_text(out, "report.md", &report(t))?;
     if let Some(id) = &t.identification {
         id.write(out)?;
     }
     Ok(())
-}
-
-mod erased {
-    use crate::error::Error;
-    /// `serde_json` of anything serialisable, as a trait object.
-    pub trait Json {
-        fn json(&self) -> Result<String, Error>;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn json(&self) -> Result<String, Error> {
-            serde_json::to_string_pretty(self)
-                .map(|s| s + "\n")
-                .map_err(|e| Error::Output(format!("cannot encode JSON: {e}")))
-        }
-    }
 }
 
 /// The best values as TOML sections, or a comment saying there are none.

@@ -8,7 +8,6 @@ use crate::run::Run;
 use furrow_control::config::{ControllerConfig, HwKind, SwitchingKind};
 use furrow_control::controller::default_gain;
 use furrow_control::Scenario;
-use furrow_log::records::{CONFIG as CONFIG_RECORD, CONFIG_KEY};
 use std::path::{Path, PathBuf};
 
 /// The first bytes of every MCAP file.
@@ -28,7 +27,6 @@ pub struct Base {
     pub seed: u64,
     /// The law `[controller]` selects.
     pub controller: String,
-    config: furrow_control::config::Config,
     /// The scenario built once: candidates reuse its path.
     built: Scenario,
 }
@@ -66,12 +64,7 @@ impl Base {
             overrides.extend(crate::replay::robot_overrides(&log)?);
         }
         overrides.extend(set.iter().cloned());
-        let text = log
-            .metadata
-            .get(CONFIG_RECORD)
-            .and_then(|m| m.get(CONFIG_KEY))
-            .cloned()
-            .ok_or_else(|| Error::Log(format!("{name}: no config record")))?;
+        let text = crate::run::config_text(&log)?.to_string();
         Ok((Base::new(name, text, base_dir, overrides)?, Some(id)))
     }
 
@@ -86,7 +79,6 @@ impl Base {
         Ok(Base {
             seed: s.config.sim.seed,
             controller: s.config.controller.kind.name().to_string(),
-            config: s.config.clone(),
             built: s,
             name,
             text,
@@ -109,14 +101,14 @@ impl Base {
     /// The value the scenario runs `key` with: the config's, else the law's default gain;
     /// `None` when the scenario has neither (the key names nothing it reads).
     pub fn current(&self, key: &str) -> Option<f64> {
-        let tree = toml::Value::try_from(&self.config).ok()?;
+        let tree = toml::Value::try_from(&self.built.config).ok()?;
         let mut v = &tree;
         for part in key.split('.') {
             match v.get(part) {
                 Some(n) => v = n,
                 None => {
                     let field = key.strip_prefix("controller.")?;
-                    return default_gain(self.config.controller.kind, field);
+                    return default_gain(self.built.config.controller.kind, field);
                 }
             }
         }
@@ -126,7 +118,7 @@ impl Base {
     /// Whether the scenario's law reads the controller gain `field` (`phi` only with the
     /// boundary layer).
     pub fn law_reads(&self, field: &str) -> bool {
-        let c = &self.config.controller;
+        let c = &self.built.config.controller;
         if field == "phi"
             && c.switching.or(ControllerConfig::default_switching(c.kind))
                 != Some(SwitchingKind::Sat)
