@@ -39,6 +39,8 @@ enum Command {
     Reference(cli::process::NodeArgs),
     /// The controller process.
     Controller(cli::process::NodeArgs),
+    /// The control nodes of `[runtime] compose` in one process.
+    Composed(cli::process::NodeArgs),
     /// The logger process.
     Logger(cli::process::LoggerArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
@@ -62,14 +64,15 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    use furrow_runtime::process::{controller, estimator, hw_io, reference};
+    use furrow_control::msg::Process;
     let result = match Cli::parse().command {
         Command::Sim(a) => cli::sim::run(a),
         Command::Run(a) => cli::run::run(a),
-        Command::HwIo(a) => cli::process::run(hw_io::run, a),
-        Command::Estimator(a) => cli::process::run(estimator::run, a),
-        Command::Reference(a) => cli::process::run(reference::run, a),
-        Command::Controller(a) => cli::process::run(controller::run, a),
+        Command::HwIo(a) => cli::process::hw_io(a),
+        Command::Estimator(a) => cli::process::alone(Process::Estimator, a),
+        Command::Reference(a) => cli::process::alone(Process::Reference, a),
+        Command::Controller(a) => cli::process::alone(Process::Controller, a),
+        Command::Composed(a) => cli::process::composed(a),
         Command::Logger(a) => cli::process::logger(a),
         Command::Report(a) => cli::report::run(a),
         Command::Emulate(a) => cli::emulate::run(a),

@@ -157,22 +157,55 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
 
     let e2e = bench("e2e", 200, &out);
     let runs = e2e["results"]["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 3, "1 kHz, 1 kHz on one CPU, 100 Hz");
+    let deployments: Vec<_> = runs
+        .iter()
+        .map(|r| (r["hz"].as_u64().unwrap(), r["deployment"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        deployments,
+        [
+            (1000, "separate"),
+            (1000, "one_cpu"),
+            (1000, "composed"),
+            (1000, "composed_spin"),
+            (100, "separate")
+        ]
+    );
     for r in runs {
-        for s in ["pose_to_applied", "pose_to_command", "command_to_applied"] {
+        for s in [
+            "pose_to_applied",
+            "pose_to_command",
+            "command_to_applied",
+            "sensed_to_applied",
+        ] {
             assert!(r[s]["count"].as_u64().unwrap() > 0, "{s} of {r}");
         }
-        for p in [
-            "hw-io",
-            "estimator",
-            "reference",
-            "controller",
-            "logger",
-            "launcher",
-        ] {
+        // The sensors are read after the tick: never more of the way than from the tick.
+        assert!(
+            r["sensed_to_applied"]["p50_us"].as_f64() <= r["pose_to_applied"]["p50_us"].as_f64()
+        );
+        let processes: &[&str] = if r["deployment"].as_str().unwrap().starts_with("composed") {
+            &[
+                "hw-io",
+                "estimator+reference+controller",
+                "logger",
+                "launcher",
+            ]
+        } else {
+            &[
+                "hw-io",
+                "estimator",
+                "reference",
+                "controller",
+                "logger",
+                "launcher",
+            ]
+        };
+        for p in processes {
             let s = r["cpu"][p]["cpu_s"].as_f64().unwrap();
             assert!(s.is_finite() && s >= 0.0, "cpu of {p}: {r}");
         }
+        assert_eq!(r["cpu"].as_object().unwrap().len(), processes.len(), "{r}");
     }
 
     let sim = bench("sim", 600, &out);

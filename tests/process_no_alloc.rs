@@ -12,8 +12,29 @@ use std::process::{Command, Stdio};
 
 #[test]
 fn the_control_processes_never_reach_the_system_heap_after_start_up() {
-    let out = fresh_dir("process_no_alloc");
-    let prefix = format!("furrow_test_process_no_alloc_{}_", std::process::id());
+    no_system_heap("process_no_alloc", &[]);
+}
+
+/// Composed, the three nodes' loop is one process's: its counts (reported by each node) are
+/// the whole process's.
+#[test]
+fn the_composed_process_never_reaches_the_system_heap_after_start_up() {
+    no_system_heap(
+        "process_no_alloc_composed",
+        &[
+            "--set",
+            r#"runtime.compose=["estimator","reference","controller"]"#,
+        ],
+    );
+}
+
+/// One real-time stack at a time on a 2-core machine.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn no_system_heap(name: &str, extra: &[&str]) {
+    let _one_at_a_time = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = fresh_dir(name);
+    let prefix = format!("furrow_test_{name}_{}_", std::process::id());
     let o = Command::new(env!("CARGO_BIN_EXE_furrow"))
         .current_dir(common::root())
         .args([
@@ -30,6 +51,7 @@ fn the_control_processes_never_reach_the_system_heap_after_start_up() {
             "--set",
             "controller.kind=smc",
         ])
+        .args(extra)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .output()

@@ -180,9 +180,14 @@ fn restarted_estimator_resumes_from_the_last_pose_not_the_start() {
         o.status.success(),
         "the run completes after the restart: {err}"
     );
-    // Every pose against the truth of its period (PoseMsg fields: 1 seq, 4 x, 5 y). A new
-    // estimator at the configured start would be metres off; resumed, it is off by what the
-    // robot moved while no estimator ran (the watchdog stopping it), until the next fix.
+    assert_resumed(&out);
+    assert_no_shm(&prefix);
+}
+
+/// Every pose against the truth of its period (PoseMsg fields: 1 seq, 4 x, 5 y). A new
+/// estimator at the configured start would be metres off; resumed, it is off by what the
+/// robot moved while no estimator ran (the watchdog stopping it), until the next fix.
+fn assert_resumed(out: &std::path::Path) {
     let msgs = mcap_messages(&out.join("run.mcap"));
     let xy = |topic: &str| -> std::collections::BTreeMap<u64, (f64, f64)> {
         msgs[topic]
@@ -204,6 +209,156 @@ fn restarted_estimator_resumes_from_the_last_pose_not_the_start() {
     }
     assert!(far > 1.0, "the robot got {far} m from its start");
     assert!(worst < 0.3, "the pose was {worst} m off the truth at worst");
+}
+
+/// The three control nodes composed: one process (`furrow composed`, no process of a node's
+/// own), and the killed process is restarted whole, its estimator resuming from the last pose.
+#[test]
+fn a_killed_composed_process_is_restarted_whole_and_resumes() {
+    let (_one_at_a_time, out, prefix) = stack("fault_restart_composed");
+    let child = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=8",
+            "--set",
+            "metrics.settle_s=0",
+            "--set",
+            "controller.kind=smc",
+            "--set",
+            "estimator.kind=ekf",
+            "--set",
+            r#"runtime.compose=["estimator","reference","controller"]"#,
+            "--set",
+            "runtime.restart.estimator=on-failure",
+            "--set",
+            "runtime.restart.reference=on-failure",
+            "--set",
+            "runtime.restart.controller=on-failure",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    for alone in ["estimator", "reference", "controller"] {
+        assert_eq!(
+            pid_of(alone, &prefix),
+            None,
+            "{alone} runs in its own process"
+        );
+    }
+    kill9_after("composed", &prefix, Duration::from_secs(4));
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("estimator+reference+controller died (signal 9)")
+            && err.contains("restarting estimator+reference+controller")
+            && err.contains("the estimator resumes from the last pose"),
+        "{err}"
+    );
+    assert!(
+        o.status.success(),
+        "the run completes after the restart: {err}"
+    );
+    assert_resumed(&out);
+    let rec = latency(&out.join("run.mcap"));
+    assert_eq!(rec.len(), 800, "hw-io kept its 800 periods");
+    assert!(
+        rec[700..].iter().filter(|r| !r.1).count() >= 90,
+        "the new process commands the last second"
+    );
+    assert_no_shm(&prefix);
+}
+
+/// Composed and with a core of its own (`runtime.spin_cpu`): the composed process is pinned
+/// there and polls (its CPU time is its run time, where blocking processes take a few per
+/// cent), every period is recorded, and the sensors-read → applied figure of each period is
+/// at most its pose-valid → applied (the sensors are read after the tick).
+#[test]
+fn a_composed_process_on_its_own_core_polls_and_loses_nothing() {
+    let (_one_at_a_time, out, prefix) = stack("realtime_composed_spin");
+    let child = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=6",
+            "--set",
+            "metrics.settle_s=0",
+            "--set",
+            "controller.kind=smc",
+            "--set",
+            r#"runtime.compose=["estimator","reference","controller"]"#,
+            "--set",
+            "runtime.spin_cpu=1",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_secs(4));
+    let pid = pid_of("composed", &prefix).expect("the composed process runs");
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let hw = pid_of("hw-io", &prefix).expect("hw-io runs");
+    let hw_status = std::fs::read_to_string(format!("/proc/{hw}/status")).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let pinned = status
+        .lines()
+        .any(|l| l.starts_with("Cpus_allowed_list:") && l.split_whitespace().nth(1) == Some("1"));
+    assert!(
+        pinned || err.contains("pinning to CPU 1 refused"),
+        "neither pinned nor warned: {status}"
+    );
+    // The others keep off CPU 1 (proc(5) Cpus_allowed_list: "0", "0,2-3", …).
+    let allowed = hw_status
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        .unwrap()
+        .trim()
+        .to_string();
+    let on_1 = allowed.split(',').any(|r| {
+        let mut ends = r.split('-').map(|c| c.parse::<usize>().unwrap());
+        let lo = ends.next().unwrap();
+        (lo..=ends.next().unwrap_or(lo)).contains(&1)
+    });
+    assert!(
+        !on_1 || err.contains("only CPU this run may use"),
+        "hw-io may run on the spinning CPU: {allowed}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["steps"], 600, "every period recorded");
+    assert_eq!(s["messages_lost"], 0, "{s}");
+    let cpu = &s["cpu_s"];
+    assert!(cpu.get("estimator").is_none(), "{cpu}");
+    // Polling from its start to the end of the 6 s of periods (3 s of start-up before them
+    // are spent connecting, partly blocked).
+    let spun = cpu["estimator+reference+controller"].as_f64().unwrap();
+    assert!(spun > 5.0, "the composed process polled: {spun} CPU-s");
+    // LatencyMsg fields: 4 pose_to_command_ns, 5 command_to_applied_ns, 6 deadline_miss,
+    // 10 sensed_to_applied_ns.
+    let mut measured = 0;
+    for (_, _, d) in &mcap_messages(&out.join("run.mcap"))["/latency"] {
+        let m = decode_flat(d);
+        if u(&m, 6) == 1 {
+            continue;
+        }
+        let (p2c, c2a, s2a) = (u(&m, 4), u(&m, 5), u(&m, 10));
+        assert!(
+            s2a > 0 && s2a <= p2c + c2a,
+            "{s2a} ns against {p2c} + {c2a} ns"
+        );
+        measured += 1;
+    }
+    assert!(measured >= 590, "{measured} periods measured");
     assert_no_shm(&prefix);
 }
 

@@ -81,6 +81,28 @@ fn lockstep_run_equals_sim_on_a_field_with_pivot_turns() {
     assert!((progress - 27.0).abs() < 0.05, "{progress} m");
 }
 
+/// Composed nodes are called in sequence in one process instead of handing messages to each
+/// other, and still publish every channel: for each composition (and a composed node alone)
+/// the log and the summary are `furrow sim`'s, message for message.
+#[test]
+fn every_composition_in_lockstep_equals_sim() {
+    for (name, compose) in [
+        ("erc", r#"["estimator","reference","controller"]"#),
+        ("er", r#"["estimator","reference"]"#),
+        ("rc", r#"["reference","controller"]"#),
+        // The estimator and the controller wait for the separate reference's answer.
+        ("ec", r#"["controller","estimator"]"#),
+        ("c", r#"["controller"]"#),
+    ] {
+        let set = format!("runtime.compose={compose}");
+        equivalent(
+            "configs/field-circle-7m.toml",
+            &format!("compose_{name}"),
+            &["sim.duration_s=20", "metrics.settle_s=5", &set],
+        );
+    }
+}
+
 #[test]
 fn the_comparison_detects_a_difference() {
     // Guard: a different seed changes the GPS noise, and the comparison must say so.

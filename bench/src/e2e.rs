@@ -1,9 +1,11 @@
 //! `furrow bench e2e`: the real stack end to end — `furrow run` on the real-time clock with
-//! simulated hw-io, five processes over iceoryx2 — at 1 kHz and at 100 Hz.
+//! simulated hw-io over iceoryx2 — at 1 kHz and at 100 Hz, as five processes, on one CPU,
+//! and with estimator, reference and controller composed in one process (blocking, and
+//! polling on a core of its own).
 //!
 //! Latency is hw-io's own measurement, one record per period on the log's `/latency` channel:
 //! pose valid (the period's tick) → command published by the controller → command taken by
-//! hw-io. Percentiles are computed here from every record of the MCAP log (the summary's
+//! hw-io, and sensors read (when the late tick woke hw-io) → command taken. Percentiles are computed here from every record of the MCAP log (the summary's
 //! figures, computed by the logger from the same records, are checked against them). CPU per
 //! process comes from the launcher (`cpu_s` in summary.json).
 
@@ -23,9 +25,13 @@ use super::{Report, Target};
 /// Default periods at 1 kHz (20 s); the 100 Hz run lasts as long.
 pub const DEFAULT_SAMPLES: u64 = 20_000;
 const CONFIG: &str = include_str!("../../configs/field-circle-7m.toml");
-/// Per period of `/latency` with its command in time: (pose→command, command→applied) ns,
-/// and the number of deadline misses, read with the analysis's schema-driven reader.
-fn latencies(log: &Path) -> Result<(Vec<u64>, Vec<u64>, u64)> {
+/// Samples (ns) of every period whose command was in time.
+type Samples = Vec<u64>;
+
+/// Per period of `/latency` with its command in time: (pose→command, command→applied,
+/// sensors read→applied) ns, and the number of deadline misses, read with the analysis's
+/// schema-driven reader.
+fn latencies(log: &Path) -> Result<(Samples, Samples, Samples, u64)> {
     use furrow_analysis::frame::{bools, f64s};
     use furrow_analysis::read::{read_log, ReadOptions};
     use furrow_control::msg::topic::LATENCY;
@@ -40,7 +46,8 @@ fn latencies(log: &Path) -> Result<(Vec<u64>, Vec<u64>, u64)> {
     let miss = bools(df, LATENCY, "deadline_miss")?;
     let p2c = f64s(df, LATENCY, "pose_to_command_ns")?;
     let c2a = f64s(df, LATENCY, "command_to_applied_ns")?;
-    let (mut a, mut b, mut misses) = (Vec::new(), Vec::new(), 0);
+    let s2a = f64s(df, LATENCY, "sensed_to_applied_ns")?;
+    let (mut a, mut b, mut c, mut misses) = (Vec::new(), Vec::new(), Vec::new(), 0);
     for i in 0..miss.len() {
         if miss[i] {
             misses += 1;
@@ -49,48 +56,104 @@ fn latencies(log: &Path) -> Result<(Vec<u64>, Vec<u64>, u64)> {
         // −1 means none arrived; a period in time always has both.
         a.push(p2c[i].max(0.0) as u64);
         b.push(c2a[i].max(0.0) as u64);
+        c.push(s2a[i].max(0.0) as u64);
     }
-    Ok((a, b, misses))
+    Ok((a, b, c, misses))
 }
 
-/// The rows of the CPU table: every process, then the launcher.
-fn cpu_names() -> impl Iterator<Item = &'static str> {
-    Process::ALL
-        .into_iter()
-        .map(Process::name)
-        .chain(std::iter::once(CpuSummary::LAUNCHER))
+/// The CPU table's rows: every process of any run (composed ones by their nodes' names), then
+/// the launcher.
+fn cpu_names(runs: &[RunResult]) -> Vec<String> {
+    let mut names: Vec<String> = Process::ALL.iter().map(|p| p.name().to_string()).collect();
+    for r in runs {
+        for k in r.summary.cpu.iter().flat_map(|c| c.cpu_s.keys()) {
+            if !names.contains(k) && k != CpuSummary::LAUNCHER {
+                names.push(k.clone());
+            }
+        }
+    }
+    names.push(CpuSummary::LAUNCHER.into());
+    names
+}
+
+/// How the stack is deployed for a run.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+enum Deployment {
+    /// A process per node.
+    Separate,
+    /// A process per node, all pinned to one CPU (`[runtime.rt.<process>] cpu`).
+    OneCpu,
+    /// Estimator, reference and controller in one process (`runtime.compose`).
+    Composed,
+    /// Composed, on a CPU of its own that it polls on (`runtime.spin_cpu`).
+    ComposedSpin,
+}
+
+impl Deployment {
+    fn label(self) -> &'static str {
+        match self {
+            Deployment::Separate => "",
+            Deployment::OneCpu => ", 1 CPU",
+            Deployment::Composed => ", composed",
+            Deployment::ComposedSpin => ", composed, spin",
+        }
+    }
+
+    fn tag(self) -> &'static str {
+        match self {
+            Deployment::Separate => "",
+            Deployment::OneCpu => "-1cpu",
+            Deployment::Composed => "-composed",
+            Deployment::ComposedSpin => "-composed-spin",
+        }
+    }
+
+    /// The config overrides, on a machine of `cpus` CPUs.
+    fn sets(self, cpus: i64) -> Vec<String> {
+        const ALL: &str = r#"runtime.compose=["estimator","reference","controller"]"#;
+        match self {
+            Deployment::Separate => vec![],
+            // The last CPU: the first takes most device interrupts.
+            Deployment::OneCpu => Process::ALL
+                .iter()
+                .map(|p| format!("runtime.rt.{}.cpu={}", p.config_key(), cpus - 1))
+                .collect(),
+            Deployment::Composed => vec![ALL.into()],
+            Deployment::ComposedSpin => vec![ALL.into(), format!("runtime.spin_cpu={}", cpus - 1)],
+        }
+    }
 }
 
 struct RunResult {
     hz: u64,
-    /// All five processes pinned to one CPU (`[runtime.rt.<process>] cpu`).
-    one_cpu: bool,
+    deployment: Deployment,
     periods: u64,
     wall_s: f64,
     pose_to_applied: Stats,
     pose_to_command: Stats,
     command_to_applied: Stats,
+    sensed_to_applied: Stats,
     misses: u64,
     summary: RunSummary,
 }
 
-fn run_stack(cfg: &Path, out: &Path, hz: u64, one_cpu: bool, duration_s: f64) -> Result<RunResult> {
-    let tag = format!("{hz}hz{}", if one_cpu { "-1cpu" } else { "" });
+fn run_stack(
+    cfg: &Path,
+    out: &Path,
+    (hz, deployment): (u64, Deployment),
+    duration_s: f64,
+) -> Result<RunResult> {
+    let tag = format!("{hz}hz{}", deployment.tag());
     let dir = out.join(format!("e2e-{tag}"));
     let exe = std::env::current_exe().context("cannot find the furrow executable")?;
     let prefix = format!("furrow-bench-{}-e2e{tag}-", std::process::id());
     let mut cmd = Command::new(exe);
     cmd.arg("run").arg(cfg);
-    if one_cpu {
-        // The last CPU: the first takes most device interrupts.
-        // SAFETY: sysconf has no preconditions.
-        let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1);
-        for p in Process::ALL {
-            cmd.args([
-                "--set",
-                &format!("runtime.rt.{}.cpu={}", p.config_key(), cpus - 1),
-            ]);
-        }
+    // SAFETY: sysconf has no preconditions.
+    let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1);
+    for set in deployment.sets(cpus) {
+        cmd.arg("--set").arg(set);
     }
     let t0 = Instant::now();
     let st = cmd
@@ -117,17 +180,18 @@ fn run_stack(cfg: &Path, out: &Path, hz: u64, one_cpu: bool, duration_s: f64) ->
             dir.display()
         )
     })?;
-    let (mut p2c, mut c2a, misses) = latencies(&dir.join("run.mcap"))?;
+    let (mut p2c, mut c2a, mut s2a, misses) = latencies(&dir.join("run.mcap"))?;
     let mut p2a: Vec<u64> = p2c.iter().zip(&c2a).map(|(a, b)| a + b).collect();
     let none = || crate::error::failed!("no period of the {hz} Hz run got its command in time");
     Ok(RunResult {
         hz,
-        one_cpu,
+        deployment,
         periods: p2a.len() as u64 + misses,
         wall_s,
         pose_to_applied: Stats::of_ns(&mut p2a).ok_or_else(none)?,
         pose_to_command: Stats::of_ns(&mut p2c).ok_or_else(none)?,
         command_to_applied: Stats::of_ns(&mut c2a).ok_or_else(none)?,
+        sensed_to_applied: Stats::of_ns(&mut s2a).ok_or_else(none)?,
         misses,
         summary,
     })
@@ -135,13 +199,18 @@ fn run_stack(cfg: &Path, out: &Path, hz: u64, one_cpu: bool, duration_s: f64) ->
 
 impl RunResult {
     fn name(&self) -> String {
-        format!(
-            "{} Hz{} ",
-            self.hz,
-            if self.one_cpu { ", 1 CPU" } else { "" }
-        )
+        format!("{} Hz{} ", self.hz, self.deployment.label())
     }
 }
+
+/// The runs, in table order.
+const RUNS: [(u64, Deployment); 5] = [
+    (1000, Deployment::Separate),
+    (1000, Deployment::OneCpu),
+    (1000, Deployment::Composed),
+    (1000, Deployment::ComposedSpin),
+    (100, Deployment::Separate),
+];
 
 /// `furrow bench e2e`.
 pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
@@ -150,54 +219,47 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     let cfg = out.join("field-circle-7m.toml");
     std::fs::write(&cfg, CONFIG).with_context(|| format!("cannot write {}", cfg.display()))?;
     let mut runs = Vec::new();
-    for (hz, one_cpu) in [(1000, false), (1000, true), (100, false)] {
+    for run in RUNS {
         eprintln!(
-            "e2e: furrow run at {hz} Hz for {duration_s} s (real-time clock){}",
-            if one_cpu {
-                ", every process on one CPU"
-            } else {
-                ""
-            }
+            "e2e: furrow run at {} Hz{} for {duration_s} s (real-time clock)",
+            run.0,
+            run.1.label()
         );
-        runs.push(run_stack(&cfg, out, hz, one_cpu, duration_s)?);
+        runs.push(run_stack(&cfg, out, run, duration_s)?);
     }
     let mut lat = Table::percentiles("latency (µs)");
-    let mut cpu = Table::new(&[
-        "CPU",
-        "1 kHz % of a core",
-        "µs/period",
-        "1 kHz, 1 CPU %",
-        "µs/period",
-        "100 Hz %",
-        "µs/period",
-    ]);
+    let mut heads = vec!["CPU".to_string()];
+    for r in &runs {
+        heads.push(format!("{}% of a core", r.name()));
+        heads.push("µs/period".into());
+    }
+    let mut cpu = Table::new(&heads.iter().map(String::as_str).collect::<Vec<_>>());
     let mut json_runs = Vec::new();
     for r in &runs {
         for (what, s) in [
             ("pose valid → command applied", &r.pose_to_applied),
             ("  pose valid → command published", &r.pose_to_command),
             ("  command published → applied", &r.command_to_applied),
+            ("sensors read → command applied", &r.sensed_to_applied),
         ] {
             let mut cells = vec![format!("{}{what}", r.name()), s.count.to_string()];
             cells.extend(s.row().iter().map(|&v| us(v)));
-            cells.push(if what.starts_with(' ') {
-                String::new()
-            } else {
+            cells.push(if what.starts_with("pose valid") {
                 r.misses.to_string()
+            } else {
+                String::new()
             });
             lat.row(cells);
         }
         let cpu_wall = r.summary.cpu.as_ref().map_or(r.wall_s, |c| c.cpu_wall_s);
-        let per: serde_json::Map<String, Value> = cpu_names()
-            .map(|p| {
-                let s = r
-                    .summary
-                    .cpu
-                    .as_ref()
-                    .and_then(|c| c.cpu_s.get(p).copied())
-                    .unwrap_or(f64::NAN);
+        let per: serde_json::Map<String, Value> = r
+            .summary
+            .cpu
+            .iter()
+            .flat_map(|c| &c.cpu_s)
+            .map(|(p, &s)| {
                 (
-                    p.to_string(),
+                    p.clone(),
                     json!({"cpu_s": s, "percent_of_core": 100.0 * s / cpu_wall,
                            "us_per_period": 1e6 * s / r.periods as f64}),
                 )
@@ -205,12 +267,13 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             .collect();
         json_runs.push(json!({
             "hz": r.hz,
-            "one_cpu": r.one_cpu,
+            "deployment": r.deployment,
             "periods": r.periods,
             "wall_s": r.wall_s,
             "pose_to_applied": r.pose_to_applied,
             "pose_to_command": r.pose_to_command,
             "command_to_applied": r.command_to_applied,
+            "sensed_to_applied": r.sensed_to_applied,
             "deadline_misses": r.misses,
             "messages_lost": r.summary.latency.map(|l| l.messages_lost),
             "summary_latency_us": r.summary.latency.map(|l| l.latency_us),
@@ -218,31 +281,48 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             "cpu_wall_s": cpu_wall,
         }));
     }
-    for p in cpu_names() {
-        let mut cells = vec![p.to_string()];
+    for p in cpu_names(&runs) {
+        let mut cells = vec![p.clone()];
         for j in &json_runs {
-            cells.push(format!(
-                "{:.1}",
-                j["cpu"][p]["percent_of_core"].as_f64().unwrap_or(f64::NAN)
-            ));
-            cells.push(format!(
-                "{:.1}",
-                j["cpu"][p]["us_per_period"].as_f64().unwrap_or(f64::NAN)
-            ));
+            let of = |k: &str| {
+                let v = j["cpu"][p.as_str()][k].as_f64();
+                v.map_or("–".into(), |v| format!("{v:.1}"))
+            };
+            cells.push(of("percent_of_core"));
+            cells.push(of("us_per_period"));
         }
         cpu.row(cells);
     }
-    let k = &runs[0];
-    let targets = vec![Target::at_most(
-        "e2e pose → command applied p99 at 1 kHz, no real-time scheduling (µs)",
-        100.0,
-        k.pose_to_applied.p99_us,
-        "µs",
-    )];
+    let of = |d: Deployment| {
+        runs.iter()
+            .find(|r| r.hz == 1000 && r.deployment == d)
+            .expect("every deployment runs at 1 kHz")
+    };
+    let targets = vec![
+        Target::at_most(
+            "e2e pose → command applied p99 at 1 kHz, no real-time scheduling (µs)",
+            100.0,
+            of(Deployment::Separate).pose_to_applied.p99_us,
+            "µs",
+        ),
+        Target::at_most(
+            "e2e sensors read → command applied p99 at 1 kHz, composed (µs)",
+            100.0,
+            of(Deployment::Composed).sensed_to_applied.p99_us,
+            "µs",
+        ),
+        Target::at_most(
+            "e2e sensors read → command applied p99 at 1 kHz, composed, spinning on its own core (µs)",
+            50.0,
+            of(Deployment::ComposedSpin).sensed_to_applied.p99_us,
+            "µs",
+        ),
+    ];
     let text = format!(
         "furrow run configs/field-circle-7m.toml --clock realtime (normal scheduling), {duration_s} s \
-         per run; \"1 CPU\": all five processes pinned to one CPU; CPU % over the launcher's wall \
-         time ({:.1} s, 3 s of it start-up)\n{}\n{}",
+         per run; \"1 CPU\": all five processes pinned to one CPU; \"composed\": estimator, \
+         reference and controller in one process; \"spin\": that process pinned to the last CPU, \
+         polling; CPU % over the launcher's wall time ({:.1} s, 3 s of it start-up)\n{}\n{}",
         json_runs[0]["cpu_wall_s"].as_f64().unwrap_or(f64::NAN),
         lat.render(),
         cpu.render()

@@ -417,6 +417,9 @@ impl Process {
         Process::Logger,
     ];
 
+    /// The control nodes in the order a period passes through them.
+    pub const CHAIN: [Process; 3] = [Process::Estimator, Process::Reference, Process::Controller];
+
     /// Its command name (`furrow hw-io`, …), also its iceoryx2 node role.
     pub fn name(self) -> &'static str {
         match self {
@@ -608,6 +611,10 @@ pub struct LatencyMsg {
     pub applied_omega: f64,
     /// Watchdog state: 0 waiting, 1 running, 2 stopped (fired).
     pub watchdog: u32,
+    /// Sensors read (the moment hw-io sampled them, after the tick woke it) → this period's
+    /// command taken (ns); −1 if none arrived. Pose valid → applied less this is the tick's
+    /// lateness: the timer's part and the pipeline's part are two figures.
+    pub sensed_to_applied_ns: i64,
 }
 stamped!(LatencyMsg, [applied_v, applied_omega]);
 

@@ -70,6 +70,11 @@ pub(crate) fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64,
 }
 
 impl Percentiles {
+    /// No sample: every percentile NaN.
+    pub fn none() -> Self {
+        Self::of(&mut [])
+    }
+
     /// The percentiles of `xs` (sorted in place), by [`percentile_sorted`].
     ///
     /// ```

@@ -163,6 +163,10 @@ pub struct LatencySummary {
     pub latency_us_pose_to_command: Percentiles,
     /// Command published → taken by hw-io (µs).
     pub latency_us_command_to_applied: Percentiles,
+    /// Sensors read → command taken by hw-io (µs): the pipeline without the tick's lateness.
+    /// NaN in summaries written before it was measured.
+    #[serde(default = "Percentiles::none")]
+    pub latency_us_sensed_to_applied: Percentiles,
     /// Periods whose command came after the next tick.
     pub deadline_misses: u64,
     /// `/latency` records received.
@@ -177,6 +181,7 @@ pub struct LatencyRecorder {
     pose_to_command_us: Vec<f64>,
     command_to_applied_us: Vec<f64>,
     pose_to_applied_us: Vec<f64>,
+    sensed_to_applied_us: Vec<f64>,
     deadline_misses: u64,
     records: u64,
 }
@@ -194,6 +199,8 @@ impl LatencyRecorder {
                 .push(m.command_to_applied_ns as f64 * 1e-3);
             self.pose_to_applied_us
                 .push((m.pose_to_command_ns + m.command_to_applied_ns) as f64 * 1e-3);
+            self.sensed_to_applied_us
+                .push(m.sensed_to_applied_ns as f64 * 1e-3);
         }
     }
 
@@ -208,6 +215,7 @@ impl LatencyRecorder {
             latency_us: Percentiles::of(&mut self.pose_to_applied_us),
             latency_us_pose_to_command: Percentiles::of(&mut self.pose_to_command_us),
             latency_us_command_to_applied: Percentiles::of(&mut self.command_to_applied_us),
+            latency_us_sensed_to_applied: Percentiles::of(&mut self.sensed_to_applied_us),
             deadline_misses: self.deadline_misses,
             latency_records: self.records,
             messages_lost,
@@ -353,10 +361,11 @@ mod tests {
     #[test]
     fn realtime_parts_round_trip() {
         let mut l = LatencyRecorder::default();
-        for (p2c, c2a) in [(100_000, 20_000), (300_000, 40_000)] {
+        for (p2c, c2a, s2a) in [(100_000, 20_000, 70_000), (300_000, 40_000, 90_000)] {
             l.record(&LatencyMsg {
                 pose_to_command_ns: p2c,
                 command_to_applied_ns: c2a,
+                sensed_to_applied_ns: s2a,
                 ..Default::default()
             });
         }
@@ -370,6 +379,7 @@ mod tests {
         assert_eq!(lat.latency_us.p50, 230.0);
         assert_eq!(lat.latency_us.max, 340.0);
         assert_eq!(lat.latency_us_command_to_applied.p50, 30.0);
+        assert_eq!(lat.latency_us_sensed_to_applied.p50, 80.0);
         assert_eq!(
             (lat.deadline_misses, lat.latency_records, lat.messages_lost),
             (1, 4, 7)

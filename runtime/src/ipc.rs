@@ -268,6 +268,15 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
         Ok(s.map(|s| *s))
     }
 
+    /// Takes the wake-ups pending on the event service without waiting. A receiver that only
+    /// polls calls it now and then: the notifications of its messages would otherwise pile up
+    /// in the event's socket until the senders' notifications fail.
+    pub fn drain_wake_ups(&self) -> Result<u64, Error> {
+        self.listener
+            .try_wait(|_| {})
+            .map_err(|e| Error::Ipc(format!("cannot take the wake-ups of {}: {e:?}", self.name)))
+    }
+
     /// The next message, blocking on the event service up to `timeout`. `None` only when the
     /// timeout passed (or a signal arrived: the caller checks for a stop).
     pub fn wait(&self, timeout: Duration) -> Result<Option<T>, Error> {

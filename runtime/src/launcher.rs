@@ -77,12 +77,14 @@ pub fn default_prefix(robot: &str) -> String {
 }
 
 struct Proc {
+    /// The process: a node's own, or the first of the composed nodes it hosts.
     id: Process,
+    /// The nodes it runs: `id` alone, or the composed ones.
+    members: Vec<Process>,
     child: Option<Child>,
     restarts: u32,
+    /// When any of its nodes last sent its status.
     last_status_mono: u64,
-    /// The newest status of the current instance.
-    last: StatusMsg,
     exited: Option<ExitStatus>,
     /// CPU time (s) of earlier instances (restarts) and of the current one, last read.
     cpu_s: (f64, f64),
@@ -101,11 +103,35 @@ fn cpu_seconds(pid: u32) -> Option<f64> {
     Some(ticks / hz)
 }
 
+impl Proc {
+    /// Its name in messages and in `cpu_s`: the node's, or the composed nodes' joined by `+`.
+    fn name(&self) -> String {
+        let names: Vec<&str> = self.members.iter().map(|m| m.name()).collect();
+        names.join("+")
+    }
+
+    /// The restart policy: on failure only when every node it runs has it.
+    fn restart(&self, cfg: &furrow_control::config::RestartConfig) -> RestartPolicy {
+        if self
+            .members
+            .iter()
+            .all(|&m| cfg.of(m) == RestartPolicy::OnFailure)
+        {
+            RestartPolicy::OnFailure
+        } else {
+            RestartPolicy::Never
+        }
+    }
+}
+
+/// The newest status of each node (by [`Process`] wire value), of its current instance.
+type Statuses = [StatusMsg; Process::ALL.len()];
+
 /// CPU seconds per process (all its instances) and the launcher's, over `wall_s`.
 fn cpu_summary(procs: &[Proc], wall_s: f64) -> CpuSummary {
     let mut cpu_s = BTreeMap::new();
     for p in procs {
-        cpu_s.insert(p.id.name().to_string(), p.cpu_s.0 + p.cpu_s.1);
+        cpu_s.insert(p.name(), p.cpu_s.0 + p.cpu_s.1);
     }
     // SAFETY: getrusage fills the struct we own.
     let me = unsafe {
@@ -223,14 +249,8 @@ fn own_node(robot: &str, name: &str) -> bool {
 /// Who holds up a stalled stack, and a sentence saying so. hw-io has done `periods` periods:
 /// in lockstep it waits for the command of period `periods`, which needs that period's pose
 /// (estimator), reference and command (controller) in turn; or it waits for the logger.
-fn stalled(procs: &[Proc], periods: u64) -> (Process, String) {
-    let of = |id: Process| {
-        procs
-            .iter()
-            .find(|p| p.id == id)
-            .map(|p| p.last)
-            .unwrap_or_default()
-    };
+fn stalled(statuses: &Statuses, periods: u64) -> (Process, String) {
+    let of = |id: Process| statuses[id as usize];
     let waits = |s: &StatusMsg| {
         topic::from_code(s.waiting_on).map_or(String::new(), |t| format!(", waiting on {t}"))
     };
@@ -284,13 +304,24 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         // Period 0 starts 3 s from now, time for every process to connect.
         ClockMode::Realtime => realtime_ns() + 3_000_000_000,
     };
+    if let (ClockMode::Realtime, Some(cpu)) = (clock, cfg.runtime.spin_cpu) {
+        // The control path's core is its own: every other process, this one included, stays
+        // off it.
+        crate::realtime::keep_off(cpu);
+    }
     let bus = Bus::new(&cfg.robot.name, "launcher", Some(&prefix))?;
     let status_rx = bus.receiver::<StatusMsg>(topic::STATUS)?;
     let exe = std::env::current_exe().map_err(Error::os("cannot find the furrow executable"))?;
+    let composed = cfg.runtime.composed();
     let spawn = |id: Process, resume: Option<&PoseMsg>| -> Result<Child> {
         let name = id.name();
         let mut c = Command::new(&exe);
-        c.arg(name).arg(&args.config);
+        c.arg(if composed.contains(&id) {
+            "composed"
+        } else {
+            name
+        })
+        .arg(&args.config);
         if let Some(p) = resume {
             c.arg("--resume-pose").arg(crate::resume::encode(p));
         }
@@ -321,17 +352,26 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         c.spawn().map_err(Error::os(format!("cannot start {name}")))
     };
     let mut procs: Vec<Proc> = Vec::new();
-    for id in START_ORDER {
+    // Composed nodes run in the process of the first of them.
+    for id in START_ORDER
+        .into_iter()
+        .filter(|&p| cfg.runtime.host_of(p) == p)
+    {
+        let members = Process::ALL
+            .into_iter()
+            .filter(|&m| cfg.runtime.host_of(m) == id)
+            .collect();
         procs.push(Proc {
             id,
+            members,
             child: Some(spawn(id, None)?),
             restarts: 0,
             last_status_mono: monotonic_ns(),
-            last: StatusMsg::default(),
             exited: None,
             cpu_s: (0.0, 0.0),
         });
     }
+    let mut statuses: Statuses = Default::default();
     let mut failure: Option<String> = None;
     let mut hw_done = false;
     let mut logger_failed = false;
@@ -351,12 +391,12 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         std::thread::sleep(Duration::from_millis(20));
         let now = monotonic_ns();
         while let Some(s) = status_rx.try_recv()? {
-            if let Some(p) = procs
-                .iter_mut()
-                .find(|p| Process::from_wire(s.process) == Some(p.id))
-            {
+            let Some(node) = Process::from_wire(s.process) else {
+                continue;
+            };
+            if let Some(p) = procs.iter_mut().find(|p| p.members.contains(&node)) {
                 p.last_status_mono = now;
-                p.last = s;
+                statuses[node as usize] = s;
                 if p.id == Process::HwIo {
                     match progress {
                         Some((n, _)) if s.periods > n => progress = Some((s.periods, now)),
@@ -379,7 +419,7 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             break;
         }
         for p in procs.iter_mut() {
-            let name = p.id.name();
+            let name = p.name();
             let Some(child) = p.child.as_mut() else {
                 continue;
             };
@@ -425,10 +465,12 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
                 continue;
             }
             eprintln!("run: {name} died ({})", describe(&st));
-            if cfg.runtime.restart.of(p.id) == RestartPolicy::OnFailure && p.restarts < 3 {
+            if p.restart(&cfg.runtime.restart) == RestartPolicy::OnFailure && p.restarts < 3 {
                 p.restarts += 1;
                 eprintln!("run: restarting {name} (restart {} of 3)", p.restarts);
-                let resume = last_pose.as_ref().filter(|_| p.id == Process::Estimator);
+                let resume = last_pose
+                    .as_ref()
+                    .filter(|_| p.members.contains(&Process::Estimator));
                 if let Some(r) = resume {
                     eprintln!(
                         "run: the estimator resumes from the last pose ({:.3}, {:.3}) of period {}",
@@ -438,7 +480,9 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
                 p.child = Some(spawn(p.id, resume)?);
                 p.cpu_s = (p.cpu_s.0 + p.cpu_s.1, 0.0);
                 p.last_status_mono = now;
-                p.last = StatusMsg::default();
+                for &m in &p.members {
+                    statuses[m as usize] = StatusMsg::default();
+                }
                 p.exited = None;
             } else {
                 failure.get_or_insert_with(|| format!("{name} died ({})", describe(&st)));
@@ -446,7 +490,7 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         }
         if let Some((periods, since)) = progress {
             if failure.is_none() && !hw_done && now > since + stall_ns {
-                let (culprit, why) = stalled(&procs, periods);
+                let (culprit, why) = stalled(&statuses, periods);
                 if culprit == Process::Logger {
                     eprintln!("run: {why}; killing the logger, the run goes on without a log");
                     if let Some(c) = procs
@@ -490,18 +534,19 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     }
     let deadline = monotonic_ns() + 3_000_000_000;
     for p in procs.iter_mut() {
+        let name = p.name();
         let Some(c) = p.child.as_mut() else { continue };
         loop {
             p.cpu_s.1 = cpu_seconds(c.id()).unwrap_or(p.cpu_s.1);
             if let Some(st) = c
                 .try_wait()
-                .map_err(Error::os(format!("cannot wait for {}", p.id.name())))?
+                .map_err(Error::os(format!("cannot wait for {name}")))?
             {
                 p.exited = Some(st);
                 break;
             }
             if monotonic_ns() > deadline {
-                ignored.push(p.id.name());
+                ignored.push(name);
                 let _ = c.kill();
                 p.exited = c.wait().ok();
                 break;
@@ -565,23 +610,16 @@ mod tests {
         assert!(!own_node("field", "row-launcher"));
     }
 
-    fn procs(statuses: &[(Process, u64, &str)]) -> Vec<Proc> {
+    fn procs(of: &[(Process, u64, &str)]) -> Statuses {
+        let mut statuses = Statuses::default();
+        for &(id, periods, waits) in of {
+            statuses[id as usize] = StatusMsg {
+                periods,
+                waiting_on: topic::code(waits),
+                ..Default::default()
+            };
+        }
         statuses
-            .iter()
-            .map(|&(id, periods, waits)| Proc {
-                id,
-                child: None,
-                restarts: 0,
-                last_status_mono: 0,
-                last: StatusMsg {
-                    periods,
-                    waiting_on: topic::code(waits),
-                    ..Default::default()
-                },
-                exited: None,
-                cpu_s: (0.0, 0.0),
-            })
-            .collect()
     }
 
     #[test]

@@ -52,3 +52,33 @@ pub fn apply(process: &str, rt: &RtSettings) -> bool {
     }
     granted
 }
+
+/// Keeps this process, and the children it starts from now on (they inherit it), off `cpu`: the
+/// control path's own core (`runtime.spin_cpu`), which the process that polls there pins itself
+/// to. A warning, and nothing changed, when `cpu` is the only CPU this process may use.
+pub fn keep_off(cpu: usize) {
+    // SAFETY: sched_getaffinity/sched_setaffinity of this process on a local set; CPU_ISSET and
+    // CPU_CLR on indices below CPU_SETSIZE (`cpu` is validated below 1024).
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        if libc::sched_getaffinity(0, size, &mut set) != 0 {
+            return;
+        }
+        libc::CPU_CLR(cpu, &mut set);
+        if libc::CPU_COUNT(&set) == 0 {
+            eprintln!(
+                "warning: runtime.spin_cpu = {cpu} is the only CPU this run may use; the other \
+                 processes share it with the polling one"
+            );
+            return;
+        }
+        if libc::sched_setaffinity(0, size, &set) != 0 {
+            eprintln!(
+                "warning: cannot keep the other processes off CPU {cpu} ({}); they share it with \
+                 the polling one",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+}

@@ -5,7 +5,8 @@
 //! core. [`PeriodicWait`] does both where each pays: it blocks until `spin` before the
 //! message is due (one period after the previous one arrived), then polls the subscriber
 //! without sleeping until it arrives or `spin` after it was due, then blocks again. A message
-//! that comes early still wakes the blocking part at once. `spin = 0` only blocks.
+//! that comes early still wakes the blocking part at once. `spin = 0` only blocks;
+//! [`PeriodicWait::polling`] never blocks (a process with a core of its own).
 
 use crate::error::Error;
 use crate::ipc::{Receiver, ZeroCopySend};
@@ -18,6 +19,8 @@ pub struct PeriodicWait {
     period: Duration,
     spin: Duration,
     last: Option<Instant>,
+    /// Poll for the whole timeout, never block.
+    always: bool,
     /// Messages taken while polling.
     pub spun: u64,
     /// Messages taken after blocking.
@@ -31,9 +34,24 @@ impl PeriodicWait {
             period,
             spin,
             last: None,
+            always: false,
             spun: 0,
             blocked: 0,
         }
+    }
+
+    /// Polls the subscriber for the whole timeout, never blocking: the wake-up costs no
+    /// reschedule, and the process burns its core.
+    pub fn polling() -> Self {
+        PeriodicWait {
+            always: true,
+            ..Self::new(Duration::ZERO, Duration::ZERO)
+        }
+    }
+
+    /// Whether this wait polls all the time.
+    pub fn is_polling(&self) -> bool {
+        self.always
     }
 
     /// The next message within `timeout`, as [`Receiver::wait`].
@@ -44,6 +62,9 @@ impl PeriodicWait {
     ) -> Result<Option<T>, Error> {
         let start = Instant::now();
         let deadline = start + timeout;
+        if self.always {
+            return self.poll_until(rx, deadline);
+        }
         if let (Some(last), false) = (self.last, self.spin.is_zero()) {
             let due = last + self.period;
             let from = due.checked_sub(self.spin).unwrap_or(due).min(deadline);
@@ -62,6 +83,28 @@ impl PeriodicWait {
         }
         let left = deadline.saturating_duration_since(Instant::now());
         Ok(rx.wait(left)?.map(|m| self.arrived(m, false)))
+    }
+
+    /// Polls `rx` until a message arrives or `deadline` passes.
+    pub fn poll_until<T: ZeroCopySend + Debug + Copy + 'static>(
+        &mut self,
+        rx: &Receiver<T>,
+        deadline: Instant,
+    ) -> Result<Option<T>, Error> {
+        loop {
+            if let Some(m) = rx.try_recv()? {
+                // Every 64th message: the wake-ups no wait will take (a few µs, off the
+                // messages in between).
+                if self.spun.is_multiple_of(64) {
+                    rx.drain_wake_ups()?;
+                }
+                return Ok(Some(self.arrived(m, true)));
+            }
+            if Instant::now() >= deadline {
+                return Ok(None);
+            }
+            core::hint::spin_loop();
+        }
     }
 
     fn arrived<T>(&mut self, m: T, spun: bool) -> T {

@@ -1,5 +1,5 @@
-//! The on-robot process commands (`furrow hw-io|estimator|reference|controller|logger`), as
-//! the launcher starts them.
+//! The on-robot process commands (`furrow hw-io|estimator|reference|controller|composed|logger`),
+//! as the launcher starts them.
 
 use std::path::PathBuf;
 
@@ -56,12 +56,19 @@ impl TryFrom<NodeArgs> for NodeOptions {
     }
 }
 
-/// A control process's loop (the logger's takes an output directory too).
-pub type Loop = fn(&NodeOptions) -> furrow_runtime::Result<()>;
+/// Runs hw-io.
+pub fn hw_io(a: NodeArgs) -> anyhow::Result<()> {
+    Ok(process::hw_io::run(&NodeOptions::try_from(a)?)?)
+}
 
-/// Runs one of the control processes.
-pub fn run(process: Loop, a: NodeArgs) -> anyhow::Result<()> {
-    Ok(process(&NodeOptions::try_from(a)?)?)
+/// Runs one control node in its own process.
+pub fn alone(node: furrow_control::msg::Process, a: NodeArgs) -> anyhow::Result<()> {
+    Ok(process::chain::alone(&NodeOptions::try_from(a)?, node)?)
+}
+
+/// Runs the nodes of `runtime.compose` in one process.
+pub fn composed(a: NodeArgs) -> anyhow::Result<()> {
+    Ok(process::chain::composed(&NodeOptions::try_from(a)?)?)
 }
 
 /// Runs the logger.

@@ -295,6 +295,7 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::msg::Process;
 
     const MINIMAL: &str = r#"
 [robot]
@@ -470,6 +471,41 @@ theta_deg = 90
              (processes report every 0.1 s at best), got 0.4"
         );
         assert!(parse(&["runtime.stall_timeout_s=0.5"]).is_ok());
+        // Composition: control nodes only, each once; the spin CPU is the path start's.
+        let e = parse(&[r#"runtime.compose=["estimator","hw_io"]"#])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "test.toml: runtime.compose[1] = \"hw_io\" is not a control node: use any of \
+             \"estimator\", \"reference\", \"controller\""
+        );
+        let e = parse(&[r#"runtime.compose=["reference","reference"]"#])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("names \"reference\" twice"), "{e}");
+        let c = parse(&[
+            r#"runtime.compose=["controller","estimator"]"#,
+            "runtime.spin_cpu=1",
+        ])
+        .unwrap();
+        assert_eq!(
+            c.runtime.composed(),
+            [Process::Estimator, Process::Controller]
+        );
+        assert_eq!(c.runtime.host_of(Process::Controller), Process::Estimator);
+        assert_eq!(c.runtime.host_of(Process::Reference), Process::Reference);
+        assert_eq!(c.runtime.rt_for(Process::Estimator).cpu, Some(1));
+        assert_eq!(c.runtime.rt_for(Process::Reference).cpu, None);
+        let e = parse(&["runtime.spin_cpu=1", "runtime.rt.estimator.cpu=0"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(
+                "runtime.spin_cpu = 1 pins estimator there, but runtime.rt.estimator.cpu = 0"
+            ),
+            "{e}"
+        );
     }
 
     #[test]

@@ -61,6 +61,17 @@ pub struct RuntimeConfig {
     /// Real-time clock: per-process overrides (`[runtime.rt.hw_io]`, …).
     #[serde(default)]
     pub rt: RtProcesses,
+    /// Control nodes run in one process, called in sequence on each input with no hand-off
+    /// between them (every channel is still published): any of `"estimator"`, `"reference"`,
+    /// `"controller"`; empty: a process each.
+    #[serde(default)]
+    pub compose: Vec<String>,
+    /// Real-time clock: a CPU the control path has to itself. The process whose input starts
+    /// the path (the estimator, or the composed nodes with it) is pinned to it and polls its
+    /// input without ever blocking; hw-io polls for each period's command for up to a quarter
+    /// period after sending the sensors. Absent: every input is waited on by blocking
+    /// (`spin_us` aside).
+    pub spin_cpu: Option<usize>,
 }
 
 /// Real-time settings of one process.
@@ -117,6 +128,29 @@ impl RestartConfig {
 }
 
 impl RuntimeConfig {
+    /// The composed nodes in chain order (estimator → reference → controller); empty: none.
+    pub fn composed(&self) -> Vec<Process> {
+        Process::CHAIN
+            .into_iter()
+            .filter(|p| self.compose.iter().any(|c| c == p.config_key()))
+            .collect()
+    }
+
+    /// The process that runs `process`'s node: the composed one when it is composed.
+    pub fn host_of(&self, process: Process) -> Process {
+        let composed = self.composed();
+        match composed.first() {
+            Some(&first) if composed.contains(&process) => first,
+            _ => process,
+        }
+    }
+
+    /// The process whose input starts the control path (where `spin_cpu` spins): the
+    /// estimator's host.
+    pub fn path_start(&self) -> Process {
+        self.host_of(Process::Estimator)
+    }
+
     /// How often a process publishes its status at least (s): four times per stall timeout,
     /// so one late heartbeat is never taken for a hang.
     pub fn heartbeat_s(&self) -> f64 {
@@ -127,10 +161,11 @@ impl RuntimeConfig {
     /// and mlockall.
     pub fn rt_for(&self, process: Process) -> RtSettings {
         let own = self.rt.of(process);
+        let spin_cpu = self.spin_cpu.filter(|_| process == self.path_start());
         RtSettings {
             sched_fifo_priority: own.sched_fifo_priority.or(self.sched_fifo_priority),
             mlockall: Some(own.mlockall.unwrap_or(self.mlockall)),
-            cpu: own.cpu,
+            cpu: own.cpu.or(spin_cpu),
         }
     }
 
@@ -172,6 +207,38 @@ impl RuntimeConfig {
             "in [0, control period / 4] (0: block only)",
             self.spin_us,
         )?;
+        self.validate_compose()
+    }
+
+    fn validate_compose(&self) -> Result<(), Error> {
+        let names: Vec<&str> = Process::CHAIN.iter().map(|p| p.config_key()).collect();
+        for (i, c) in self.compose.iter().enumerate() {
+            if !names.contains(&c.as_str()) {
+                return Err(Error::invalid(format!(
+                    "runtime.compose[{i}] = \"{c}\" is not a control node: use any of {}",
+                    names
+                        .iter()
+                        .map(|n| format!("\"{n}\""))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+            if self.compose[..i].contains(c) {
+                return Err(Error::invalid(format!(
+                    "runtime.compose names \"{c}\" twice: list each node once"
+                )));
+            }
+        }
+        if let (Some(spin), Some(own)) = (self.spin_cpu, self.rt.of(self.path_start()).cpu) {
+            if spin != own {
+                return Err(Error::invalid(format!(
+                    "runtime.spin_cpu = {spin} pins {} there, but runtime.rt.{}.cpu = {own}: \
+                     give one CPU (or drop one of the two)",
+                    self.path_start().name(),
+                    self.path_start().config_key()
+                )));
+            }
+        }
         Ok(())
     }
 
@@ -196,6 +263,14 @@ impl RuntimeConfig {
                     c as f64,
                 )?;
             }
+        }
+        if let Some(c) = self.spin_cpu {
+            check(
+                c < 1024,
+                "runtime.spin_cpu",
+                "a CPU index below 1024",
+                c as f64,
+            )?;
         }
         if let Some(p) = self.sched_fifo_priority {
             check(
@@ -234,6 +309,8 @@ impl Default for RuntimeConfig {
             mlockall: false,
             restart: RestartConfig::default(),
             rt: RtProcesses::default(),
+            compose: Vec::new(),
+            spin_cpu: None,
         }
     }
 }

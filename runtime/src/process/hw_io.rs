@@ -64,20 +64,23 @@ fn realtime_start(node: &Node) -> u64 {
 }
 
 /// Real time: takes every command that arrives until just before `next_tick`; the one of
-/// period `k` (whose pose was valid at `valid_ns`) is measured.
+/// period `k` (whose pose was valid at `valid_ns`, whose sensors were read at `sensed_ns`) is
+/// measured. For the first `poll` it polls for it without blocking (`runtime.spin_cpu`).
 fn wait_command_realtime(
     wake: &mut PeriodicWait,
     cmd_rx: &Receiver<CommandMsg>,
     watchdog: &mut CommandWatchdog,
     k: u64,
-    valid_ns: u64,
-    next_tick: u64,
+    (valid_ns, sensed_ns): (u64, u64),
+    (next_tick, poll): (u64, Duration),
 ) -> Result<LatencyMsg> {
+    let poll_until = std::time::Instant::now() + poll;
     let mut lat = LatencyMsg {
         seq: k,
         valid_ns,
         pose_to_command_ns: -1,
         command_to_applied_ns: -1,
+        sensed_to_applied_ns: -1,
         deadline_miss: true,
         ..Default::default()
     };
@@ -88,11 +91,17 @@ fn wait_command_realtime(
         }
         // Short waits: the listener's timed wait can overshoot by milliseconds, a late tick
         // costs more than a few extra wake-ups.
-        if let Some(c) = wake.wait(cmd_rx, Duration::from_nanos(left.min(500_000)))? {
+        let got = if std::time::Instant::now() < poll_until {
+            wake.poll_until(cmd_rx, poll_until)?
+        } else {
+            wake.wait(cmd_rx, Duration::from_nanos(left.min(500_000)))?
+        };
+        if let Some(c) = got {
             let taken = realtime_ns();
             if watchdog.on_command(&c, taken) && c.seq == k {
                 lat.pose_to_command_ns = c.publish_ns as i64 - c.valid_ns as i64;
                 lat.command_to_applied_ns = taken as i64 - c.publish_ns as i64;
+                lat.sensed_to_applied_ns = taken as i64 - sensed_ns as i64;
                 lat.deadline_miss = false;
                 // This period's command is in; sleep precisely to the next tick.
                 return Ok(lat);
@@ -180,6 +189,12 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
     let dt_ns = cfg.sim.period_ns();
     let mut watchdog = command_watchdog(&cfg);
     let realtime = node.clock == ClockMode::Realtime;
+    // With a core for the control path, the command is polled for (a quarter period at most:
+    // a command that does not come must not take hw-io's core for the whole period).
+    let poll_command = match cfg.runtime.spin_cpu {
+        Some(_) if realtime => Duration::from_nanos(dt_ns / 4),
+        _ => Duration::ZERO,
+    };
     let start_mono = if realtime {
         crate::realtime::apply(Process::HwIo.name(), &cfg.runtime.rt_for(Process::HwIo));
         let start = realtime_start(&node);
@@ -258,6 +273,7 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
             node.status.waiting_on = 0;
         }
         let valid_ns = node.origin_ns + k * dt_ns;
+        // In real time: the moment the sensors are read.
         let now = node.now(valid_ns);
         let s = hw.sense(now);
         if let Some(w) = &s.wheels {
@@ -291,8 +307,8 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
                 &ports.commands,
                 &mut watchdog,
                 k,
-                valid_ns,
-                next_tick,
+                (valid_ns, now),
+                (next_tick, poll_command),
             )?)
         } else {
             // The plant advances only once this period's command has arrived.

@@ -55,7 +55,12 @@ pub struct Node {
 impl Node {
     /// Loads the scenario and joins the robot's bus as `process`.
     pub fn start(opts: &NodeOptions, process: Process) -> Result<Self> {
-        let scenario = Scenario::load(&opts.config, &opts.set)?;
+        Self::join(opts, Scenario::load(&opts.config, &opts.set)?, process)
+    }
+
+    /// Joins the robot's bus as `process`, on a loaded scenario. The real-time settings are
+    /// applied by the process's host only (a composed node shares its host's).
+    pub fn join(opts: &NodeOptions, scenario: Scenario, process: Process) -> Result<Self> {
         let cfg = &scenario.config;
         let name = process.name();
         let bus = Bus::new(&cfg.robot.name, name, opts.prefix.as_deref()).map_err(|e| {
@@ -66,14 +71,20 @@ impl Node {
         })?;
         let origin_ns = opts.origin_ns.unwrap_or(cfg.sim.origin_ns());
         let status_tx = bus.sender::<StatusMsg>(topic::STATUS)?;
-        let wake = PeriodicWait::new(
-            Duration::from_secs_f64(cfg.sim.control_period_s),
-            match opts.clock {
-                // Lockstep has no period in wall time to predict from.
-                ClockMode::Lockstep => Duration::ZERO,
-                ClockMode::Realtime => Duration::from_secs_f64(cfg.runtime.spin_us * 1e-6),
-            },
-        );
+        let realtime = opts.clock == ClockMode::Realtime;
+        let wake =
+            if realtime && cfg.runtime.spin_cpu.is_some() && process == cfg.runtime.path_start() {
+                PeriodicWait::polling()
+            } else {
+                PeriodicWait::new(
+                    Duration::from_secs_f64(cfg.sim.control_period_s),
+                    match opts.clock {
+                        // Lockstep has no period in wall time to predict from.
+                        ClockMode::Lockstep => Duration::ZERO,
+                        ClockMode::Realtime => Duration::from_secs_f64(cfg.runtime.spin_us * 1e-6),
+                    },
+                )
+            };
         let status = StatusMsg {
             process: process as u32,
             state: state::STARTING,
@@ -95,7 +106,7 @@ impl Node {
             heap_base: None,
         };
         // hw-io applies its settings itself once connected, just before its first tick.
-        if n.clock == ClockMode::Realtime && process != Process::HwIo {
+        if realtime && process != Process::HwIo && cfg_host(&n.scenario, process) {
             crate::realtime::apply(name, &n.scenario.config.runtime.rt_for(process));
         }
         n.publish_status()?;
@@ -196,6 +207,11 @@ impl Node {
         }
         self.set_state(state::RUNNING)
     }
+}
+
+/// Whether `process` runs in a process of its own or hosts the composed nodes.
+fn cfg_host(scenario: &Scenario, process: Process) -> bool {
+    scenario.config.runtime.host_of(process) == process
 }
 
 /// How long the message of a period already answered downstream may still be on its way.
