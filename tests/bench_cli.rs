@@ -215,6 +215,17 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
         positive(&r["steps_per_s_median"], "steps/s");
         positive(&r["peak_rss_mib_median"], "peak RSS");
     }
+    // The floor is its four stages' sum, each of which ran.
+    let floor = &sim["results"]["floor"];
+    let stages = ["plant_ns", "estimator_ns", "reference_ns", "controller_ns"];
+    for s in stages {
+        positive(&floor[s], s);
+    }
+    let sum: f64 = stages.iter().map(|s| floor[s].as_f64().unwrap()).sum();
+    assert!(
+        (floor["total_ns"].as_f64().unwrap() - sum).abs() <= 1e-9 * sum,
+        "{floor}"
+    );
 
     let an = bench("analysis", 600, &out);
     let logs = an["results"]["logs"].as_array().unwrap();

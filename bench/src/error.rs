@@ -14,6 +14,9 @@ pub enum Error {
     /// A scenario that does not load.
     #[error(transparent)]
     Scenario(#[from] furrow_control::Error),
+    /// The simulated hardware that cannot be built.
+    #[error(transparent)]
+    Hardware(#[from] furrow_hw_io::Error),
     /// A log that cannot be written.
     #[error(transparent)]
     Log(#[from] furrow_log::Error),

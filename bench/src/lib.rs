@@ -12,6 +12,7 @@
 mod analysis;
 mod e2e;
 pub mod error;
+mod floor;
 pub mod ipc;
 mod machine;
 pub mod periodic;

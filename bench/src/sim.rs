@@ -158,6 +158,8 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             }
         }
     }
+    super::progress(&format!("sim: the floor, {} steps", lens[1]));
+    let floor = super::floor::measure(&furrow_control::Scenario::load(&cfg, &sets(lens[1]))?)?;
     super::progress_done();
     let _ = std::fs::remove_dir_all(out.join("sim-log"));
     let mut table = Table::new(&[
@@ -204,29 +206,56 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             }));
         }
     }
+    let floor_rate = 1e9 / floor.total_ns;
+    table.row(vec![
+        "floor: stages alone".into(),
+        robot_time(floor.steps),
+        floor.steps.to_string(),
+        format!("{:.3}", floor.total_ns * floor.steps as f64 * 1e-9),
+        rate(floor_rate),
+        String::new(),
+        String::new(),
+        String::new(),
+    ]);
+    let over_floor = floor_rate / at_longest[0];
     let targets = vec![
         Target::at_least(
             "furrow sim without logging (steps/s)",
-            1e6,
+            2e6,
             at_longest[0],
             "steps/s",
         ),
+        Target::at_most(
+            "furrow sim without logging: time per step over the floor's",
+            1.3,
+            over_floor,
+            "×",
+        ),
         Target::at_least(
             "furrow sim with full logging (steps/s)",
-            1e5,
+            3e5,
             at_longest[1],
             "steps/s",
         ),
     ];
     let text = format!(
         "configs/field-circle-7m.toml at 100 Hz (gps_odometry estimator, 5 Hz GPS), {REPEATS} \
-         alternated repeats; time of sim::simulate alone, peak RSS of the whole process\n{}",
-        table.render()
+         alternated repeats; time of sim::simulate alone, peak RSS of the whole process\n{}\n\
+         floor per step: plant and sensors {:.0} ns + estimator {:.0} ns + reference {:.0} ns + \
+         controller {:.0} ns = {:.0} ns (each stage alone on the run's inputs, best of 3); \
+         without logging, a step takes {over_floor:.2}× the floor",
+        table.render(),
+        floor.plant_ns,
+        floor.estimator_ns,
+        floor.reference_ns,
+        floor.controller_ns,
+        floor.total_ns,
     );
     Ok(Report {
         name: "sim",
         text,
-        results: json!({"config": "configs/field-circle-7m.toml", "repeats": REPEATS, "runs": json_rows}),
+        results: json!({"config": "configs/field-circle-7m.toml", "repeats": REPEATS, "runs": json_rows,
+                        "floor": floor, "no_log_over_floor": over_floor}),
         targets,
     })
 }

@@ -114,6 +114,10 @@ impl Path for Circle {
         }
     }
 
+    fn curvature(&self, _s: f64) -> f64 {
+        self.sigma / self.r
+    }
+
     /// Closed form: the nearest point is at the polar angle of `(x, y)` about the centre.
     /// With a hint, the lap nearest the hint is returned; the centre itself (equidistant from
     /// every point) returns the hint.

@@ -93,6 +93,10 @@ impl Path for Line {
         }
     }
 
+    fn curvature(&self, _s: f64) -> f64 {
+        0.0
+    }
+
     /// Closed form `s = (q − A)·t`; the hint is not needed (a line has one nearest point).
     fn project(&self, x: f64, y: f64, s_hint: Option<f64>) -> f64 {
         let s = (x - self.ax) * self.tx + (y - self.ay) * self.ty;

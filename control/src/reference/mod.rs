@@ -68,6 +68,12 @@ pub trait Path: Send + Sync {
     /// tangents beyond `[0, length]` (a straight line, curvature 0).
     fn at(&self, s: f64) -> PathPoint;
 
+    /// The signed curvature at `s`: `at(s).curvature`, which a path may compute without the
+    /// rest of the point (the speed limit samples it along the braking distance every period).
+    fn curvature(&self, s: f64) -> f64 {
+        self.at(s).curvature
+    }
+
     /// Arc length of the point of the path nearest to `(x, y)`.
     ///
     /// With `s_hint` (normally the previous projection of a continuously moving robot) the

@@ -49,7 +49,7 @@ impl SpeedLimit {
         let m = self.margin;
         let v_at = |s: f64| {
             self.limits
-                .max_speed_on_curvature(path.at(s).curvature, m)
+                .max_speed_on_curvature(path.curvature(s), m)
                 .unwrap_or(f64::INFINITY)
         };
         let mut cap = v_at(s);
@@ -71,14 +71,14 @@ impl SpeedLimit {
         let dir = if direction < 0.0 { -1.0 } else { 1.0 };
         for k in 1..=n {
             let d = ds * k as f64;
-            let p = path.at(s + dir * d);
+            let k = path.curvature(s + dir * d);
             let v = self
                 .limits
-                .max_speed_on_curvature(p.curvature, m)
+                .max_speed_on_curvature(k, m)
                 .unwrap_or(f64::INFINITY);
             let a = self
                 .limits
-                .max_accel_on_curvature(p.curvature, m)
+                .max_accel_on_curvature(k, m)
                 .unwrap_or(f64::INFINITY);
             cap = cap.min((v * v + 2.0 * a * d).sqrt());
         }
@@ -88,7 +88,7 @@ impl SpeedLimit {
     /// The acceleration the reference may take at arc length `s` (m/s²; ∞ without a limit).
     pub fn accel(&self, path: &dyn Path, s: f64) -> f64 {
         self.limits
-            .max_accel_on_curvature(path.at(s).curvature, self.margin)
+            .max_accel_on_curvature(path.curvature(s), self.margin)
             .unwrap_or(f64::INFINITY)
     }
 }

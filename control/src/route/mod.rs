@@ -313,6 +313,17 @@ impl Path for Route {
         p.at(t)
     }
 
+    /// As `at(s).curvature`: 0 on the extrapolated ends.
+    fn curvature(&self, s: f64) -> f64 {
+        let s = if s.is_nan() { 0.0 } else { s };
+        let (i, t) = self.locate(s);
+        let p = &self.pieces[i];
+        if (s > self.length || s < 0.0) && !p.is_line() {
+            return 0.0;
+        }
+        p.curvature_at(t)
+    }
+
     /// In a turn its speed; before one, `√(v_t² + 2·a·(s_t − s))`, the speed from which
     /// braking at `a` reaches the turn's `v_t` at its start `s_t` (forward driving; `a` is the
     /// wheels' limit less the margin, without a slip-compensating controller's wheel gains);
@@ -403,6 +414,41 @@ mod tests {
         assert_eq!(r.segment_index_at(1.04, 0.03), 1);
         assert_eq!(r.segment_index_at(1.02, 0.0), 1);
         assert_eq!(r.segment_at(1.0).kind, SegmentKind::Turn(TurnShape::Pivot));
+    }
+
+    /// `curvature(s)` is `at(s).curvature` to the bit, on every kind of piece, on the
+    /// extrapolated ends and for a NaN, for routes that end on an arc and on a line.
+    #[test]
+    fn curvature_alone_is_that_of_the_point() {
+        use crate::reference::{Circle, Line};
+        let mut t = Turtle::new(1.0, -2.0, 0.3);
+        t.line(2.0)
+            .clothoid(0.0, 0.5, 1.5)
+            .arc(2.0, 1.2)
+            .clothoid(-0.5, 0.25, 2.0)
+            .pivot(-1.0)
+            .arc(-1.5, 0.7);
+        let on_arc = Route::new(vec![(SegmentKind::Pass, 0, t.pieces.clone())]).unwrap();
+        t.line(1.0);
+        let on_line = Route::new(vec![(SegmentKind::Pass, 0, t.pieces)]).unwrap();
+        let circle = Circle::new(0.5, 0.5, 3.0, 0.2, false).unwrap();
+        let line = Line::new(0.0, 0.0, 3.0, 4.0).unwrap();
+        let paths: [&dyn Path; 4] = [&on_arc, &on_line, &circle, &line];
+        for p in paths {
+            let l = p.length();
+            for i in -40..=440 {
+                let s = l * i as f64 / 400.0;
+                assert_eq!(
+                    p.curvature(s).to_bits(),
+                    p.at(s).curvature.to_bits(),
+                    "s = {s}"
+                );
+            }
+            assert_eq!(
+                p.curvature(f64::NAN).to_bits(),
+                p.at(f64::NAN).curvature.to_bits()
+            );
+        }
     }
 
     /// A route brakes for its end as for a pivot: at `s` before the end `L`,

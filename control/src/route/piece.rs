@@ -95,6 +95,17 @@ impl Piece {
         }
     }
 
+    /// `at(s).curvature` without the point (no integration along a clothoid).
+    pub fn curvature_at(&self, s: f64) -> f64 {
+        if self.dk != 0.0 {
+            self.curvature + self.dk * s
+        } else if self.curvature == 0.0 {
+            0.0
+        } else {
+            self.curvature
+        }
+    }
+
     /// A clothoid's point at `s` (module doc).
     fn clothoid_at(&self, s: f64) -> PathPoint {
         let (k0, c) = (self.curvature, self.dk);
