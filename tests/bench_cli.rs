@@ -11,14 +11,20 @@ use std::path::Path;
 /// Runs `furrow bench NAME --samples N --out DIR` and returns DIR/NAME.json.
 fn bench(name: &str, samples: u64, out: &Path) -> Value {
     let n = samples.to_string();
-    let o = furrow(&[
-        "bench",
-        name,
-        "--samples",
-        &n,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_furrow"))
+        .args([
+            "bench",
+            name,
+            "--samples",
+            &n,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .current_dir(common::root())
+        // The peer reader of `analysis`.
+        .env("FURROW_BENCH_PYTHON", common::python_with_mcap())
+        .output()
+        .expect("run furrow bench");
     assert!(
         o.status.success(),
         "furrow bench {name} failed:\n{}\n{}",
@@ -181,9 +187,8 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
             assert!(r[s]["count"].as_u64().unwrap() > 0, "{s} of {r}");
         }
         // The sensors are read after the tick: never more of the way than from the tick.
-        assert!(
-            r["sensed_to_applied"]["p50_us"].as_f64() <= r["pose_to_applied"]["p50_us"].as_f64()
-        );
+        let p50 = |s: &str| r[s]["p50_us"].as_f64().unwrap();
+        assert!(p50("sensed_to_applied") <= p50("pose_to_applied"), "{r}");
         let processes: &[&str] = if r["deployment"].as_str().unwrap().starts_with("composed") {
             &[
                 "hw-io",
@@ -235,6 +240,22 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
         positive(&l["peak_rss_mib_median"], "peak RSS");
         assert!(l["messages"].as_u64().unwrap() > 0);
     }
+    // The Python reader (the tests' virtual environment, `FURROW_BENCH_PYTHON` below) decoded
+    // every message of the longest log, as many as its statistics count.
+    let py = &an["results"]["python"];
+    assert_eq!(py["same_count"], true, "{py}");
+    positive(&py["messages_per_s"], "Python messages/s");
+
+    // Two kills: each measured, from the kill to the replacement's first command (a restart
+    // takes a spawn and a start-up: more than a millisecond, less than the stall timeout).
+    let restart = bench("restart", 2, &out);
+    let gone = &restart["results"]["gone"];
+    assert_eq!(gone["count"], 2, "{gone}");
+    let (lo, hi) = (
+        gone["min_us"].as_f64().unwrap(),
+        gone["max_us"].as_f64().unwrap(),
+    );
+    assert!(lo > 1e3 && hi < 2e6, "{gone}");
 
     let tune = bench("tune", 4, &out);
     let r = &tune["results"];

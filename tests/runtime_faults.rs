@@ -274,6 +274,82 @@ fn a_killed_composed_process_is_restarted_whole_and_resumes() {
     assert_no_shm(&prefix);
 }
 
+/// Estimator and controller composed, the reference apart and stopped for 1.5 s (SIGSTOP):
+/// the composed process waits for the reference's answer a period at most, so its estimator
+/// goes on at the control rate while the reference is stopped (before, each period waited
+/// 250 ms for it: 4 periods a second), the watchdog stops the wheels, and the run completes
+/// once the reference goes on. The estimator's rate is read from its own `/status` heartbeats
+/// (the log's `/pose` loses those periods: the logger waits for their references).
+#[test]
+fn a_composed_estimator_goes_on_while_the_separate_reference_is_stopped() {
+    let (_one_at_a_time, out, prefix) = stack("fault_composed_ec_reference");
+    let child = run_cmd(
+        "configs/field-circle-7m.toml",
+        &out,
+        &prefix,
+        &[
+            "--clock",
+            "realtime",
+            "--set",
+            "sim.duration_s=8",
+            "--set",
+            "metrics.settle_s=0",
+            "--set",
+            "controller.kind=smc",
+            "--set",
+            r#"runtime.compose=["estimator","controller"]"#,
+        ],
+    )
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    let pid = pid_of("reference", &prefix).expect("the reference runs");
+    let signal = |s: &str| {
+        let ok = Command::new("kill")
+            .args([s, &pid.to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success(), "kill {s} {pid}");
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos() as u64
+    };
+    let stopped = signal("-STOP");
+    std::thread::sleep(Duration::from_millis(1500));
+    let resumed = signal("-CONT");
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    // StatusMsg fields: 3 publish_ns, 4 process, 6 periods. The estimator's statuses while the
+    // reference was stopped (a heartbeat every 0.5 s at least).
+    let during: Vec<(u64, u64)> = mcap_messages(&out.join("run.mcap"))["/status"]
+        .iter()
+        .map(|(_, _, d)| decode_flat(d))
+        .filter(|m| u(m, 4) == furrow_control::msg::Process::Estimator as u64)
+        .map(|m| (u(&m, 3), u(&m, 6)))
+        .filter(|&(t, _)| t > stopped + 50_000_000 && t < resumed)
+        .collect();
+    assert!(
+        during.len() >= 2,
+        "estimator statuses while stopped: {during:?}"
+    );
+    let (first, last) = (during[0], during[during.len() - 1]);
+    let rate = (last.1 - first.1) as f64 / ((last.0 - first.0) as f64 * 1e-9);
+    assert!(
+        rate > 50.0,
+        "the estimator did {rate} periods/s while the reference was stopped"
+    );
+    // The watchdog stopped the wheels meanwhile, and the commands came back after.
+    let rec = latency(&out.join("run.mcap"));
+    assert!(rec.iter().any(|r| r.4 == 2), "the watchdog fired");
+    assert!(
+        rec[700..].iter().filter(|r| !r.1).count() >= 90,
+        "commands again in the last second"
+    );
+    assert_no_shm(&prefix);
+}
+
 /// Composed and with a core of its own (`runtime.spin_cpu`): the composed process is pinned
 /// there and polls (its CPU time is its run time, where blocking processes take a few per
 /// cent), every period is recorded, and the sensors-read → applied figure of each period is

@@ -5,6 +5,12 @@
 //! The rate counts every message in the file (the log's MCAP statistics) over the whole
 //! `furrow report` process: start, read and decode, metrics, fits, plots, Parquet, report files.
 //! Three alternated repeats per log; medians are quoted.
+//!
+//! The peer is the reader a user would otherwise write: the Python `mcap` package with
+//! `mcap-protobuf-support`, decoding every message of the longest log
+//! (`tests/support/decode_mcap.py`, decode only, once). Its interpreter is `$FURROW_BENCH_PYTHON`
+//! (the tests' virtual environment has both packages), else `python3`; without the packages the
+//! row says so and the ratio is not measured.
 
 use crate::error::{Context, Result};
 use serde_json::json;
@@ -17,6 +23,34 @@ use super::table::{rate, Table};
 use super::{Report, Target};
 
 const REPEATS: usize = 3;
+const DECODE_PY: &str = include_str!("../../tests/support/decode_mcap.py");
+
+/// What the Python reader did with a log: messages/s, or why it did not run.
+fn python_decode(log: &Path, out: &Path) -> std::result::Result<(u64, f64), String> {
+    let py = std::env::var("FURROW_BENCH_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = out.join("decode_mcap.py");
+    std::fs::write(&script, DECODE_PY)
+        .map_err(|e| format!("cannot write {}: {e}", script.display()))?;
+    let o = Command::new(&py)
+        .arg(&script)
+        .arg(log)
+        .output()
+        .map_err(|e| format!("cannot run {py}: {e}"))?;
+    if !o.status.success() {
+        let err = String::from_utf8_lossy(&o.stderr);
+        let last = err.lines().last().unwrap_or("").to_string();
+        return Err(format!(
+            "{py} could not decode it ({last}); set FURROW_BENCH_PYTHON to an interpreter with \
+             the mcap and mcap-protobuf-support packages (tests/support/requirements.txt)"
+        ));
+    }
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .map_err(|e| format!("{py}: its output is not the JSON expected: {e}"))?;
+    match (v["messages"].as_u64(), v["seconds"].as_f64()) {
+        (Some(n), Some(s)) if s > 0.0 => Ok((n, s)),
+        _ => Err(format!("{py}: no count or time in {v}")),
+    }
+}
 
 /// Messages and chunks in an MCAP file, from its summary section.
 fn counts(log: &Path) -> Result<(u64, u64)> {
@@ -107,24 +141,57 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             "repeats": xs.iter().map(|x| json!({"seconds": x.0, "peak_rss_mib": x.1})).collect::<Vec<_>>(),
         }));
     }
-    for (_, dir, ..) in &logs {
-        let _ = std::fs::remove_dir_all(dir);
-    }
-    let targets = vec![Target::at_least(
+    let (_, longest_dir, longest_messages, ..) = logs.last().expect("three logs");
+    super::progress("analysis: the Python mcap reader on the longest log");
+    let python = python_decode(&longest_dir.join("run.mcap"), out);
+    super::progress_done();
+    let mut targets = vec![Target::at_least(
         "furrow report on the longest log (messages/s)",
-        1e6,
+        3e6,
         longest,
         "msgs/s",
     )];
+    let python_json = match &python {
+        Ok((n, s)) => {
+            let py_rate = *n as f64 / s;
+            table.row(vec![
+                "Python mcap, decode only".into(),
+                n.to_string(),
+                String::new(),
+                format!("{s:.2}"),
+                rate(py_rate),
+                String::new(),
+                String::new(),
+                String::new(),
+            ]);
+            targets.push(Target::at_least(
+                "furrow report (all outputs) over the Python reader's decoding alone, longest log",
+                30.0,
+                longest / py_rate,
+                "×",
+            ));
+            json!({"messages": n, "seconds": s, "messages_per_s": py_rate,
+                   "same_count": n == longest_messages, "report_over_python": longest / py_rate})
+        }
+        Err(why) => json!({"not_run": why}),
+    };
+    for (_, dir, ..) in &logs {
+        let _ = std::fs::remove_dir_all(dir);
+    }
     let text = format!(
         "logs of configs/field-circle-7m.toml written by furrow sim (all channels, views, zstd); \
-         whole furrow report process, {REPEATS} alternated repeats\n{}",
+         whole furrow report process, {REPEATS} alternated repeats; the Python mcap reader \
+         (mcap + mcap-protobuf-support) decoding the longest log once{}\n{}",
+        python
+            .as_ref()
+            .err()
+            .map_or(String::new(), |why| format!(" — not run: {why}")),
         table.render()
     );
     Ok(Report {
         name: "analysis",
         text,
-        results: json!({"repeats": REPEATS, "logs": rows}),
+        results: json!({"repeats": REPEATS, "logs": rows, "python": python_json}),
         targets,
     })
 }

@@ -5,8 +5,9 @@
 //!
 //! Latency is hw-io's own measurement, one record per period on the log's `/latency` channel:
 //! pose valid (the period's tick) → command published by the controller → command taken by
-//! hw-io, and sensors read (when the late tick woke hw-io) → command taken. Percentiles are computed here from every record of the MCAP log (the summary's
-//! figures, computed by the logger from the same records, are checked against them). CPU per
+//! hw-io, and sensors read (when the late tick woke hw-io) → command taken. Percentiles are
+//! computed here from every record of the MCAP log (the summary's figures, computed by the
+//! logger from the same records, are checked against them). CPU per
 //! process comes from the launcher (`cpu_s` in summary.json).
 
 use crate::error::{bail, Context, Result};

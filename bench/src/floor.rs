@@ -34,13 +34,12 @@ pub struct Floor {
     pub total_ns: f64,
 }
 
-/// The best of [`PASSES`] runs of `pass` over `steps` steps, in ns per step.
-fn best(steps: usize, mut pass: impl FnMut() -> Result<()>) -> Result<f64> {
+/// The best of [`PASSES`] runs of `pass` over `steps` steps, in ns per step; `pass` times its
+/// loop alone (not the making of its node).
+fn best(steps: usize, mut pass: impl FnMut() -> Result<std::time::Duration>) -> Result<f64> {
     let mut best = f64::INFINITY;
     for _ in 0..PASSES {
-        let t = Instant::now();
-        pass()?;
-        best = best.min(t.elapsed().as_secs_f64() * 1e9 / steps as f64);
+        best = best.min(pass()?.as_secs_f64() * 1e9 / steps as f64);
     }
     Ok(best)
 }
@@ -59,6 +58,7 @@ pub fn measure(scenario: &Scenario) -> Result<Floor> {
     }
     let plant_ns = best(n, || {
         let mut hw = SimHardware::new(scenario, origin)?;
+        let t = Instant::now();
         for s in &run {
             black_box(hw.sense(hw.now_ns()));
             let c = &s.command;
@@ -70,10 +70,11 @@ pub fn measure(scenario: &Scenario) -> Result<Floor> {
                 false,
             );
         }
-        Ok(())
+        Ok(t.elapsed())
     })?;
     let estimator_ns = best(n, || {
         let mut est = EstimatorNode::new(cfg, origin)?;
+        let t = Instant::now();
         for s in &run {
             if let Some(w) = &s.wheels {
                 est.on_wheels(w);
@@ -85,21 +86,23 @@ pub fn measure(scenario: &Scenario) -> Result<Floor> {
                 black_box(est.pose(t));
             }
         }
-        Ok(())
+        Ok(t.elapsed())
     })?;
     let reference_ns = best(n, || {
         let mut r = ReferenceNode::new(scenario, origin)?;
+        let t = Instant::now();
         for s in &run {
             black_box(r.step(&s.pose));
         }
-        Ok(())
+        Ok(t.elapsed())
     })?;
     let controller_ns = best(n, || {
         let mut c = ControllerNode::new(scenario, f64::INFINITY);
+        let t = Instant::now();
         for s in &run {
             black_box(c.step(&s.pose, &s.reference, s.pose.publish_ns));
         }
-        Ok(())
+        Ok(t.elapsed())
     })?;
     Ok(Floor {
         steps: n as u64,

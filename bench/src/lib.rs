@@ -16,6 +16,7 @@ mod floor;
 pub mod ipc;
 mod machine;
 pub mod periodic;
+mod restart;
 pub mod sim;
 mod stats;
 mod table;
@@ -44,17 +45,20 @@ pub enum Bench {
     Analysis,
     /// `furrow tune` evaluations per second.
     Tune,
+    /// A killed control process's replacement.
+    Restart,
 }
 
 impl Bench {
     /// Every benchmark, in the order `furrow bench all` runs them.
-    pub const ALL: [Bench; 6] = [
+    pub const ALL: [Bench; 7] = [
         Bench::Ipc,
         Bench::Loop,
         Bench::E2e,
         Bench::Sim,
         Bench::Analysis,
         Bench::Tune,
+        Bench::Restart,
     ];
 
     /// Its name (the subcommand and the JSON file's stem).
@@ -66,6 +70,7 @@ impl Bench {
             Bench::Sim => "sim",
             Bench::Analysis => "analysis",
             Bench::Tune => "tune",
+            Bench::Restart => "restart",
         }
     }
 }
@@ -195,6 +200,7 @@ pub fn run(benches: &[Bench], opts: &Options) -> Result<()> {
             Bench::Sim => sim::run(n, &opts.out),
             Bench::Analysis => analysis::run(n, &opts.out),
             Bench::Tune => tune::run(n, &opts.out),
+            Bench::Restart => restart::run(n, &opts.out),
         }
         .with_context(|| format!("bench {}", b.name()))?;
         let other = mark.other_load();

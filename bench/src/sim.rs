@@ -174,6 +174,8 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     ]);
     let mut json_rows = Vec::new();
     let mut at_longest = [0.0; 2];
+    // The unlogged median on the floor's scenario (the 10 min one).
+    let mut at_floor = 0.0;
     for (vi, (name, _)) in variants.iter().enumerate() {
         for (li, &steps) in lens.iter().enumerate() {
             let xs = &got[vi][li];
@@ -187,6 +189,9 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             let (rm, mm, wm) = (median(&mut r), median(&mut m), median(&mut w));
             if li == lens.len() - 1 {
                 at_longest[vi] = rm;
+            }
+            if vi == 0 && li == 1 {
+                at_floor = rm;
             }
             table.row(vec![
                 name.to_string(),
@@ -217,7 +222,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         String::new(),
         String::new(),
     ]);
-    let over_floor = floor_rate / at_longest[0];
+    let over_floor = floor_rate / at_floor;
     let targets = vec![
         Target::at_least(
             "furrow sim without logging (steps/s)",
@@ -226,7 +231,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             "steps/s",
         ),
         Target::at_most(
-            "furrow sim without logging: time per step over the floor's",
+            "furrow sim without logging: time per step over the floor's (10 min scenario)",
             1.3,
             over_floor,
             "×",

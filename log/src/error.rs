@@ -27,6 +27,9 @@ pub enum Error {
         path: PathBuf,
         source: serde_json::Error,
     },
+    /// The thread writing a log stopped: what it failed on.
+    #[error("cannot write the MCAP log {}: {detail}", path.display())]
+    Writer { path: PathBuf, detail: String },
     /// An error while doing something (`{context}: {inner}`).
     #[error("{context}: {inner}")]
     Within { context: String, inner: Box<Error> },

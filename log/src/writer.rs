@@ -64,6 +64,10 @@ struct Worker {
     /// Batches the thread has written, for reuse.
     spent: Receiver<Vec<u8>>,
     thread: Option<JoinHandle<Result<()>>>,
+    /// The file, for errors.
+    path: std::path::PathBuf,
+    /// Why the thread stopped, once it did: every later call says it again.
+    failed: Option<String>,
 }
 
 /// What the writing thread is asked to do, in order.
@@ -107,15 +111,18 @@ impl LogWriter<BufWriter<File>> {
             .map_err(|e| within(e.into()))?;
         let (ops, rx) = sync_channel(BATCHES_IN_FLIGHT);
         let (spent_tx, spent) = sync_channel(BATCHES_IN_FLIGHT + 1);
+        let file = path.to_path_buf();
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
-            .spawn(move || write_ops(w, rx, spent_tx))
+            .spawn(move || write_ops(w, rx, spent_tx, &file))
             .map_err(|e| within(Error::io("start the writing thread of", path)(e)))?;
         Ok(LogWriter {
             sink: Sink::Thread(Worker {
                 ops,
                 spent,
                 thread: Some(thread),
+                path: path.to_path_buf(),
+                failed: None,
             }),
             buf: Vec::with_capacity(BATCH_BYTES + 4096),
         })
@@ -127,7 +134,13 @@ fn write_ops<W: Write + Seek>(
     mut w: mcap::Writer<W>,
     ops: Receiver<Op>,
     spent: SyncSender<Vec<u8>>,
+    path: &Path,
 ) -> Result<()> {
+    // mcap's `finish` leaves the footer in the buffer; flushed here, its error is seen.
+    let close = |mut w: mcap::Writer<W>| -> Result<()> {
+        w.finish()?;
+        w.into_inner().flush().map_err(Error::io("write", path))
+    };
     for op in ops {
         match op {
             Op::Batch(mut b) => {
@@ -169,35 +182,56 @@ fn write_ops<W: Write + Seek>(
                 w.flush()?;
                 let _ = done.send(());
             }
-            Op::Finish => {
-                w.finish()?;
-                return Ok(());
-            }
+            Op::Finish => return close(w),
         }
     }
-    // Dropped without `finish`: what was flushed stays readable; close it properly anyway.
-    w.finish()?;
-    Ok(())
+    // Dropped without `finish`: close it properly anyway.
+    close(w)
+}
+
+/// An error with its causes (the mcap crate's I/O error says only that there was one).
+fn chain(e: &Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = std::error::Error::source(e);
+    while let Some(c) = cause {
+        let more = c.to_string();
+        if !text.contains(&more) {
+            text = format!("{text}: {more}");
+        }
+        cause = c.source();
+    }
+    text
 }
 
 impl Worker {
     /// Hands `op` to the thread; when the thread has stopped (it failed), its error.
     fn send(&mut self, op: Op) -> Result<()> {
-        if self.ops.send(op).is_ok() {
+        if self.failed.is_none() && self.ops.send(op).is_ok() {
             return Ok(());
         }
         Err(self.failure())
     }
 
-    /// The error the thread stopped with.
+    /// The error the thread stopped with, the same for every caller.
     fn failure(&mut self) -> Error {
-        let gone = || Error::Schema {
-            what: "the MCAP log".into(),
-            detail: "its writing thread stopped".into(),
-        };
-        match self.thread.take().map(JoinHandle::join) {
-            Some(Ok(Err(e))) => e,
-            _ => gone(),
+        if self.failed.is_none() {
+            self.failed = Some(match self.thread.take().map(JoinHandle::join) {
+                Some(Ok(Err(e))) => chain(&e),
+                Some(Ok(Ok(()))) => "the log was already finished".into(),
+                Some(Err(panic)) => format!(
+                    "its writing thread panicked: {}",
+                    panic
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| panic.downcast_ref::<String>().cloned())
+                        .unwrap_or_default()
+                ),
+                None => "its writing thread stopped".into(),
+            });
+        }
+        Error::Writer {
+            path: self.path.clone(),
+            detail: self.failed.clone().unwrap_or_default(),
         }
     }
 
@@ -339,7 +373,8 @@ impl<W: Write + Seek> LogWriter<W> {
         Ok(())
     }
 
-    /// Writes the summary section and the footer; returns once they are written.
+    /// Writes the summary section and the footer; a log made by [`LogWriter::create`] returns
+    /// once they are in the file.
     pub fn finish(mut self) -> Result<()> {
         self.send_batch()?;
         match &mut self.sink {
@@ -349,7 +384,11 @@ impl<W: Write + Seek> LogWriter<W> {
             Sink::Thread(worker) => {
                 worker.send(Op::Finish)?;
                 match worker.thread.take().map(JoinHandle::join) {
-                    Some(Ok(r)) => r?,
+                    Some(Ok(Ok(()))) => {}
+                    Some(Ok(Err(e))) => {
+                        worker.failed = Some(chain(&e));
+                        return Err(worker.failure());
+                    }
                     _ => return Err(worker.failure()),
                 }
             }
@@ -449,6 +488,31 @@ mod tests {
             ops,
             spent,
             thread: None,
+            path: "none".into(),
+            failed: None,
         }
+    }
+
+    /// A device that takes no byte: the error names the file and the cause, at the first call
+    /// that waits for the thread (the first channel: the mcap writer seeks, which writes out
+    /// its buffer), and the same at every call after.
+    #[test]
+    fn a_write_that_fails_is_an_error_of_every_call_after() {
+        let mut w = LogWriter::create(Path::new("/dev/full"), true).unwrap();
+        let e = w
+            .channel::<PoseMsg>("/pose")
+            .expect_err("/dev/full takes nothing");
+        let e = e.to_string();
+        assert!(
+            e.starts_with("cannot write the MCAP log /dev/full:") && e.contains("No space left"),
+            "{e}"
+        );
+        let again = w
+            .channel::<CommandMsg>("/command")
+            .err()
+            .map(|e| e.to_string());
+        assert_eq!(again.as_deref(), Some(e.as_str()));
+        assert_eq!(w.flush().unwrap_err().to_string(), e);
+        assert_eq!(w.finish().unwrap_err().to_string(), e);
     }
 }

@@ -269,8 +269,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
     }
 
     /// Takes the wake-ups pending on the event service without waiting. A receiver that only
-    /// polls calls it now and then: the notifications of its messages would otherwise pile up
-    /// in the event's socket until the senders' notifications fail.
+    /// polls calls it now and then: the notifications of its messages would otherwise fill the
+    /// event's queue (iceoryx2 0.10 drops a notification to a full queue, with a warning).
     pub fn drain_wake_ups(&self) -> Result<u64, Error> {
         self.listener
             .try_wait(|_| {})

@@ -3,11 +3,12 @@
 //! - the run's iceoryx2 prefix is the robot's ([`default_prefix`]), so a run finds what a crashed
 //!   run of the same robot left and removes it before it starts; a second live run of the robot
 //!   is refused;
-//! - starts logger, estimator, reference, controller and hw-io; hw-io waits until every channel
-//!   is connected before the first period;
+//! - starts logger, estimator, reference, controller and hw-io — the nodes of `runtime.compose`
+//!   as one process, `furrow composed`, in place of theirs; hw-io waits until every channel is
+//!   connected before the first period;
 //! - supervises: a child that exits or stops sending its status heartbeat (hung, for
 //!   `runtime.stall_timeout_s`) is reported with its exit status; with `restart = "on-failure"`
-//!   (estimator, reference, controller) it is started again, up to 3 times — a restarted
+//!   (estimator, reference, controller) it is started again, up to `max_restarts` (3) times — a restarted
 //!   estimator resumes from the last pose its predecessor published — else the rest is stopped;
 //!   in real time hw-io's watchdog ramps the wheels down meanwhile;
 //! - watches progress: when no control period completed for `runtime.stall_timeout_s` (a lost
@@ -19,7 +20,7 @@
 
 //!
 //! The children are this same executable run with a process command, `<process>` being
-//! [`Process::name`]: `EXE <process> CONFIG [--set K=V]... --clock C --prefix P --origin-ns N`,
+//! [`Process::name`] (or `composed`): `EXE <process> CONFIG [--set K=V]... --clock C --prefix P --origin-ns N`,
 //! and `--out DIR` for the logger.
 
 use std::collections::BTreeMap;
@@ -465,9 +466,10 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
                 continue;
             }
             eprintln!("run: {name} died ({})", describe(&st));
-            if p.restart(&cfg.runtime.restart) == RestartPolicy::OnFailure && p.restarts < 3 {
+            let max = cfg.runtime.restart.max_restarts;
+            if p.restart(&cfg.runtime.restart) == RestartPolicy::OnFailure && p.restarts < max {
                 p.restarts += 1;
-                eprintln!("run: restarting {name} (restart {} of 3)", p.restarts);
+                eprintln!("run: restarting {name} (restart {} of {max})", p.restarts);
                 let resume = last_pose
                     .as_ref()
                     .filter(|_| p.members.contains(&Process::Estimator));

@@ -53,12 +53,13 @@ pub fn apply(process: &str, rt: &RtSettings) -> bool {
     granted
 }
 
-/// Keeps this process, and the children it starts from now on (they inherit it), off `cpu`: the
-/// control path's own core (`runtime.spin_cpu`), which the process that polls there pins itself
-/// to. A warning, and nothing changed, when `cpu` is the only CPU this process may use.
+/// Keeps the calling thread, and the threads and children it starts from now on (they inherit
+/// it), off `cpu`: the control path's own core (`runtime.spin_cpu`), which the process that
+/// polls there pins itself to. The launcher calls it before it starts any. A warning, and
+/// nothing changed, when `cpu` is the only CPU this thread may use.
 pub fn keep_off(cpu: usize) {
-    // SAFETY: sched_getaffinity/sched_setaffinity of this process on a local set; CPU_ISSET and
-    // CPU_CLR on indices below CPU_SETSIZE (`cpu` is validated below 1024).
+    // SAFETY: sched_getaffinity/sched_setaffinity of this thread on a local set; CPU_CLR and
+    // CPU_COUNT on that set (`cpu` is validated below 1024, CPU_SETSIZE).
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         let size = std::mem::size_of::<libc::cpu_set_t>();

@@ -49,11 +49,6 @@ impl PeriodicWait {
         }
     }
 
-    /// Whether this wait polls all the time.
-    pub fn is_polling(&self) -> bool {
-        self.always
-    }
-
     /// The next message within `timeout`, as [`Receiver::wait`].
     pub fn wait<T: ZeroCopySend + Debug + Copy + 'static>(
         &mut self,
@@ -93,8 +88,9 @@ impl PeriodicWait {
     ) -> Result<Option<T>, Error> {
         loop {
             if let Some(m) = rx.try_recv()? {
-                // Every 64th message: the wake-ups no wait will take (a few µs, off the
-                // messages in between).
+                // Now and then, the wake-ups no wait will take: a poller's event queue stays
+                // full otherwise (iceoryx2 0.10 then drops each notification with a warning in
+                // its log). Every 64th message: a system call off the others.
                 if self.spun.is_multiple_of(64) {
                     rx.drain_wake_ups()?;
                 }

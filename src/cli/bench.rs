@@ -1,4 +1,4 @@
-//! `furrow bench <ipc|loop|e2e|sim|analysis|tune|all> [--out DIR] [--samples N]`, and the hidden
+//! `furrow bench <ipc|loop|e2e|sim|analysis|tune|restart|all> [--out DIR] [--samples N]`, and the hidden
 //! workers the benchmarks start.
 
 use std::path::PathBuf;
@@ -34,6 +34,9 @@ enum Which {
     /// Evaluations per second of `furrow tune` on a 100 s, 100 Hz scenario, on one thread and
     /// on every core, next to the bare simulation. N = candidates [default: 64].
     Tune(Opts),
+    /// A control process killed with SIGKILL (the controller, restarted on failure): from the
+    /// kill to its replacement's first command. N = kills [default: 20].
+    Restart(Opts),
     /// Every benchmark above, in that order (N, if given, applies to each).
     All(Opts),
     #[command(hide = true)]
@@ -105,6 +108,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Which::Sim(o) => benches(&[Bench::Sim], o)?,
         Which::Analysis(o) => benches(&[Bench::Analysis], o)?,
         Which::Tune(o) => benches(&[Bench::Tune], o)?,
+        Which::Restart(o) => benches(&[Bench::Restart], o)?,
         Which::All(o) => benches(&Bench::ALL, o)?,
         Which::Peer(p) => {
             let transport = ipc::Transport::from_key(&p.transport)

@@ -506,6 +506,20 @@ theta_deg = 90
             ),
             "{e}"
         );
+        let e = parse(&["runtime.spin_cpu=1", "runtime.rt.hw_io.cpu=1"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("runtime.rt.hw_io.cpu = 1 is runtime.spin_cpu"),
+            "{e}"
+        );
+        let e = parse(&["runtime.spin_cpu=1", "runtime.sched_fifo_priority=10"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("runtime.spin_cpu with SCHED_FIFO for estimator"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -18,7 +18,7 @@ pub enum RestartPolicy {
 }
 
 /// `[runtime.restart]`: a policy per process.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RestartConfig {
     #[serde(default)]
@@ -27,6 +27,25 @@ pub struct RestartConfig {
     pub reference: RestartPolicy,
     #[serde(default)]
     pub controller: RestartPolicy,
+    /// How often a process is restarted in one run at most; then its death stops the stack
+    /// (a process that keeps dying is not going to recover).
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+}
+
+impl Default for RestartConfig {
+    fn default() -> Self {
+        RestartConfig {
+            estimator: RestartPolicy::default(),
+            reference: RestartPolicy::default(),
+            controller: RestartPolicy::default(),
+            max_restarts: default_max_restarts(),
+        }
+    }
+}
+
+fn default_max_restarts() -> u32 {
+    3
 }
 
 /// `[runtime]`: the multi-process stack.
@@ -202,6 +221,12 @@ impl RuntimeConfig {
             self.stall_timeout_s,
         )?;
         check(
+            self.restart.max_restarts <= 1000,
+            "runtime.restart.max_restarts",
+            "at most 1000",
+            self.restart.max_restarts as f64,
+        )?;
+        check(
             self.spin_us >= 0.0 && self.spin_us * 4e-6 <= control_period_s,
             "runtime.spin_us",
             "in [0, control period / 4] (0: block only)",
@@ -227,6 +252,28 @@ impl RuntimeConfig {
                 return Err(Error::invalid(format!(
                     "runtime.compose names \"{c}\" twice: list each node once"
                 )));
+            }
+        }
+        if let Some(spin) = self.spin_cpu {
+            let start = self.path_start();
+            if self.rt_for(start).sched_fifo_priority.is_some() {
+                return Err(Error::invalid(format!(
+                    "runtime.spin_cpu with SCHED_FIFO for {}: a real-time process that never \
+                     blocks takes its CPU from the kernel's own work on it (timers, RCU, \
+                     interrupts' bottom halves); poll with normal scheduling, or drop spin_cpu",
+                    start.name()
+                )));
+            }
+            for p in Process::ALL.into_iter().filter(|&p| p != start) {
+                if self.rt.of(p).cpu == Some(spin) {
+                    return Err(Error::invalid(format!(
+                        "runtime.rt.{}.cpu = {spin} is runtime.spin_cpu, the CPU {} polls on: \
+                         pin {} elsewhere",
+                        p.config_key(),
+                        start.name(),
+                        p.name()
+                    )));
+                }
             }
         }
         if let (Some(spin), Some(own)) = (self.spin_cpu, self.rt.of(self.path_start()).cpu) {

@@ -100,6 +100,7 @@ impl Piece {
         if self.dk != 0.0 {
             self.curvature + self.dk * s
         } else if self.curvature == 0.0 {
+            // A straight piece's point says +0.0, whatever the sign of its stored zero.
             0.0
         } else {
             self.curvature

@@ -15,7 +15,7 @@
 //! messages a node takes, skips and answers is the node's alone, composed or not, so lockstep
 //! runs are `furrow sim`'s for every composition.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use furrow_control::config::{HwKind, RuntimeConfig};
 use furrow_control::msg::status_flags::{DEAD_RECKONING, POSE_STALE, SPEED_LIMITED};
@@ -34,7 +34,16 @@ use crate::ipc::{Port, Receiver, Sender};
 /// Runs the node `process` alone (`furrow estimator|reference|controller`) until a stop is
 /// requested.
 pub fn alone(opts: &NodeOptions, process: Process) -> Result<()> {
-    run(opts, Scenario::load(&opts.config, &opts.set)?, &[process])
+    let scenario = Scenario::load(&opts.config, &opts.set)?;
+    if scenario.config.runtime.composed().contains(&process) {
+        return Err(Error::Run(format!(
+            "{}: runtime.compose runs {} in the composed process (`furrow composed`), not alone: \
+             start that, or take it out of runtime.compose",
+            opts.config.display(),
+            process.name()
+        )));
+    }
+    run(opts, scenario, &[process])
 }
 
 /// Runs the nodes of `runtime.compose` in this process (`furrow composed`) until a stop is
@@ -119,11 +128,6 @@ struct Controller {
     /// The last pose answered: its age says when the input went stale.
     last: Option<PoseMsg>,
     stop_seq: u64,
-    /// A restarted controller that takes the reference from the bus is handed what its
-    /// predecessor left unread (up to the channel's history) with the first reference. In real
-    /// time only the newest is still of now: the older ones would each be answered late, with a
-    /// stop for a stale pose. In lockstep every period is answered.
-    first: bool,
 }
 
 /// A period's input, as the first node takes it.
@@ -138,6 +142,11 @@ struct Chain {
     estimator: Option<Estimator>,
     reference: Option<Reference>,
     controller: Option<Controller>,
+    /// A restarted process that runs the controller is handed what its predecessor left
+    /// unread (up to the channel's history) with its first input. In real time only the newest
+    /// is still of now: the older ones would each be answered late, with a stop for a stale
+    /// pose. In lockstep every period is answered.
+    newest_only: bool,
     clock: ClockMode,
 }
 
@@ -200,7 +209,6 @@ impl Chain {
             let ref_rx = (!has(Process::Reference))
                 .then(|| node.bus.receiver(topic::REFERENCE))
                 .transpose()?;
-            let first = opts.clock == ClockMode::Realtime && members[0] == Process::Controller;
             Some(Controller {
                 pose_rx,
                 ref_rx,
@@ -212,16 +220,17 @@ impl Chain {
                 skipped: 0,
                 last: None,
                 stop_seq: STOP_SEQ,
-                first,
                 node,
             })
         } else {
             None
         };
+        let newest_only = opts.clock == ClockMode::Realtime && controller.is_some();
         let mut chain = Chain {
             estimator,
             reference,
             controller,
+            newest_only,
             clock: opts.clock,
         };
         if let Some(e) = &mut chain.estimator {
@@ -261,34 +270,37 @@ impl Chain {
 
     /// The first node's input within `timeout`; `None` when none came.
     fn wait(&mut self, timeout: Duration) -> Result<Option<Input>> {
-        if let Some(e) = &mut self.estimator {
-            return Ok(match &e.closer {
-                Closer::Truth(rx) => e.node.wake.wait(rx, timeout)?.map(Input::Truth),
-                Closer::Tick(rx) => e.node.wake.wait(rx, timeout)?.map(Input::Tick),
-            });
-        }
-        if let Some(r) = &mut self.reference {
+        let newest = std::mem::take(&mut self.newest_only);
+        let mut skipped = 0;
+        let input = if let Some(e) = &mut self.estimator {
+            match &e.closer {
+                Closer::Truth(rx) => {
+                    take(&mut e.node, rx, timeout, newest, &mut skipped)?.map(Input::Truth)
+                }
+                Closer::Tick(rx) => {
+                    take(&mut e.node, rx, timeout, newest, &mut skipped)?.map(Input::Tick)
+                }
+            }
+        } else if let Some(r) = &mut self.reference {
             let rx = r
                 .pose_rx
                 .as_ref()
                 .expect("a first reference reads the pose");
-            return Ok(r.node.wake.wait(rx, timeout)?.map(Input::Pose));
-        }
-        let c = self.controller.as_mut().expect("a chain has a member");
-        let rx = c
-            .ref_rx
-            .as_ref()
-            .expect("a first controller reads the reference");
-        let Some(mut r) = c.node.wake.wait(rx, timeout)? else {
-            return Ok(None);
+            take(&mut r.node, rx, timeout, newest, &mut skipped)?.map(Input::Pose)
+        } else {
+            let c = self.controller.as_mut().expect("a chain has a member");
+            let rx = c
+                .ref_rx
+                .as_ref()
+                .expect("a first controller reads the reference");
+            take(&mut c.node, rx, timeout, newest, &mut skipped)?.map(Input::Reference)
         };
-        if std::mem::take(&mut c.first) {
-            while let Some(newer) = rx.try_recv()? {
-                c.skipped += 1;
-                r = newer;
-            }
+        if let Some(c) = &mut self.controller {
+            c.skipped += skipped;
         }
-        Ok(Some(Input::Reference(r)))
+        // Until the first input came.
+        self.newest_only = newest && input.is_none();
+        Ok(input)
     }
 
     /// The channel the first node waits on.
@@ -399,6 +411,27 @@ impl Chain {
     }
 }
 
+/// The next message on `rx` within `timeout`; with `newest`, the newest queued behind it
+/// instead, counting the ones skipped.
+fn take<T: Copy + std::fmt::Debug + crate::ipc::ZeroCopySend>(
+    node: &mut Node,
+    rx: &Receiver<T>,
+    timeout: Duration,
+    newest: bool,
+    skipped: &mut u64,
+) -> Result<Option<T>> {
+    let Some(mut m) = node.wake.wait(rx, timeout)? else {
+        return Ok(None);
+    };
+    if newest {
+        while let Some(newer) = rx.try_recv()? {
+            *skipped += 1;
+            m = newer;
+        }
+    }
+    Ok(Some(m))
+}
+
 impl Estimator {
     /// The sensor messages of the period, queued before its closing message.
     fn drain(&mut self) -> Result<()> {
@@ -478,16 +511,14 @@ impl Controller {
                 }
             }
             // The separate reference answers the pose this process just published.
-            (Some(p), None) => {
-                let rx = self
-                    .ref_rx
-                    .as_ref()
-                    .expect("the reference is read from the bus");
-                match take_seq(rx, &mut self.pending_ref, p.seq, &mut self.skipped)? {
-                    Some(r) => (p, r),
-                    None => return self.missing(rx.code()),
+            (Some(p), None) => match self.answer_of(p.seq, realtime)? {
+                Some(r) => (p, r),
+                None => {
+                    let code = self.ref_rx.as_ref().map_or(0, Receiver::code);
+                    self.missing(code)?;
+                    return self.stop_if_stale();
                 }
-            }
+            },
             (None, None) => return Ok(()),
         };
         self.node.status.waiting_on = 0;
@@ -503,6 +534,52 @@ impl Controller {
         self.node.status.periods += 1;
         self.node.loop_started();
         Ok(())
+    }
+
+    /// The separate reference's answer to the pose of period `seq`, which nothing says has
+    /// been sent yet. In lockstep it is waited for as long as it takes (the period cannot go on
+    /// without it), keeping the heartbeat. In real time it is waited for one control period at
+    /// most: the estimator in this process must take the next period's input, and a reference
+    /// that is down must not hold the poses up.
+    fn answer_of(&mut self, seq: u64, realtime: bool) -> Result<Option<ReferenceMsg>> {
+        let rx = self
+            .ref_rx
+            .as_ref()
+            .expect("the reference is read from the bus");
+        let period = Duration::from_secs_f64(self.node.scenario.config.sim.control_period_s);
+        let until = Instant::now() + period;
+        loop {
+            let m = match self.pending_ref.take() {
+                Some(m) => Some(m),
+                None => rx.try_recv()?,
+            };
+            match m {
+                Some(m) if m.seq == seq => return Ok(Some(m)),
+                Some(m) if m.seq > seq => {
+                    self.pending_ref = Some(m);
+                    return Ok(None);
+                }
+                Some(_) => {
+                    self.skipped += 1;
+                    continue;
+                }
+                None => {}
+            }
+            let left = until.saturating_duration_since(Instant::now());
+            if (realtime && left.is_zero()) || self.node.bus.stop_requested() {
+                return Ok(None);
+            }
+            let wait = if realtime {
+                left
+            } else {
+                Duration::from_millis(100)
+            };
+            match rx.wait(wait)? {
+                Some(m) => self.pending_ref = Some(m),
+                None if !realtime => self.node.waiting(rx)?,
+                None => {}
+            }
+        }
     }
 
     /// In lockstep this period is not answered: says what is missing.

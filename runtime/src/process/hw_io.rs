@@ -74,7 +74,11 @@ fn wait_command_realtime(
     (valid_ns, sensed_ns): (u64, u64),
     (next_tick, poll): (u64, Duration),
 ) -> Result<LatencyMsg> {
-    let poll_until = std::time::Instant::now() + poll;
+    // Never past the moment the loop must stop taking commands for this tick.
+    let poll_until = std::time::Instant::now()
+        + poll.min(Duration::from_nanos(
+            next_tick.saturating_sub(monotonic_ns() + 100_000),
+        ));
     let mut lat = LatencyMsg {
         seq: k,
         valid_ns,
