@@ -298,6 +298,10 @@ fn a_composed_estimator_goes_on_while_the_separate_reference_is_stopped() {
             "controller.kind=smc",
             "--set",
             r#"runtime.compose=["estimator","controller"]"#,
+            // The stopped reference sends no heartbeat: 1.5 s stopped plus up to a 0.5 s
+            // heartbeat gap must not be taken for a hang (2 s by default).
+            "--set",
+            "runtime.stall_timeout_s=4",
         ],
     )
     .spawn()

@@ -155,7 +155,8 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         Ok((n, s)) => {
             let py_rate = *n as f64 / s;
             table.row(vec![
-                "Python mcap, decode only".into(),
+                // Its own timer: reading and decoding, without the interpreter's start.
+                "Python mcap, decode only (wall s: its decode loop)".into(),
                 n.to_string(),
                 String::new(),
                 format!("{s:.2}"),

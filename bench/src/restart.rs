@@ -1,8 +1,8 @@
 //! `furrow bench restart`: how long a killed control process is gone. The real stack runs
 //! (`furrow run`, real-time clock, 100 Hz) with the controller restarted on failure; the
-//! benchmark kills it with SIGKILL N times, a second apart, and measures each time from the
-//! kill to the first command its replacement published (the log's `/command`, after the
-//! killed process was gone).
+//! benchmark kills it with SIGKILL N times, each [`SPACING`] after the replacement's node
+//! appeared, and measures each time from the kill to the first command its replacement
+//! published (the log's `/command`, after the killed process was gone, before the next kill).
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -81,11 +81,13 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     std::fs::write(&cfg, CONFIG).with_context(|| format!("cannot write {}", cfg.display()))?;
     let robot = furrow_control::Scenario::load(&cfg, &[])?.config.robot.name;
     let dir = out.join("restart");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let stderr_path = dir.join("stderr.txt");
     let prefix = format!("furrow-bench-{}-restart-", std::process::id());
     // Start-up (3 s), then up to 1.5 s per kill, and room to finish.
     let duration_s = 3.0 + 1.5 * kills as f64 + 3.0;
     let exe = std::env::current_exe().context("cannot find the furrow executable")?;
-    let child = Command::new(exe)
+    let mut child = Command::new(exe)
         .arg("run")
         .arg(&cfg)
         .arg("--out")
@@ -97,7 +99,12 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         .args(["--set", &format!("runtime.restart.max_restarts={kills}")])
         .stdin(Stdio::null())
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
+        // A file, not a pipe: a pipe nobody reads until the end could fill and block the
+        // launcher's supervision.
+        .stderr(
+            std::fs::File::create(&stderr_path)
+                .with_context(|| format!("cannot create {}", stderr_path.display()))?,
+        )
         .spawn()
         .context("cannot start furrow run")?;
     let role = Process::Controller.name();
@@ -132,26 +139,35 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         Ok(())
     })();
     super::progress_done();
-    let o = child
-        .wait_with_output()
-        .context("cannot wait for furrow run")?;
+    if result.is_err() {
+        // Nothing more to measure: no need to wait out the run.
+        let _ = child.kill();
+    }
+    let status = child.wait().context("cannot wait for furrow run")?;
     furrow_runtime::ipc::remove_prefix_files(&prefix);
     result?;
-    if !o.status.success() {
+    if !status.success() {
         bail!(
-            "furrow run failed ({}): {}",
-            o.status,
-            String::from_utf8_lossy(&o.stderr)
+            "furrow run failed ({status}): {}",
+            std::fs::read_to_string(&stderr_path).unwrap_or_default()
         );
     }
     let mut commands = command_times(&dir.join("run.mcap"))?;
     commands.sort_unstable();
     let mut gone_ns = Vec::new();
-    for &(at, dead) in &killed {
+    for (k, &(at, dead)) in killed.iter().enumerate() {
         let i = commands.partition_point(|&t| t <= dead);
-        let first = commands
+        let first = *commands
             .get(i)
             .ok_or_else(|| failed!("no command after the kill at {at} ns"))?;
+        // A command after the next kill would be the next replacement's.
+        if killed.get(k + 1).is_some_and(|&(next, _)| first >= next) {
+            bail!(
+                "the controller killed at {at} ns had no replacement publishing before the next \
+                 kill, {} ms later",
+                SPACING.as_millis()
+            );
+        }
         gone_ns.push(first - at);
     }
     let stats = Stats::of_ns(&mut gone_ns).ok_or_else(|| failed!("no kill measured"))?;

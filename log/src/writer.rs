@@ -189,6 +189,16 @@ fn write_ops<W: Write + Seek>(
     close(w)
 }
 
+/// What a panic of the writing thread said.
+fn panicked(panic: &Box<dyn std::any::Any + Send>) -> String {
+    let what = panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_default();
+    format!("its writing thread panicked: {what}")
+}
+
 /// An error with its causes (the mcap crate's I/O error says only that there was one).
 fn chain(e: &Error) -> String {
     let mut text = e.to_string();
@@ -218,14 +228,7 @@ impl Worker {
             self.failed = Some(match self.thread.take().map(JoinHandle::join) {
                 Some(Ok(Err(e))) => chain(&e),
                 Some(Ok(Ok(()))) => "the log was already finished".into(),
-                Some(Err(panic)) => format!(
-                    "its writing thread panicked: {}",
-                    panic
-                        .downcast_ref::<&str>()
-                        .map(|s| s.to_string())
-                        .or_else(|| panic.downcast_ref::<String>().cloned())
-                        .unwrap_or_default()
-                ),
+                Some(Err(panic)) => panicked(&panic),
                 None => "its writing thread stopped".into(),
             });
         }
@@ -389,7 +392,11 @@ impl<W: Write + Seek> LogWriter<W> {
                         worker.failed = Some(chain(&e));
                         return Err(worker.failure());
                     }
-                    _ => return Err(worker.failure()),
+                    Some(Err(panic)) => {
+                        worker.failed = Some(panicked(&panic));
+                        return Err(worker.failure());
+                    }
+                    None => return Err(worker.failure()),
                 }
             }
         }

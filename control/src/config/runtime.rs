@@ -13,7 +13,7 @@ pub enum RestartPolicy {
     /// Stop the whole stack safely.
     #[default]
     Never,
-    /// Start the process again (up to 3 times).
+    /// Start the process again (up to `max_restarts` times).
     OnFailure,
 }
 
@@ -264,7 +264,11 @@ impl RuntimeConfig {
                     start.name()
                 )));
             }
-            for p in Process::ALL.into_iter().filter(|&p| p != start) {
+            // Nodes composed with the poller share its process (and its CPU).
+            for p in Process::ALL
+                .into_iter()
+                .filter(|&p| self.host_of(p) != start)
+            {
                 if self.rt.of(p).cpu == Some(spin) {
                     return Err(Error::invalid(format!(
                         "runtime.rt.{}.cpu = {spin} is runtime.spin_cpu, the CPU {} polls on: \

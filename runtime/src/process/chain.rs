@@ -511,7 +511,7 @@ impl Controller {
                 }
             }
             // The separate reference answers the pose this process just published.
-            (Some(p), None) => match self.answer_of(p.seq, realtime)? {
+            (Some(p), None) => match self.answer_of(&p, realtime)? {
                 Some(r) => (p, r),
                 None => {
                     let code = self.ref_rx.as_ref().map_or(0, Receiver::code);
@@ -536,18 +536,20 @@ impl Controller {
         Ok(())
     }
 
-    /// The separate reference's answer to the pose of period `seq`, which nothing says has
-    /// been sent yet. In lockstep it is waited for as long as it takes (the period cannot go on
-    /// without it), keeping the heartbeat. In real time it is waited for one control period at
-    /// most: the estimator in this process must take the next period's input, and a reference
-    /// that is down must not hold the poses up.
-    fn answer_of(&mut self, seq: u64, realtime: bool) -> Result<Option<ReferenceMsg>> {
+    /// The separate reference's answer to `pose`, which nothing says has been sent yet. In
+    /// lockstep it is waited for as long as it takes (the period cannot go on without it),
+    /// keeping the heartbeat. In real time it is waited for until the next period is due at
+    /// most: the estimator in this process must take the next period's input on time, and a
+    /// reference that is down must not hold the poses up.
+    fn answer_of(&mut self, pose: &PoseMsg, realtime: bool) -> Result<Option<ReferenceMsg>> {
+        let seq = pose.seq;
         let rx = self
             .ref_rx
             .as_ref()
             .expect("the reference is read from the bus");
-        let period = Duration::from_secs_f64(self.node.scenario.config.sim.control_period_s);
-        let until = Instant::now() + period;
+        let next_due = pose.valid_ns + self.node.scenario.config.sim.period_ns();
+        let until = Instant::now()
+            + Duration::from_nanos(next_due.saturating_sub(self.node.now(pose.valid_ns)));
         loop {
             let m = match self.pending_ref.take() {
                 Some(m) => Some(m),
