@@ -4,7 +4,8 @@
 //!
 //! The rate counts every message in the file (the log's MCAP statistics) over the whole
 //! `furrow report` process: start, read and decode, metrics, fits, plots, Parquet, report files.
-//! Three alternated repeats per log; medians are quoted.
+//! Three alternated repeats per log; medians are quoted. `--samples 3600000` makes the longest
+//! log ten hours (the Python reader then takes about five minutes on it).
 //!
 //! The peer is the reader a user would otherwise write: the Python `mcap` package with
 //! `mcap-protobuf-support`, decoding every message of the longest log
@@ -111,7 +112,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         "peak RSS MiB",
     ]);
     let mut rows = Vec::new();
-    let mut longest = 0.0;
+    let (mut longest, mut longest_mib) = (0.0, 0.0);
     for ((steps, _, messages, chunks, bytes), xs) in logs.iter().zip(&got) {
         let mut w: Vec<f64> = xs.iter().map(|x| x.0).collect();
         let mut m: Vec<f64> = xs.iter().map(|x| x.1).collect();
@@ -122,7 +123,7 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         );
         let (wm, mm) = (median(&mut w), median(&mut m));
         let r = *messages as f64 / wm;
-        longest = r;
+        (longest, longest_mib) = (r, mm);
         table.row(vec![
             robot_time(*steps),
             messages.to_string(),
@@ -145,12 +146,20 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
     super::progress("analysis: the Python mcap reader on the longest log");
     let python = python_decode(&longest_dir.join("run.mcap"), out);
     super::progress_done();
-    let mut targets = vec![Target::at_least(
-        "furrow report on the longest log (messages/s)",
-        3e6,
-        longest,
-        "msgs/s",
-    )];
+    let mut targets = vec![
+        Target::at_least(
+            "furrow report on the longest log (messages/s)",
+            3e6,
+            longest,
+            "msgs/s",
+        ),
+        Target::at_most(
+            "peak memory of furrow report on the longest log",
+            200.0,
+            longest_mib,
+            "MiB",
+        ),
+    ];
     let python_json = match &python {
         Ok((n, s)) => {
             let py_rate = *n as f64 / s;

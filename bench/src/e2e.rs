@@ -38,7 +38,7 @@ fn latencies(log: &Path) -> Result<(Samples, Samples, Samples, u64)> {
     use furrow_control::msg::topic::LATENCY;
     let opts = ReadOptions {
         topics: Some(vec![LATENCY.to_string()]),
-        progress: None,
+        ..ReadOptions::default()
     };
     let read = read_log(log, &opts)?;
     let df = read

@@ -62,7 +62,7 @@ fn command_times(log: &Path) -> Result<Vec<u64>> {
     use furrow_analysis::read::{read_log, ReadOptions};
     let opts = ReadOptions {
         topics: Some(vec![topic::COMMAND.to_string()]),
-        progress: None,
+        ..ReadOptions::default()
     };
     let read = read_log(log, &opts)?;
     let df = read

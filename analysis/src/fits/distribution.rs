@@ -104,25 +104,19 @@ fn t_loglik(x: &[f64], mu: f64, s: f64, nu: f64) -> f64 {
 }
 
 /// EM for location and scale at fixed `nu`, from `(mu, s)`.
+///
+/// One pass per iteration: with `d_i = x_i − μ` and `δ = Σw_i·d_i/Σw_i` (so `μ' = μ + δ`),
+/// `Σw_i(x_i − μ')² = Σw_i·d_i² − δ²·Σw_i`, exactly; the sums are of deviations from the current
+/// location, so nothing cancels when the location is far from zero.
 fn t_em(x: &[f64], nu: f64, mut mu: f64, mut s: f64) -> (f64, f64) {
     let n = x.len() as f64;
     for _ in 0..60 {
-        let (mut sw, mut swx) = (0.0, 0.0);
-        for &v in x {
-            let z = (v - mu) / s;
-            let w = (nu + 1.0) / (nu + z * z);
-            sw += w;
-            swx += w * v;
-        }
-        let mu_new = swx / sw;
-        let mut s2 = 0.0;
-        for &v in x {
-            let z = (v - mu) / s;
-            let w = (nu + 1.0) / (nu + z * z);
-            s2 += w * (v - mu_new) * (v - mu_new);
-        }
+        let [sw, swd, swdd] = weighted_sums(x, nu, mu, s);
+        let delta = swd / sw;
+        let mu_new = mu + delta;
+        let s2 = (swdd - delta * delta * sw).max(0.0);
         let s_new = (s2 / n).sqrt().max(f64::MIN_POSITIVE);
-        let done = (mu_new - mu).abs() <= 1e-12 * s && (s_new - s).abs() <= 1e-12 * s;
+        let done = delta.abs() <= 1e-12 * s && (s_new - s).abs() <= 1e-12 * s;
         mu = mu_new;
         s = s_new;
         if done {
@@ -130,6 +124,46 @@ fn t_em(x: &[f64], nu: f64, mut mu: f64, mut s: f64) -> (f64, f64) {
         }
     }
     (mu, s)
+}
+
+/// `[Σw_i, Σw_i·d_i, Σw_i·d_i²]` with `d_i = x_i − μ`, `w_i = (ν + 1)/(ν + (d_i/s)²)`.
+///
+/// Summed in a fixed order whatever the machine: halves of long inputs on two threads, and
+/// within each, four lanes (so the loop vectorises), added at the end.
+fn weighted_sums(x: &[f64], nu: f64, mu: f64, s: f64) -> [f64; 3] {
+    const SPLIT: usize = 1 << 16;
+    if x.len() > SPLIT {
+        let (a, b) = x.split_at(x.len() / 2);
+        let (p, q) = rayon::join(
+            || weighted_sums(a, nu, mu, s),
+            || weighted_sums(b, nu, mu, s),
+        );
+        return [p[0] + q[0], p[1] + q[1], p[2] + q[2]];
+    }
+    let inv_s = 1.0 / s;
+    let (mut sw, mut swd, mut swdd) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+    let lanes = x.chunks_exact(4);
+    let tail = lanes.remainder();
+    for c in lanes {
+        for k in 0..4 {
+            let d = c[k] - mu;
+            let z = d * inv_s;
+            let w = (nu + 1.0) / (nu + z * z);
+            sw[k] += w;
+            swd[k] += w * d;
+            swdd[k] += w * d * d;
+        }
+    }
+    for (k, &v) in tail.iter().enumerate() {
+        let d = v - mu;
+        let z = d * inv_s;
+        let w = (nu + 1.0) / (nu + z * z);
+        sw[k] += w;
+        swd[k] += w * d;
+        swdd[k] += w * d * d;
+    }
+    let total = |a: [f64; 4]| (a[0] + a[1]) + (a[2] + a[3]);
+    [total(sw), total(swd), total(swdd)]
 }
 
 /// Fits both distributions to `x`; `None` with fewer than 3 samples or zero spread.
@@ -219,5 +253,46 @@ mod tests {
         assert!((d.student_t.dof - 3.0).abs() < 0.4, "{d:?}");
         assert!((d.student_t.scale - 0.02).abs() < 0.001, "{d:?}");
         assert!(distribution(&[1.0, 1.0, 1.0]).is_none());
+    }
+
+    #[test]
+    fn one_pass_em_is_the_textbook_two_pass_em() {
+        // The textbook iteration: weights, then μ' = Σw·x/Σw, then s'² = Σw(x − μ')²/n, with
+        // the weights of the old (μ, s). On t draws 1000 m from zero with a 1 cm scale, where
+        // a raw-moment pass would lose ~10 digits, the two agree to 1e-9 of the scale.
+        fn two_pass(x: &[f64], nu: f64, mut mu: f64, mut s: f64) -> (f64, f64) {
+            let n = x.len() as f64;
+            for _ in 0..60 {
+                let w: Vec<f64> = x
+                    .iter()
+                    .map(|v| (nu + 1.0) / (nu + ((v - mu) / s).powi(2)))
+                    .collect();
+                let sw: f64 = w.iter().sum();
+                let mu_new = w.iter().zip(x).map(|(w, v)| w * v).sum::<f64>() / sw;
+                let s2: f64 = w.iter().zip(x).map(|(w, v)| w * (v - mu_new).powi(2)).sum();
+                (mu, s) = (mu_new, (s2 / n).sqrt());
+            }
+            (mu, s)
+        }
+        let mut rng = Rng::new(8);
+        let mut draw = |n: usize| -> Vec<f64> {
+            (0..n)
+                .map(|_| {
+                    let c: f64 = (0..4).map(|_| rng.normal().powi(2)).sum();
+                    1000.0 + 0.01 * rng.normal() / (c / 4.0).sqrt()
+                })
+                .collect()
+        };
+        // 5 003 samples: four lanes and a tail of 3; 150 001: split in halves on two threads.
+        let (short, long) = (draw(5_003), draw(150_001));
+        for (x, nu) in [(&short, 0.7), (&short, 4.0), (&short, 300.0), (&long, 4.0)] {
+            let (m1, s1) = t_em(x, nu, 1000.003, 0.02);
+            let (m2, s2) = two_pass(x, nu, 1000.003, 0.02);
+            assert!(
+                (m1 - m2).abs() < 1e-11 && (s1 - s2).abs() < 1e-11,
+                "n {} ν {nu}: {m1} {s1} against {m2} {s2}",
+                x.len()
+            );
+        }
     }
 }

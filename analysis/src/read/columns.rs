@@ -1,6 +1,6 @@
 //! Growable typed columns, one per schema field, turned into a polars `DataFrame` at the end.
 
-use super::schema::{Kind, Layout};
+use super::schema::{Field, Kind, Layout};
 use polars::prelude::{Column, DataFrame, PolarsResult};
 
 /// The values of one column so far.
@@ -148,13 +148,17 @@ impl Table {
         let mut cols = Vec::with_capacity(self.columns.len() + 1);
         cols.push(Column::new(LOG_TIME.into(), self.log_time));
         for (v, f) in self.columns.into_iter().zip(&layout.fields) {
-            let name = if f.name == LOG_TIME {
-                format!("{}_field", f.name)
-            } else {
-                f.name.clone()
-            };
-            cols.push(v.into_column(&name));
+            cols.push(v.into_column(&column_name(f)));
         }
         DataFrame::new(height, cols)
+    }
+}
+
+/// The column of `field` in a channel's frame: its name, unless that is [`LOG_TIME`].
+pub fn column_name(field: &Field) -> String {
+    if field.name == LOG_TIME {
+        format!("{}_field", field.name)
+    } else {
+        field.name.clone()
     }
 }

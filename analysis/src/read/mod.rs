@@ -14,16 +14,21 @@
 //! Decoding is driven by each channel's schema: protobuf channels whose schema is a
 //! `FileDescriptorSet` (see [`schema`]) are decoded by [`wire`]; channels of other encodings
 //! are listed in [`Log::skipped`].
+//!
+//! A long log need not be held whole: with [`ReadOptions::sink`] each channel's rows are handed
+//! on, every field, in batches of about [`BATCH_ROWS`] (cut at chunk boundaries, so a batch never
+//! holds a damaged chunk's rows), and with [`ReadOptions::keep`] only the fields asked for stay in the
+//! [`Log`]. Memory is then a chunk, a batch per channel and the kept columns.
 
 pub mod columns;
 pub mod lengths;
 pub mod schema;
 pub mod wire;
 
-use columns::Table;
+use columns::{Table, LOG_TIME};
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
-use polars::prelude::DataFrame;
+use polars::prelude::{DataFrame, IdxCa, IdxSize, PlSmallStr, PolarsResult};
 use schema::Layout;
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -76,6 +81,11 @@ pub struct ChannelTable {
     pub frame: DataFrame,
     /// Schema fields not decoded (nested, bytes, repeated).
     pub skipped_fields: Vec<String>,
+    /// Messages decoded (also when `frame` holds none of its fields).
+    pub messages: usize,
+    /// Scalar fields of the schema (the columns besides `log_time` the channel has in the file
+    /// and in its Parquet table; `frame` holds those [`ReadOptions::keep`] kept).
+    pub fields: usize,
 }
 
 /// A decoded log.
@@ -108,7 +118,26 @@ pub struct ReadOptions<'a> {
     pub topics: Option<Vec<String>>,
     /// Called with the number of bytes read so far, for progress bars.
     pub progress: Option<&'a dyn Fn(u64)>,
+    /// `(topic, column)` → whether the [`Log`] keeps that column (`log_time` included); every
+    /// column when `None`.
+    pub keep: Option<&'a Keep>,
+    /// Gets every decoded channel's rows, all fields, in batches.
+    pub sink: Option<&'a dyn RowSink>,
 }
+
+/// [`ReadOptions::keep`]: `(topic, column)` → kept.
+pub type Keep = dyn Fn(&str, &str) -> bool;
+
+/// Where [`ReadOptions::sink`] hands the rows: each decoded channel's, in file order, in
+/// batches cut at the first chunk boundary past [`BATCH_ROWS`] rows; at the end one last batch
+/// per channel, possibly empty, so every channel is seen.
+pub trait RowSink {
+    /// `rows` of channel `topic` (schema `schema`): `log_time`, then every field.
+    fn rows(&self, topic: &str, schema: &str, rows: DataFrame) -> Result<(), Error>;
+}
+
+/// Rows of a channel gathered before they go to the sink: a Parquet row group's worth.
+pub const BATCH_ROWS: usize = 1 << 16;
 
 /// Bytes fed to the reader per read.
 const READ_SIZE: usize = 256 * 1024;
@@ -125,7 +154,62 @@ const MIN_CHUNK_LIMIT: usize = 16 << 20;
 struct ChannelState {
     topic: String,
     layout: Option<(Layout, wire::Lookup)>,
+    /// The rows decoded (since the last batch, when streaming).
     table: Option<Table>,
+    /// When streaming: the kept columns' names (`log_time` first, when kept) and their batches
+    /// so far, which share their buffers with the batches the sink got.
+    kept: Option<(Vec<String>, Vec<DataFrame>)>,
+    /// Rows handed on so far.
+    messages: usize,
+}
+
+impl ChannelState {
+    /// Hands the rows decoded since the last batch to the sink, and keeps the kept columns.
+    fn flush(&mut self, sink: Option<&dyn RowSink>, path: &Path) -> Result<(), Error> {
+        let (Some((layout, _)), Some(table), Some((names, kept))) =
+            (&self.layout, &mut self.table, &mut self.kept)
+        else {
+            return Ok(());
+        };
+        self.messages += table.len();
+        let rows = std::mem::replace(table, Table::new(layout));
+        let err = |e: polars::error::PolarsError| Error::Read {
+            path: path.to_path_buf(),
+            message: format!("channel {}: cannot build its table: {e}", self.topic),
+        };
+        let frame = rows.into_frame(layout).map_err(err)?;
+        if !names.is_empty() {
+            kept.push(
+                frame
+                    .select(names.iter().map(String::as_str))
+                    .map_err(err)?,
+            );
+        }
+        match sink {
+            None => Ok(()),
+            Some(sink) => sink.rows(&self.topic, &layout.message, frame),
+        }
+    }
+
+    /// The kept batches as one frame (chunked, not copied), sorted by log time.
+    fn kept_frame(kept: Vec<DataFrame>, messages: usize) -> PolarsResult<DataFrame> {
+        let mut batches = kept.into_iter();
+        let Some(mut frame) = batches.next() else {
+            return DataFrame::new(messages, Vec::new());
+        };
+        for b in batches {
+            frame.vstack_mut_owned(b)?;
+        }
+        if let Ok(t) = frame.column(LOG_TIME).and_then(|c| c.u64().cloned()) {
+            let t: Vec<u64> = t.into_no_null_iter().collect();
+            if !t.windows(2).all(|w| w[0] <= w[1]) {
+                let mut order: Vec<IdxSize> = (0..t.len() as IdxSize).collect();
+                order.sort_by_key(|&i| t[i as usize]);
+                frame = frame.take(&IdxCa::from_vec(PlSmallStr::EMPTY, order))?;
+            }
+        }
+        Ok(frame)
+    }
 }
 
 struct State<'o> {
@@ -144,6 +228,27 @@ struct State<'o> {
 }
 
 impl State<'_> {
+    /// Rows go on in batches (to the sink, or to be thinned to the kept fields).
+    fn streaming(&self) -> bool {
+        self.opts.sink.is_some() || self.opts.keep.is_some()
+    }
+
+    /// Hands on the channels that have a batch's worth of rows, or all of them at the end.
+    fn flush(&mut self, all: bool) -> Result<(), Error> {
+        if !self.streaming() {
+            return Ok(());
+        }
+        for c in self.channels.values_mut() {
+            if c.table
+                .as_ref()
+                .is_some_and(|t| all || t.len() >= BATCH_ROWS)
+            {
+                c.flush(self.opts.sink, &self.path)?;
+            }
+        }
+        Ok(())
+    }
+
     fn err(&self, message: impl Into<String>) -> Error {
         Error::Read {
             path: self.path.clone(),
@@ -173,8 +278,20 @@ impl State<'_> {
                     topic: c.topic.clone(),
                     layout: None,
                     table: None,
+                    kept: None,
+                    messages: 0,
                 };
-                if self.wanted(&c.topic) {
+                let taken = self
+                    .channels
+                    .values()
+                    .any(|o| o.topic == c.topic && o.table.is_some());
+                if taken {
+                    // The first channel of a topic is the topic's table (and Parquet file).
+                    self.skipped.insert(
+                        c.topic.clone(),
+                        "a second channel on the same topic is ignored".into(),
+                    );
+                } else if self.wanted(&c.topic) {
                     match self.schemas.get(&c.schema_id) {
                         None => {
                             self.skipped.insert(
@@ -198,6 +315,23 @@ impl State<'_> {
                                 })?;
                                 let lookup = wire::Lookup::new(&layout);
                                 st.table = Some(Table::new(&layout));
+                                if self.streaming() {
+                                    let keep =
+                                        |f: &str| self.opts.keep.is_none_or(|k| k(&c.topic, f));
+                                    let fields: Vec<String> = layout
+                                        .fields
+                                        .iter()
+                                        .filter(|f| keep(&f.name))
+                                        .map(columns::column_name)
+                                        .collect();
+                                    // The time stays with any field: it is what aligns them.
+                                    let mut names = Vec::new();
+                                    if keep(LOG_TIME) || !fields.is_empty() {
+                                        names.push(LOG_TIME.to_string());
+                                    }
+                                    names.extend(fields);
+                                    st.kept = Some((names, Vec::new()));
+                                }
                                 st.layout = Some((layout, lookup));
                             }
                         }
@@ -401,6 +535,7 @@ pub fn read_from(
                         .map_err(|e| err(format!("corrupt record near byte {offset}: {e}")))?;
                     st.record(rec, offset)?;
                 }
+                st.flush(false)?;
             }
             Err(mcap::McapError::UnexpectedEof) => {
                 truncated = Some(if st.data_end {
@@ -442,6 +577,7 @@ pub fn read_from(
     if offset == 0 {
         return Err(err("the file is empty; not an MCAP log".to_string()));
     }
+    st.flush(true)?;
     let truncation = match truncated {
         None => None,
         Some(reason) => {
@@ -461,24 +597,23 @@ pub fn read_from(
         }
     };
     let mut channels = BTreeMap::new();
-    let mut skipped: Vec<String> = st
+    let skipped: Vec<String> = st
         .skipped
         .iter()
         .map(|(t, r)| format!("{t}: {r}"))
         .collect();
     for c in st.channels.into_values() {
-        if let (Some((layout, _)), Some(mut table)) = (c.layout, c.table) {
-            table.sort_by_time();
-            let frame = table
-                .into_frame(&layout)
+        if let (Some((layout, _)), Some(table)) = (c.layout, c.table) {
+            let (frame, messages) = match c.kept {
+                Some((_, kept)) => (ChannelState::kept_frame(kept, c.messages), c.messages),
+                None => {
+                    let (n, mut table) = (table.len(), table);
+                    table.sort_by_time();
+                    (table.into_frame(&layout), n)
+                }
+            };
+            let frame = frame
                 .map_err(|e| err(format!("channel {}: cannot build its table: {e}", c.topic)))?;
-            if channels.contains_key(&c.topic) {
-                skipped.push(format!(
-                    "{}: a second channel on the same topic is ignored",
-                    c.topic
-                ));
-                continue;
-            }
             channels.insert(
                 c.topic.clone(),
                 ChannelTable {
@@ -486,6 +621,8 @@ pub fn read_from(
                     schema: layout.message,
                     frame,
                     skipped_fields: layout.skipped,
+                    messages,
+                    fields: layout.fields.len(),
                 },
             );
         }

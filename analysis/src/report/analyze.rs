@@ -1,13 +1,16 @@
 //! One log analysed: read, aligned, measured and fitted.
 
+use super::parquet;
 use crate::error::Error;
 use crate::events::{event_spans, EventSpan};
 use crate::fits::{self, gps_intervals, Fits};
 use crate::metrics::align::{align_on, Aligned, PoseSource};
 use crate::metrics::{self, Tracking};
-use crate::read::{read_log, Log, ReadOptions};
+use crate::read::columns::LOG_TIME;
+use crate::read::{read_from, Keep, Log, ReadOptions, RowSink};
 use crate::run::Run;
 use furrow_control::config::ReferenceKind;
+use furrow_control::msg::topic;
 use furrow_log::summary::{summarize, RunInfo, Sample, TrackingSummary};
 use std::io::Read;
 use std::path::Path;
@@ -50,30 +53,88 @@ pub struct RunReport {
     pub spans: Vec<EventSpan>,
     /// Warnings (truncation, skipped channels).
     pub warnings: Vec<String>,
+    /// The channels' Parquet files already written (by [`analyze_into`]), relative to the run's
+    /// directory; `None` when the report writes them from [`RunReport::log`].
+    pub parquet: Option<Vec<String>>,
+}
+
+/// A reader that hashes what passes through it (FNV-1a 64), so the run's id costs no second
+/// pass over the file.
+struct Hashing<R> {
+    inner: R,
+    hash: u64,
+}
+
+impl<R: Read> Read for Hashing<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            self.hash ^= u64::from(b);
+            self.hash = self.hash.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        Ok(n)
+    }
+}
+
+impl<R: Read> Hashing<R> {
+    fn new(inner: R) -> Self {
+        Hashing {
+            inner,
+            hash: 0xcbf2_9ce4_8422_2325,
+        }
+    }
+
+    /// The hash of the whole input: what the reader left (after a truncation) is read too.
+    fn finish(mut self) -> std::io::Result<String> {
+        std::io::copy(&mut self, &mut std::io::sink())?;
+        Ok(format!("{:016x}", self.hash))
+    }
 }
 
 /// FNV-1a 64 of the file at `path`, streamed.
 pub fn content_id(path: &Path) -> Result<String, Error> {
-    let mut f = std::fs::File::open(path).map_err(|e| Error::Read {
+    let f = open(path)?;
+    Hashing::new(f).finish().map_err(|e| Error::Read {
         path: path.to_path_buf(),
-        message: format!("cannot open: {e}"),
-    })?;
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut buf = vec![0u8; 1 << 20];
-    loop {
-        let n = f.read(&mut buf).map_err(|e| Error::Read {
-            path: path.to_path_buf(),
-            message: format!("read error: {e}"),
-        })?;
-        if n == 0 {
-            break;
-        }
-        for &b in &buf[..n] {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    Ok(format!("{h:016x}"))
+        message: format!("read error: {e}"),
+    })
+}
+
+fn open(path: &Path) -> Result<std::fs::File, Error> {
+    std::fs::File::open(path).map_err(|e| Error::Read {
+        path: path.to_path_buf(),
+        message: format!("cannot open the log: {e} (check the path)"),
+    })
+}
+
+/// The fields the analysis reads, by channel (alignment, fits, events, plots): all that a
+/// streamed analysis keeps in memory. A field missing here is an error of the streamed report,
+/// which `tests/report_stream.rs` compares with the report of the whole log.
+const READ_FIELDS: &[(&str, &[&str])] = &[
+    (topic::POSE_TRUTH, &["valid_ns", "x", "y", "theta", "v"]),
+    (topic::POSE, &["valid_ns", "x", "y", "theta", "v"]),
+    (topic::REFERENCE, &["valid_ns", "x", "y", "theta", "s"]),
+    (topic::COMMAND, &["valid_ns", "v", "omega", "saturated"]),
+    (
+        topic::GPS,
+        &[
+            "valid_ns",
+            "speed_mps",
+            "course_rad",
+            "quality",
+            "east",
+            "north",
+            "sigma_m",
+        ],
+    ),
+    (topic::WHEELS, &["valid_ns", "left_mps", "right_mps"]),
+    (topic::EVENTS, &["valid_ns", "active_mask"]),
+];
+
+fn read_field(topic: &str, field: &str) -> bool {
+    READ_FIELDS
+        .iter()
+        .any(|(t, fs)| *t == topic && (field == LOG_TIME || fs.contains(&field)))
 }
 
 /// Arc lengths of a polyline's waypoints on its path (projected in order), for per-segment
@@ -101,19 +162,54 @@ fn segment_starts(run: &Run) -> Vec<f64> {
     out
 }
 
-/// Reads and analyses the log at `path`. `progress` gets the bytes read.
+/// Reads and analyses the log at `path`, keeping every channel whole in [`RunReport::log`].
+/// `progress` gets the bytes read.
 pub fn analyze(
     path: &Path,
     opts: &AnalysisOptions,
     progress: Option<&dyn Fn(u64)>,
 ) -> Result<RunReport, Error> {
-    let log = read_log(
+    analyze_with(path, opts, progress, None)
+}
+
+/// As [`analyze`], writing each channel's Parquet table under `out` ([`parquet::run_dir`]) by
+/// row groups while the log is read, on a second thread, and keeping in
+/// [`RunReport::log`] only the fields the analysis reads: memory is then a chunk, a batch per
+/// channel and those columns, not the whole log.
+pub fn analyze_into(
+    path: &Path,
+    opts: &AnalysisOptions,
+    progress: Option<&dyn Fn(u64)>,
+    out: &Path,
+) -> Result<RunReport, Error> {
+    analyze_with(path, opts, progress, Some(out))
+}
+
+fn analyze_with(
+    path: &Path,
+    opts: &AnalysisOptions,
+    progress: Option<&dyn Fn(u64)>,
+    out: Option<&Path>,
+) -> Result<RunReport, Error> {
+    let staged = out.map(parquet::Staged::start).transpose()?;
+    let file = open(path)?;
+    let file_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let mut file = Hashing::new(file);
+    let log = read_from(
+        &mut file,
+        file_bytes,
         path,
         &ReadOptions {
             topics: None,
             progress,
+            keep: staged.as_ref().map(|_| &read_field as &Keep),
+            sink: staged.as_ref().map(|s| s as &dyn RowSink),
         },
     )?;
+    let run_id = file.finish().map_err(|e| Error::Read {
+        path: path.to_path_buf(),
+        message: format!("read error: {e}"),
+    })?;
     let mut warnings = Vec::new();
     if let Some(t) = &log.truncation {
         warnings.push(t.warning(path));
@@ -139,11 +235,6 @@ pub fn analyze(
             saturated: aligned.saturated[i],
         })
         .collect();
-    let summary = summarize(&info, &samples);
-    let lap = run.path.is_closed().then(|| run.path.length());
-    let mut tracking =
-        metrics::tracking(&aligned, settle_s, opts.band_m, lap, &segment_starts(&run));
-    tracking.field_job = metrics::field_job::of(&aligned, cfg, settle_s);
     // The fits use the GPS intervals after the settle time, like the statistics.
     // A log without usable GPS or wheel channels still gets its tracking metrics.
     let mut intervals = gps_intervals::intervals(&log).unwrap_or_else(|e| {
@@ -155,13 +246,32 @@ pub fn analyze(
         .filter(|&i| aligned.t[i] >= settle_s)
         .map(|i| aligned.cross_track[i])
         .collect();
-    let fits = fits::fit_all(&intervals, cfg.robot.track_width_m, &settled, dt);
+    let lap = run.path.is_closed().then(|| run.path.length());
+    // The fits (the distribution's search, the autocorrelation) on the other core.
+    let (fits, (summary, tracking)) = rayon::join(
+        || fits::fit_all(&intervals, cfg.robot.track_width_m, &settled, dt),
+        || {
+            let mut tracking =
+                metrics::tracking(&aligned, settle_s, opts.band_m, lap, &segment_starts(&run));
+            tracking.field_job = metrics::field_job::of(&aligned, cfg, settle_s);
+            (summarize(&info, &samples), tracking)
+        },
+    );
     let spans = event_spans(&log, &run).unwrap_or_else(|e| {
         warnings.push(format!("field events not shown: {e}"));
         Vec::new()
     });
+    let parquet = match staged {
+        None => None,
+        Some(s) => Some(s.finish(&parquet::run_dir_of(
+            out.unwrap_or(Path::new("")),
+            &cfg.robot.name,
+            &run_id,
+        ))?),
+    };
     Ok(RunReport {
-        run_id: content_id(path)?,
+        run_id,
+        parquet,
         log,
         run,
         aligned,

@@ -4,7 +4,7 @@
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::PathBuf;
 
-use super::analyze::{analyze, AnalysisOptions};
+use super::analyze::{analyze_into, AnalysisOptions};
 use super::write_report;
 use crate::error::Error;
 
@@ -62,7 +62,7 @@ pub fn run(opts: &ReportOptions) -> Result<(), Error> {
         bar.set_message(p.display().to_string());
         let base = done;
         let progress = |n: u64| bar.set_position(base + n);
-        let r = analyze(p, &analysis, Some(&progress))?;
+        let r = analyze_into(p, &analysis, Some(&progress), &opts.out)?;
         done += size(p);
         bar.set_position(done);
         for w in &r.warnings {

@@ -545,8 +545,8 @@ pub fn run_blocks(r: &RunReport, level: u8, with_plots: bool) -> Vec<Block> {
                 vec![
                     format!("`{}`", c.topic),
                     c.schema.clone(),
-                    c.frame.height().to_string(),
-                    (c.frame.width() - 1).to_string(),
+                    c.messages.to_string(),
+                    c.fields.to_string(),
                 ]
             })
             .collect(),

@@ -23,7 +23,7 @@ pub fn run_summary(r: &RunReport) -> Value {
             .map(|(t, c)| {
                 (
                     t.clone(),
-                    json!({"schema": c.schema, "messages": c.frame.height()}),
+                    json!({"schema": c.schema, "messages": c.messages}),
                 )
             })
             .collect();

@@ -32,6 +32,27 @@ pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Error
             out.display()
         ))
     })?;
+    // The tables on the other core, while the documents are made.
+    let (tables, docs) = rayon::join(
+        || -> Result<Vec<String>, Error> {
+            let mut written = Vec::new();
+            for r in runs {
+                let dir = parquet::run_dir(Path::new(""), r);
+                for f in parquet::write_run(out, r)? {
+                    written.push(dir.join(f).display().to_string());
+                }
+            }
+            Ok(written)
+        },
+        || documents(out, runs),
+    );
+    let mut written = docs?;
+    written.extend(tables?);
+    Ok(written)
+}
+
+/// Writes the report's documents; returns their names.
+fn documents(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Error> {
     let title = if runs.len() == 1 {
         format!("Furrow report: {}", content::label(&runs[0]))
     } else {
@@ -67,12 +88,6 @@ pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Error
                 format!("field-{}.geojson", i + 1)
             };
             put(&name, format!("{doc:#}\n"))?;
-        }
-    }
-    for r in runs {
-        let dir = parquet::run_dir(Path::new(""), r);
-        for f in parquet::write_run(out, r)? {
-            written.push(dir.join(f).display().to_string());
         }
     }
     Ok(written)

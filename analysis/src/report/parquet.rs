@@ -2,11 +2,23 @@
 //! DuckDB or Spark: `DIR/parquet/robot=<name>/run=<id>/<channel>.parquet`, one file per decoded
 //! channel (`/pose/truth` → `pose_truth.parquet`) and `errors.parquet` with the aligned samples
 //! and their errors ([`crate::metrics::align`]).
+//!
+//! [`Staged`] writes the channels' tables while the log is read: each batch of the reader is a
+//! row group, compressed on a writing thread, into a staging directory that becomes the run's
+//! once the analysis knows the robot and the run's id (and is removed if it fails). A channel's
+//! rows are then in the log's order, where a table written from memory is sorted by log time:
+//! the same for a log written in time order, as MCAP writers normally write.
 
 use super::analyze::RunReport;
 use crate::error::Error;
-use polars::prelude::{Column, DataFrame, ParquetCompression, ParquetWriter};
+use crate::read::{RowSink, BATCH_ROWS};
+use polars::prelude::{BatchedWriter, Column, DataFrame, ParquetCompression, ParquetWriter};
+use std::collections::BTreeMap;
+use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, SyncSender};
+use std::sync::Mutex;
+use std::thread::JoinHandle;
 
 /// File name of a channel's table.
 pub fn channel_file(topic: &str) -> String {
@@ -26,17 +38,22 @@ pub fn channel_file(topic: &str) -> String {
 
 /// The directory of a run.
 pub fn run_dir(out: &Path, r: &RunReport) -> PathBuf {
-    out.join("parquet")
-        .join(format!("robot={}", r.run.config.robot.name))
-        .join(format!("run={}", r.run_id))
+    run_dir_of(out, &r.run.config.robot.name, &r.run_id)
 }
 
-/// The aligned errors as a table.
-pub fn errors_frame(r: &RunReport) -> Result<DataFrame, Error> {
+/// The directory of robot `robot`'s run `run_id`.
+pub fn run_dir_of(out: &Path, robot: &str, run_id: &str) -> PathBuf {
+    out.join("parquet")
+        .join(format!("robot={robot}"))
+        .join(format!("run={run_id}"))
+}
+
+/// The aligned errors of samples `rows` as a table.
+pub fn errors_frame(r: &RunReport, rows: std::ops::Range<usize>) -> Result<DataFrame, Error> {
     let a = &r.aligned;
-    let f = |n: &str, v: &Vec<f64>| Column::new(n.into(), v.clone());
+    let f = |n: &str, v: &[f64]| Column::new(n.into(), v[rows.clone()].to_vec());
     let cols = vec![
-        Column::new("time_ns".into(), a.log_time.clone()),
+        Column::new("time_ns".into(), a.log_time[rows.clone()].to_vec()),
         f("t", &a.t),
         f("x", &a.x),
         f("y", &a.y),
@@ -55,19 +72,153 @@ pub fn errors_frame(r: &RunReport) -> Result<DataFrame, Error> {
         f("heading_error", &a.heading_error),
         f("cmd_v", &a.cmd_v),
         f("cmd_omega", &a.cmd_omega),
-        Column::new("saturated".into(), a.saturated.clone()),
+        Column::new("saturated".into(), a.saturated[rows.clone()].to_vec()),
     ];
-    DataFrame::new(a.len(), cols).map_err(|e| Error::Output(format!("errors table: {e}")))
+    DataFrame::new(rows.len(), cols).map_err(|e| Error::Output(format!("errors table: {e}")))
+}
+
+/// Writes the aligned errors by row groups of [`BATCH_ROWS`], so only one is copied at a time.
+fn write_errors(path: &Path, r: &RunReport) -> Result<(), Error> {
+    let cannot = |e: polars::error::PolarsError| {
+        Error::Output(format!("cannot write {}: {e}", path.display()))
+    };
+    let n = r.aligned.len();
+    let first = errors_frame(r, 0..n.min(BATCH_ROWS))?;
+    let mut w = writer(path)?.batched(first.schema()).map_err(cannot)?;
+    w.write_batch(&first).map_err(cannot)?;
+    for start in (BATCH_ROWS..n).step_by(BATCH_ROWS) {
+        w.write_batch(&errors_frame(r, start..(start + BATCH_ROWS).min(n))?)
+            .map_err(cannot)?;
+    }
+    w.finish().map_err(cannot)?;
+    Ok(())
+}
+
+fn writer(path: &Path) -> Result<ParquetWriter<File>, Error> {
+    let f = File::create(path)
+        .map_err(|e| Error::Output(format!("cannot create {}: {e}", path.display())))?;
+    Ok(ParquetWriter::new(f).with_compression(ParquetCompression::Zstd(None)))
 }
 
 fn write(path: &Path, df: &mut DataFrame) -> Result<(), Error> {
-    let f = std::fs::File::create(path)
-        .map_err(|e| Error::Output(format!("cannot create {}: {e}", path.display())))?;
-    ParquetWriter::new(f)
-        .with_compression(ParquetCompression::Zstd(None))
+    writer(path)?
         .finish(df)
         .map_err(|e| Error::Output(format!("cannot write {}: {e}", path.display())))?;
     Ok(())
+}
+
+/// Batches in flight to the writing thread: the reader runs ahead by at most these.
+const IN_FLIGHT: usize = 4;
+
+/// The writing thread: it ends with the files it wrote.
+type Writing = JoinHandle<Result<Vec<String>, Error>>;
+
+/// The channels' Parquet tables written while the log is read (see the module's doc).
+pub struct Staged {
+    dir: PathBuf,
+    tx: Mutex<Option<SyncSender<(String, DataFrame)>>>,
+    thread: Mutex<Option<Writing>>,
+}
+
+impl Staged {
+    /// Starts the writing thread, into a staging directory under `out/parquet`.
+    pub fn start(out: &Path) -> Result<Staged, Error> {
+        static STAGED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = STAGED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = out
+            .join("parquet")
+            .join(format!(".staging-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| Error::Output(format!("cannot create {}: {e}", dir.display())))?;
+        let (tx, rx) = sync_channel::<(String, DataFrame)>(IN_FLIGHT);
+        let into = dir.clone();
+        let thread = std::thread::Builder::new()
+            .name("parquet".into())
+            .spawn(move || {
+                let mut files: BTreeMap<String, (String, BatchedWriter<File>)> = BTreeMap::new();
+                for (topic, rows) in rx {
+                    if !files.contains_key(&topic) {
+                        let name = channel_file(&topic);
+                        let path = into.join(&name);
+                        let w = writer(&path)?.batched(rows.schema()).map_err(|e| {
+                            Error::Output(format!("cannot write {}: {e}", path.display()))
+                        })?;
+                        files.insert(topic.clone(), (name, w));
+                    }
+                    let (name, w) = files.get_mut(&topic).expect("inserted above");
+                    w.write_batch(&rows).map_err(|e| {
+                        Error::Output(format!("cannot write {}: {e}", into.join(&*name).display()))
+                    })?;
+                }
+                let mut written = Vec::new();
+                for (name, w) in files.into_values() {
+                    w.finish().map_err(|e| {
+                        Error::Output(format!("cannot write {}: {e}", into.join(&name).display()))
+                    })?;
+                    written.push(name);
+                }
+                Ok(written)
+            })
+            .map_err(|e| Error::Output(format!("cannot start the Parquet thread: {e}")))?;
+        Ok(Staged {
+            dir,
+            tx: Mutex::new(Some(tx)),
+            thread: Mutex::new(Some(thread)),
+        })
+    }
+
+    /// Waits for the writing thread: its files, or its error.
+    fn join(&self) -> Result<Vec<String>, Error> {
+        drop(self.tx.lock().map(|mut t| t.take()));
+        let thread = self.thread.lock().ok().and_then(|mut t| t.take());
+        match thread.map(JoinHandle::join) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(Error::Output(format!(
+                "the thread writing {} panicked",
+                self.dir.display()
+            ))),
+            None => Err(Error::Output(format!(
+                "the Parquet tables of {} were already finished",
+                self.dir.display()
+            ))),
+        }
+    }
+
+    /// Finishes the tables and moves them into `run_dir`; returns their file names.
+    pub fn finish(self, run_dir: &Path) -> Result<Vec<String>, Error> {
+        let files = self.join()?;
+        std::fs::create_dir_all(run_dir)
+            .map_err(|e| Error::Output(format!("cannot create {}: {e}", run_dir.display())))?;
+        for f in &files {
+            let to = run_dir.join(f);
+            std::fs::rename(self.dir.join(f), &to)
+                .map_err(|e| Error::Output(format!("cannot write {}: {e}", to.display())))?;
+        }
+        Ok(files)
+    }
+}
+
+impl RowSink for Staged {
+    fn rows(&self, topic: &str, _schema: &str, rows: DataFrame) -> Result<(), Error> {
+        let sent = match self.tx.lock() {
+            Ok(tx) => tx.as_ref().map(|tx| tx.send((topic.to_string(), rows))),
+            Err(_) => None,
+        };
+        match sent {
+            Some(Ok(())) => Ok(()),
+            // The thread stopped: it says why.
+            _ => Err(self.join().err().unwrap_or_else(|| {
+                Error::Output(format!("the thread writing {} stopped", self.dir.display()))
+            })),
+        }
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        let _ = self.join();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
 }
 
 /// Writes the run's tables; returns the files written (relative to `out`).
@@ -75,13 +226,18 @@ pub fn write_run(out: &Path, r: &RunReport) -> Result<Vec<String>, Error> {
     let dir = run_dir(out, r);
     std::fs::create_dir_all(&dir)
         .map_err(|e| Error::Output(format!("cannot create {}: {e}", dir.display())))?;
-    let mut written = Vec::new();
-    for (topic, c) in &r.log.channels {
-        let name = channel_file(topic);
-        write(&dir.join(&name), &mut c.frame.clone())?;
-        written.push(name);
+    let mut written = match &r.parquet {
+        Some(files) => files.clone(),
+        None => Vec::new(),
+    };
+    if r.parquet.is_none() {
+        for (topic, c) in &r.log.channels {
+            let name = channel_file(topic);
+            write(&dir.join(&name), &mut c.frame.clone())?;
+            written.push(name);
+        }
     }
-    write(&dir.join("errors.parquet"), &mut errors_frame(r)?)?;
+    write_errors(&dir.join("errors.parquet"), r)?;
     written.push("errors.parquet".into());
     Ok(written)
 }
