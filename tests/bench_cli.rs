@@ -171,12 +171,27 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
         deployments,
         [
             (1000, "separate"),
+            (1000, "unix"),
+            (1000, "separate_spin"),
+            (1000, "unix_spin"),
             (1000, "one_cpu"),
             (1000, "composed"),
             (1000, "composed_spin"),
             (100, "separate")
         ]
     );
+    // The transport's ratio, from the runs' own p99s.
+    let p99 = |d: &str| {
+        runs.iter()
+            .find(|r| r["hz"] == 1000 && r["deployment"] == d)
+            .unwrap()["sensed_to_applied"]["p99_us"]
+            .as_f64()
+            .unwrap()
+    };
+    let ratio = e2e["results"]["unix_over_iceoryx2"]["spin"]["sensed_to_applied_p99"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(ratio, p99("unix_spin") / p99("separate_spin"));
     for r in runs {
         for s in [
             "pose_to_applied",

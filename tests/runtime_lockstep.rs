@@ -1,6 +1,7 @@
 //! The multi-process stack in lockstep produces the messages of `furrow sim`, message for
-//! message: five processes over iceoryx2 run the same node code on the same messages, so any
-//! difference is a plumbing bug (a lost, duplicated, reordered or re-stamped message).
+//! message: five processes over iceoryx2 (or Unix sockets) run the same node code on the same
+//! messages, so any difference is a plumbing bug (a lost, duplicated, reordered or re-stamped
+//! message).
 
 mod common;
 use common::{assert_no_shm, assert_same_messages, fresh_dir, furrow};
@@ -99,6 +100,25 @@ fn every_composition_in_lockstep_equals_sim() {
             "configs/field-circle-7m.toml",
             &format!("compose_{name}"),
             &["sim.duration_s=20", "metrics.settle_s=5", &set],
+        );
+    }
+}
+
+/// The same stack with its channels over Unix sockets instead of shared memory: the same
+/// messages, so the transport is all that `furrow bench e2e` compares.
+#[test]
+fn the_stack_over_unix_sockets_in_lockstep_equals_sim() {
+    for (name, compose) in [("separate", "[]"), ("rc", r#"["reference","controller"]"#)] {
+        let set = format!("runtime.compose={compose}");
+        equivalent(
+            "configs/field-circle-7m.toml",
+            &format!("unix_{name}"),
+            &[
+                "sim.duration_s=20",
+                "metrics.settle_s=5",
+                "runtime.transport=\"unix\"",
+                &set,
+            ],
         );
     }
 }

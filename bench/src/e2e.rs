@@ -1,7 +1,8 @@
 //! `furrow bench e2e`: the real stack end to end — `furrow run` on the real-time clock with
 //! simulated hw-io over iceoryx2 — at 1 kHz and at 100 Hz, as five processes, on one CPU,
 //! and with estimator, reference and controller composed in one process (blocking, and
-//! polling on a core of its own).
+//! polling on a core of its own); and the five processes with their channels over Unix
+//! sockets, blocking and polling, against the same over iceoryx2.
 //!
 //! Latency is hw-io's own measurement, one record per period on the log's `/latency` channel:
 //! pose valid (the period's tick) → command published by the controller → command taken by
@@ -89,6 +90,12 @@ enum Deployment {
     Composed,
     /// Composed, on a CPU of its own that it polls on (`runtime.spin_cpu`).
     ComposedSpin,
+    /// A process per node, the estimator polling on a CPU of its own.
+    SeparateSpin,
+    /// A process per node over Unix sockets (`runtime.transport = "unix"`).
+    Unix,
+    /// Over Unix sockets, the estimator polling on a CPU of its own.
+    UnixSpin,
 }
 
 impl Deployment {
@@ -98,6 +105,9 @@ impl Deployment {
             Deployment::OneCpu => ", 1 CPU",
             Deployment::Composed => ", composed",
             Deployment::ComposedSpin => ", composed, spin",
+            Deployment::SeparateSpin => ", spin",
+            Deployment::Unix => ", Unix sockets",
+            Deployment::UnixSpin => ", Unix sockets, spin",
         }
     }
 
@@ -107,12 +117,17 @@ impl Deployment {
             Deployment::OneCpu => "-1cpu",
             Deployment::Composed => "-composed",
             Deployment::ComposedSpin => "-composed-spin",
+            Deployment::SeparateSpin => "-spin",
+            Deployment::Unix => "-unix",
+            Deployment::UnixSpin => "-unix-spin",
         }
     }
 
     /// The config overrides, on a machine of `cpus` CPUs.
     fn sets(self, cpus: i64) -> Vec<String> {
         const ALL: &str = r#"runtime.compose=["estimator","reference","controller"]"#;
+        const UNIX: &str = r#"runtime.transport="unix""#;
+        let spin = format!("runtime.spin_cpu={}", cpus - 1);
         match self {
             Deployment::Separate => vec![],
             // The last CPU: the first takes most device interrupts.
@@ -121,7 +136,10 @@ impl Deployment {
                 .map(|p| format!("runtime.rt.{}.cpu={}", p.config_key(), cpus - 1))
                 .collect(),
             Deployment::Composed => vec![ALL.into()],
-            Deployment::ComposedSpin => vec![ALL.into(), format!("runtime.spin_cpu={}", cpus - 1)],
+            Deployment::ComposedSpin => vec![ALL.into(), spin],
+            Deployment::SeparateSpin => vec![spin],
+            Deployment::Unix => vec![UNIX.into()],
+            Deployment::UnixSpin => vec![UNIX.into(), spin],
         }
     }
 }
@@ -205,8 +223,11 @@ impl RunResult {
 }
 
 /// The runs, in table order.
-const RUNS: [(u64, Deployment); 5] = [
+const RUNS: [(u64, Deployment); 8] = [
     (1000, Deployment::Separate),
+    (1000, Deployment::Unix),
+    (1000, Deployment::SeparateSpin),
+    (1000, Deployment::UnixSpin),
     (1000, Deployment::OneCpu),
     (1000, Deployment::Composed),
     (1000, Deployment::ComposedSpin),
@@ -299,6 +320,24 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             .find(|r| r.hz == 1000 && r.deployment == d)
             .expect("every deployment runs at 1 kHz")
     };
+    // What shared memory saves on the real pipeline: the same stack over sockets, each p99
+    // over iceoryx2's, blocking and polling.
+    let over = |unix: Deployment, iox: Deployment| {
+        let (u, i) = (of(unix), of(iox));
+        json!({
+            "sensed_to_applied_p99": u.sensed_to_applied.p99_us / i.sensed_to_applied.p99_us,
+            "pose_to_applied_p99": u.pose_to_applied.p99_us / i.pose_to_applied.p99_us,
+        })
+    };
+    let unix_over_iceoryx2 = json!({
+        "blocking": over(Deployment::Unix, Deployment::Separate),
+        "spin": over(Deployment::UnixSpin, Deployment::SeparateSpin),
+    });
+    let ratio = |k: &str| {
+        unix_over_iceoryx2[k]["sensed_to_applied_p99"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    };
     let targets = vec![
         Target::at_most(
             "e2e pose → command applied p99 at 1 kHz, no real-time scheduling (µs)",
@@ -318,20 +357,32 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             of(Deployment::ComposedSpin).sensed_to_applied.p99_us,
             "µs",
         ),
+        Target::at_least(
+            "e2e sensors read → command applied p99 at 1 kHz, separate processes, spin: Unix sockets over iceoryx2",
+            3.0,
+            ratio("spin"),
+            "×",
+        ),
     ];
     let text = format!(
         "furrow run configs/field-circle-7m.toml --clock realtime (normal scheduling), {duration_s} s \
-         per run; \"1 CPU\": all five processes pinned to one CPU; \"composed\": estimator, \
-         reference and controller in one process; \"spin\": that process pinned to the last CPU, \
-         polling; CPU % over the launcher's wall time ({:.1} s, 3 s of it start-up)\n{}\n{}",
+         per run; \"Unix sockets\": the same processes with their channels over Unix sockets \
+         instead of iceoryx2; \"1 CPU\": all five processes pinned to one CPU; \"composed\": \
+         estimator, reference and controller in one process; \"spin\": the process the pose \
+         starts in (the estimator, or the composed one) pinned to the last CPU, polling; CPU % \
+         over the launcher's wall time ({:.1} s, 3 s of it start-up)\n{}\nsensors read → \
+         applied p99, Unix sockets over iceoryx2: {:.2}× blocking, {:.2}× with spin\n{}",
         json_runs[0]["cpu_wall_s"].as_f64().unwrap_or(f64::NAN),
         lat.render(),
+        ratio("blocking"),
+        ratio("spin"),
         cpu.render()
     );
     Ok(Report {
         name: "e2e",
         text,
-        results: json!({"duration_s": duration_s, "config": "configs/field-circle-7m.toml", "runs": json_runs}),
+        results: json!({"duration_s": duration_s, "config": "configs/field-circle-7m.toml",
+                        "runs": json_runs, "unix_over_iceoryx2": unix_over_iceoryx2}),
         targets,
     })
 }

@@ -6,6 +6,10 @@
 //! blocks on [`Receiver::wait`] instead of sleep-polling. The robot's name in every service name
 //! keeps two robots on one machine apart; the iceoryx2 `global.prefix` (from
 //! [`Bus::new`]'s `prefix`) keeps tests apart.
+//!
+//! [`Bus::over`] `Transport::Unix` carries the same channels over Unix sockets
+//! instead ([`crate::uds`]), to measure the stack with a socket hand-off; the node, its
+//! signals and its liveness stay iceoryx2's.
 
 use core::fmt::Debug;
 use core::time::Duration;
@@ -24,6 +28,8 @@ use iceoryx2::prelude::*;
 pub const BUFFER: usize = 1024;
 
 use crate::error::Error;
+use crate::uds;
+pub use furrow_control::config::Transport;
 
 /// The publish-subscribe service of a channel.
 type PubSub<T> =
@@ -40,6 +46,9 @@ pub struct Bus {
     node: Node<ipc::Service>,
     robot: String,
     config: Config,
+    /// The run's prefix, naming its socket directories.
+    prefix: String,
+    transport: Transport,
 }
 
 impl Bus {
@@ -61,7 +70,15 @@ impl Bus {
             node,
             robot: robot.to_string(),
             config,
+            prefix: prefix.unwrap_or("default").to_string(),
+            transport: Transport::Iceoryx2,
         })
+    }
+
+    /// The bus with its channels over `transport`.
+    pub fn over(mut self, transport: Transport) -> Self {
+        self.transport = transport;
+        self
     }
 
     /// The service name of `topic` for this robot.
@@ -117,8 +134,18 @@ impl Bus {
         &self,
         topic: &str,
     ) -> Result<Sender<T>, Error> {
-        let (ps, ev) = self.services::<T>(topic)?;
         let name = self.service_name(topic);
+        if self.transport == Transport::Unix {
+            return Ok(Sender {
+                path: SendPath::Unix(uds::Sender::new(
+                    &uds::channel_dir(&self.prefix, &name),
+                    std::mem::size_of::<T>(),
+                )?),
+                name,
+                expect: std::cell::Cell::new(None),
+            });
+        }
+        let (ps, ev) = self.services::<T>(topic)?;
         let publisher = ps
             .publisher_builder()
             .create()
@@ -128,10 +155,12 @@ impl Bus {
             .create()
             .map_err(ctx(format!("cannot create notifier {name}")))?;
         Ok(Sender {
-            publisher,
-            notifier,
+            path: SendPath::Shm {
+                publisher,
+                notifier,
+                factory: ps,
+            },
             name,
-            factory: ps,
             expect: std::cell::Cell::new(None),
         })
     }
@@ -141,8 +170,17 @@ impl Bus {
         &self,
         topic: &str,
     ) -> Result<Receiver<T>, Error> {
-        let (ps, ev) = self.services::<T>(topic)?;
         let name = self.service_name(topic);
+        let code = furrow_control::msg::topic::code(topic);
+        if self.transport == Transport::Unix {
+            let dir = uds::channel_dir(&self.prefix, &name);
+            return Ok(Receiver {
+                path: RecvPath::Unix(uds::Receiver::new(&dir, std::mem::size_of::<T>())?),
+                name,
+                code,
+            });
+        }
+        let (ps, ev) = self.services::<T>(topic)?;
         let subscriber = ps
             .subscriber_builder()
             .buffer_size(BUFFER)
@@ -153,35 +191,64 @@ impl Bus {
             .create()
             .map_err(ctx(format!("cannot create listener {name}")))?;
         Ok(Receiver {
-            subscriber,
-            listener,
+            path: RecvPath::Shm {
+                subscriber,
+                listener,
+            },
             name,
-            code: furrow_control::msg::topic::code(topic),
+            code,
         })
     }
 }
 
 /// Sends one message type on one channel.
 pub struct Sender<T: ZeroCopySend + Debug + Copy + 'static> {
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
+    path: SendPath<T>,
     name: String,
-    factory: PubSub<T>,
     /// Receivers the next send must reach ([`Sender::expect`]).
     expect: std::cell::Cell<Option<usize>>,
+}
+
+enum SendPath<T: ZeroCopySend + Debug + Copy + 'static> {
+    Shm {
+        publisher: Publisher<ipc::Service, T, ()>,
+        notifier: Notifier<ipc::Service>,
+        factory: PubSub<T>,
+    },
+    Unix(uds::Sender),
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
     /// Copies `msg` into a loaned shared-memory sample, sends it and wakes the receivers.
     pub fn send(&self, msg: &T) -> Result<(), Error> {
-        let sample = self
-            .publisher
+        let (publisher, notifier) = match &self.path {
+            SendPath::Shm {
+                publisher,
+                notifier,
+                ..
+            } => (publisher, notifier),
+            SendPath::Unix(s) => {
+                // SAFETY: `msg` is a whole `T`, `size_of::<T>()` readable bytes.
+                let reached = unsafe { s.send((msg as *const T).cast())? };
+                return self.reached(reached);
+            }
+        };
+        let sample = publisher
             .loan_uninit()
             .map_err(|e| Error::Ipc(format!("cannot loan a sample on {}: {e:?}", self.name)))?;
         let reached = sample
             .write_payload(*msg)
             .send()
             .map_err(|e| Error::Ipc(format!("cannot send on {}: {e:?}", self.name)))?;
+        self.reached(reached)?;
+        notifier
+            .notify()
+            .map_err(|e| Error::Ipc(format!("cannot notify {}: {e:?}", self.name)))?;
+        Ok(())
+    }
+
+    /// Checks the first send after [`Sender::expect`] against the receivers it reached.
+    fn reached(&self, reached: usize) -> Result<(), Error> {
         if let Some(want) = self.expect.take() {
             if reached < want {
                 return Err(Error::Ipc(format!(
@@ -192,9 +259,6 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
                 )));
             }
         }
-        self.notifier
-            .notify()
-            .map_err(|e| Error::Ipc(format!("cannot notify {}: {e:?}", self.name)))?;
         Ok(())
     }
 
@@ -209,14 +273,20 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sender<T> {
     /// Number of receivers connected to the channel (all processes).
     pub fn receivers(&self) -> usize {
         use iceoryx2::service::port_factory::PortFactory as _;
-        self.factory.dynamic_config().number_of_subscribers()
+        match &self.path {
+            SendPath::Shm { factory, .. } => factory.dynamic_config().number_of_subscribers(),
+            SendPath::Unix(s) => s.receivers(),
+        }
     }
 
     /// Connects to receivers that appeared since the last call.
     pub fn update_connections(&self) -> Result<(), Error> {
-        self.publisher
-            .update_connections()
-            .map_err(|e| Error::Ipc(format!("cannot update connections of {}: {e:?}", self.name)))
+        match &self.path {
+            SendPath::Shm { publisher, .. } => publisher.update_connections().map_err(|e| {
+                Error::Ipc(format!("cannot update connections of {}: {e:?}", self.name))
+            }),
+            SendPath::Unix(s) => s.rescan(),
+        }
     }
 }
 
@@ -246,10 +316,17 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Port for Sender<T> {
 
 /// Receives one message type on one channel.
 pub struct Receiver<T: ZeroCopySend + Debug + Copy + 'static> {
-    subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    path: RecvPath<T>,
     name: String,
     code: u32,
+}
+
+enum RecvPath<T: ZeroCopySend + Debug + Copy + 'static> {
+    Shm {
+        subscriber: Subscriber<ipc::Service, T, ()>,
+        listener: Listener<ipc::Service>,
+    },
+    Unix(uds::Receiver),
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
@@ -261,20 +338,34 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
 
     /// The next message if one is waiting.
     pub fn try_recv(&self) -> Result<Option<T>, Error> {
-        let s = self
-            .subscriber
-            .receive()
-            .map_err(|e| Error::Ipc(format!("cannot receive on {}: {e:?}", self.name)))?;
-        Ok(s.map(|s| *s))
+        match &self.path {
+            RecvPath::Shm { subscriber, .. } => {
+                let s = subscriber
+                    .receive()
+                    .map_err(|e| Error::Ipc(format!("cannot receive on {}: {e:?}", self.name)))?;
+                Ok(s.map(|s| *s))
+            }
+            RecvPath::Unix(r) => {
+                let mut m = std::mem::MaybeUninit::<T>::uninit();
+                // SAFETY: `m` is `size_of::<T>()` writable bytes; when a whole datagram of
+                // that size was taken, it is a `T` a sender of this channel sent (the run's
+                // sockets are its own), so it is initialised.
+                unsafe { Ok(r.try_recv(m.as_mut_ptr().cast())?.then(|| m.assume_init())) }
+            }
+        }
     }
 
     /// Takes the wake-ups pending on the event service without waiting. A receiver that only
     /// polls calls it now and then: the notifications of its messages would otherwise fill the
     /// event's queue (iceoryx2 0.10 drops a notification to a full queue, with a warning).
     pub fn drain_wake_ups(&self) -> Result<u64, Error> {
-        self.listener
-            .try_wait(|_| {})
-            .map_err(|e| Error::Ipc(format!("cannot take the wake-ups of {}: {e:?}", self.name)))
+        match &self.path {
+            RecvPath::Shm { listener, .. } => listener.try_wait(|_| {}).map_err(|e| {
+                Error::Ipc(format!("cannot take the wake-ups of {}: {e:?}", self.name))
+            }),
+            // A socket has no wake-ups apart from its messages.
+            RecvPath::Unix(_) => Ok(0),
+        }
     }
 
     /// The next message, blocking on the event service up to `timeout`. `None` only when the
@@ -291,10 +382,20 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
             if left < Duration::from_micros(1) {
                 return Ok(None);
             }
+            let listener = match &self.path {
+                RecvPath::Shm { listener, .. } => listener,
+                RecvPath::Unix(r) => {
+                    if !r.wait_readable(left)? {
+                        // The timeout passed, or a signal came: the caller checks for a stop.
+                        return Ok(None);
+                    }
+                    continue;
+                }
+            };
             // Drains every pending notification: one wake-up may stand for several sends, and
             // a message taken by `try_recv` leaves its notification behind, which wakes this
             // wait at once with nothing new — then it waits again for what is left.
-            match self.listener.timed_wait(|_| {}, left) {
+            match listener.timed_wait(|_| {}, left) {
                 Ok(_) => {}
                 Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {
                     return Ok(None)
@@ -306,9 +407,10 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
 }
 
 /// Removes every file iceoryx2 created under a run's unique `prefix` in /dev/shm and
-/// /tmp/iceoryx2, once all of the run's processes have ended; returns how many.
+/// /tmp/iceoryx2, and the run's socket directories ([`uds::ROOT`]), once all of the run's
+/// processes have ended; returns how many.
 pub fn remove_prefix_files(prefix: &str) -> usize {
-    let mut n = 0;
+    let mut n = usize::from(uds::remove_run(prefix));
     for dir in [
         "/dev/shm",
         "/tmp/iceoryx2",
@@ -422,6 +524,54 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn unix_channels_queue_a_buffer_of_messages_per_receiver() {
+        // A receiver that reads nothing while BUFFER messages are sent gets them all, in
+        // order, afterwards; a second receiver of the same channel reads as they come; one
+        // more message than the queue holds is dropped for the slow one only.
+        let prefix = format!("furrow_ipc_unix_{}_", std::process::id());
+        let bus = Bus::new("r1", "t", Some(&prefix))
+            .unwrap()
+            .over(Transport::Unix);
+        let (slow, fast) = (
+            bus.receiver::<PoseMsg>("pose").unwrap(),
+            bus.receiver::<PoseMsg>("pose").unwrap(),
+        );
+        let tx = bus.sender::<PoseMsg>("pose").unwrap();
+        assert_eq!(tx.receivers(), 2);
+        tx.connect(2).unwrap();
+        let mut fast_got = 0;
+        for k in 0..BUFFER as u64 + 1 {
+            let mut p = PoseMsg::default();
+            p.stamp(k, k, k);
+            tx.send(&p).unwrap();
+            let m = fast
+                .wait(Duration::from_secs(1))
+                .unwrap()
+                .expect("the fast receiver's");
+            assert_eq!(m.seq(), k);
+            fast_got += 1;
+        }
+        let mut slow_got = Vec::new();
+        while let Some(m) = slow.try_recv().unwrap() {
+            slow_got.push(m.seq());
+        }
+        drop((slow, fast, tx));
+        assert!(
+            crate::uds::remove_run(&prefix),
+            "the run's sockets are in their directory"
+        );
+        cleanup(&prefix);
+        assert_eq!(fast_got, BUFFER + 1);
+        assert!(
+            slow_got.len() >= BUFFER,
+            "{} of {}",
+            slow_got.len(),
+            BUFFER + 1
+        );
+        assert!(slow_got.iter().enumerate().all(|(i, &s)| s == i as u64));
     }
 
     /// The far end of `pose_messages_cross_a_process_boundary`: echoes each pose back with x
@@ -538,10 +688,12 @@ mod tests {
         }
         set_open_files_limit(old);
         let tx = Sender {
-            publisher: publisher.expect("a publisher with up to 32 more open files"),
-            notifier: ev.notifier_builder().create().unwrap(),
+            path: SendPath::Shm {
+                publisher: publisher.expect("a publisher with up to 32 more open files"),
+                notifier: ev.notifier_builder().create().unwrap(),
+                factory: ps,
+            },
             name: "r1/pose".into(),
-            factory: ps,
             expect: std::cell::Cell::new(None),
         };
         assert_eq!(tx.receivers(), 1, "the receiver is registered");

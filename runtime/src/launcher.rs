@@ -310,7 +310,7 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         // off it.
         crate::realtime::keep_off(cpu);
     }
-    let bus = Bus::new(&cfg.robot.name, "launcher", Some(&prefix))?;
+    let bus = Bus::new(&cfg.robot.name, "launcher", Some(&prefix))?.over(cfg.runtime.transport);
     let status_rx = bus.receiver::<StatusMsg>(topic::STATUS)?;
     let exe = std::env::current_exe().map_err(Error::os("cannot find the furrow executable"))?;
     let composed = cfg.runtime.composed();

@@ -26,6 +26,7 @@ pub mod realtime;
 pub mod recycling_alloc;
 pub mod resume;
 pub mod sim;
+pub mod uds;
 pub mod wakeup;
 
 pub use error::{Error, Result};

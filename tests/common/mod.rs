@@ -245,10 +245,12 @@ pub fn shm_entries(prefix: &str) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// Asserts that a run left nothing under `prefix` in /dev/shm.
+/// Asserts that a run left nothing under `prefix` in /dev/shm, nor socket directories.
 pub fn assert_no_shm(prefix: &str) {
     let left = shm_entries(prefix);
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+    let sockets = std::path::Path::new(furrow_runtime::uds::ROOT).join(prefix);
+    assert!(!sockets.exists(), "left: {}", sockets.display());
 }
 
 /// The pid of the running `furrow <process>` of the run with `prefix`.

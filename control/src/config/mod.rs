@@ -41,7 +41,9 @@ pub use log::LogConfig;
 pub use plant::{EncoderConfig, Ground, PlantConfig, MULTIPLIER_RANGE};
 pub use reference::{Direction, ReferenceConfig, ReferenceKind, TimingKind};
 pub use robot::RobotConfig;
-pub use runtime::{RestartConfig, RestartPolicy, RtProcesses, RtSettings, RuntimeConfig};
+pub use runtime::{
+    RestartConfig, RestartPolicy, RtProcesses, RtSettings, RuntimeConfig, Transport,
+};
 pub use sim::{MetricsConfig, SimConfig, StartConfig, MAX_STEPS};
 
 use crate::error::Error;

@@ -17,6 +17,18 @@ pub enum RestartPolicy {
     OnFailure,
 }
 
+/// How the processes' channels carry their messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Transport {
+    /// iceoryx2 shared memory with event wake-ups: the stack's transport.
+    #[default]
+    Iceoryx2,
+    /// Unix domain datagram sockets, the same messages copied through the kernel: to measure
+    /// what shared memory saves (`furrow bench e2e`).
+    Unix,
+}
+
 /// `[runtime.restart]`: a policy per process.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -91,6 +103,10 @@ pub struct RuntimeConfig {
     /// period after sending the sensors. Absent: every input is waited on by blocking
     /// (`spin_us` aside).
     pub spin_cpu: Option<usize>,
+    /// How the channels between the processes carry messages: `"iceoryx2"` (shared memory,
+    /// the default) or `"unix"` (datagram sockets, for comparison).
+    #[serde(default)]
+    pub transport: Transport,
 }
 
 /// Real-time settings of one process.
@@ -362,6 +378,7 @@ impl Default for RuntimeConfig {
             rt: RtProcesses::default(),
             compose: Vec::new(),
             spin_cpu: None,
+            transport: Transport::default(),
         }
     }
 }

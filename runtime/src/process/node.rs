@@ -63,12 +63,14 @@ impl Node {
     pub fn join(opts: &NodeOptions, scenario: Scenario, process: Process) -> Result<Self> {
         let cfg = &scenario.config;
         let name = process.name();
-        let bus = Bus::new(&cfg.robot.name, name, opts.prefix.as_deref()).map_err(|e| {
-            e.within(format!(
-                "{name}: cannot join the bus of robot '{}'",
-                cfg.robot.name
-            ))
-        })?;
+        let bus = Bus::new(&cfg.robot.name, name, opts.prefix.as_deref())
+            .map_err(|e| {
+                e.within(format!(
+                    "{name}: cannot join the bus of robot '{}'",
+                    cfg.robot.name
+                ))
+            })?
+            .over(cfg.runtime.transport);
         let origin_ns = opts.origin_ns.unwrap_or(cfg.sim.origin_ns());
         let status_tx = bus.sender::<StatusMsg>(topic::STATUS)?;
         let realtime = opts.clock == ClockMode::Realtime;
