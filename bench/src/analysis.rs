@@ -54,8 +54,17 @@ fn python_decode(log: &Path, out: &Path) -> std::result::Result<(u64, f64), Stri
 }
 
 /// Messages and chunks in an MCAP file, from its summary section.
+///
+/// The file is mapped, not read: `Summary::read` touches its ends only. Reading it whole would
+/// raise this process's peak RSS to the log's size, and a child's `ru_maxrss` starts from its
+/// parent's peak (Linux keeps it across the exec of a vfork-ed child), so every report measured
+/// after would seem to need at least that much.
 fn counts(log: &Path) -> Result<(u64, u64)> {
-    let bytes = std::fs::read(log).with_context(|| format!("cannot read {}", log.display()))?;
+    let file =
+        std::fs::File::open(log).with_context(|| format!("cannot open {}", log.display()))?;
+    // SAFETY: a read-only mapping of a file this benchmark wrote and nothing changes meanwhile.
+    let bytes = unsafe { memmap2::Mmap::map(&file) }
+        .with_context(|| format!("cannot map {}", log.display()))?;
     let s = mcap::Summary::read(&bytes)?
         .with_context(|| format!("{} has no summary section", log.display()))?;
     let st = s

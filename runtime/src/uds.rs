@@ -376,9 +376,9 @@ impl Receiver {
     /// As [`Receiver::try_recv`].
     unsafe fn recv_any(&self, out: *mut u8) -> Result<bool, Error> {
         let mut conns = self.conns.borrow_mut();
-        let k = conns.len();
-        for j in 0..k {
-            let i = (self.next.get() + j) % k;
+        let mut tried = 0;
+        while tried < conns.len() {
+            let i = (self.next.get() + tried) % conns.len();
             // SAFETY: `out` is `size` writable bytes (the caller's contract).
             let n = unsafe {
                 libc::recv(
@@ -390,10 +390,10 @@ impl Receiver {
             };
             if n < 0 {
                 match last_error().raw_os_error() {
-                    Some(libc::EAGAIN | libc::EINTR) => continue,
+                    Some(libc::EAGAIN | libc::EINTR) => tried += 1,
+                    // The sender is gone: its connection goes, the others are still tried.
                     Some(libc::ECONNRESET) => {
                         conns.remove(i);
-                        return Ok(false);
                     }
                     _ => {
                         return Err(Error::Ipc(format!(
@@ -403,20 +403,22 @@ impl Receiver {
                         )))
                     }
                 }
+                continue;
             }
             if n == 0 {
                 // The sender closed its end (it ended or restarted).
                 conns.remove(i);
-                return Ok(false);
+                continue;
             }
             if n as usize != self.size {
                 return Err(Error::Ipc(format!(
-                    "{}: a message of {n} bytes where messages are {}: another program writes                      into this run's sockets",
+                    "{}: a message of {n} bytes where messages are {}: another program writes \
+                     into this run's sockets",
                     self.path.display(),
                     self.size
                 )));
             }
-            self.next.set((i + 1) % k);
+            self.next.set((i + 1) % conns.len());
             return Ok(true);
         }
         Ok(false)

@@ -1,7 +1,10 @@
 //! Growable typed columns, one per schema field, turned into a polars `DataFrame` at the end.
 
 use super::schema::{Field, Kind, Layout};
-use polars::prelude::{Column, DataFrame, PolarsResult};
+use polars::prelude::{
+    Column, DataFrame, Float64Chunked, Int32Chunked, Int64Chunked, IntoColumn, PlSmallStr,
+    PolarsResult, UInt32Chunked, UInt64Chunked,
+};
 
 /// The values of one column so far.
 #[derive(Debug, Clone)]
@@ -43,6 +46,18 @@ impl Values {
         }
     }
 
+    fn shrink(&mut self) {
+        match self {
+            Values::F64(v) => v.shrink_to_fit(),
+            Values::I64(v) => v.shrink_to_fit(),
+            Values::U64(v) => v.shrink_to_fit(),
+            Values::I32(v) => v.shrink_to_fit(),
+            Values::U32(v) => v.shrink_to_fit(),
+            Values::Bool(v) => v.shrink_to_fit(),
+            Values::Str(v) => v.shrink_to_fit(),
+        }
+    }
+
     /// Drops values beyond `n` (a message that failed to decode half-way).
     pub fn truncate(&mut self, n: usize) {
         match self {
@@ -72,14 +87,17 @@ impl Values {
         }
     }
 
-    fn into_column(self, name: &str) -> Column {
-        let name = name.into();
+    /// The column, taking the numbers' buffers as they are (`Column::new` of a `Vec` would
+    /// copy them), without their spare capacity.
+    fn into_column(mut self, name: &str) -> Column {
+        self.shrink();
+        let name: PlSmallStr = name.into();
         match self {
-            Values::F64(v) => Column::new(name, v),
-            Values::I64(v) => Column::new(name, v),
-            Values::U64(v) => Column::new(name, v),
-            Values::I32(v) => Column::new(name, v),
-            Values::U32(v) => Column::new(name, v),
+            Values::F64(v) => Float64Chunked::from_vec(name, v).into_column(),
+            Values::I64(v) => Int64Chunked::from_vec(name, v).into_column(),
+            Values::U64(v) => UInt64Chunked::from_vec(name, v).into_column(),
+            Values::I32(v) => Int32Chunked::from_vec(name, v).into_column(),
+            Values::U32(v) => UInt32Chunked::from_vec(name, v).into_column(),
             Values::Bool(v) => Column::new(name, v),
             Values::Str(v) => Column::new(name, v),
         }
@@ -146,7 +164,7 @@ impl Table {
     pub fn into_frame(self, layout: &Layout) -> PolarsResult<DataFrame> {
         let height = self.len();
         let mut cols = Vec::with_capacity(self.columns.len() + 1);
-        cols.push(Column::new(LOG_TIME.into(), self.log_time));
+        cols.push(Values::U64(self.log_time).into_column(LOG_TIME));
         for (v, f) in self.columns.into_iter().zip(&layout.fields) {
             cols.push(v.into_column(&column_name(f)));
         }

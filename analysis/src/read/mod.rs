@@ -137,7 +137,7 @@ pub trait RowSink {
 }
 
 /// Rows of a channel gathered before they go to the sink: a Parquet row group's worth.
-pub const BATCH_ROWS: usize = 1 << 16;
+pub const BATCH_ROWS: usize = 1 << 15;
 
 /// Bytes fed to the reader per read.
 const READ_SIZE: usize = 256 * 1024;
