@@ -209,6 +209,8 @@ pub struct Sender<T: ZeroCopySend + Debug + Copy + 'static> {
     expect: std::cell::Cell<Option<usize>>,
 }
 
+// The shared-memory ports are the stack's path: inline, not behind a box.
+#[allow(clippy::large_enum_variant)]
 enum SendPath<T: ZeroCopySend + Debug + Copy + 'static> {
     Shm {
         publisher: Publisher<ipc::Service, T, ()>,
@@ -321,6 +323,8 @@ pub struct Receiver<T: ZeroCopySend + Debug + Copy + 'static> {
     code: u32,
 }
 
+// The shared-memory ports are the stack's path: inline, not behind a box.
+#[allow(clippy::large_enum_variant)]
 enum RecvPath<T: ZeroCopySend + Debug + Copy + 'static> {
     Shm {
         subscriber: Subscriber<ipc::Service, T, ()>,
@@ -572,6 +576,60 @@ mod tests {
             BUFFER + 1
         );
         assert!(slow_got.iter().enumerate().all(|(i, &s)| s == i as u64));
+    }
+
+    #[test]
+    fn a_unix_receiver_that_comes_back_gets_the_next_message() {
+        // A receiver that goes (a process that died) and one that comes (its restart): the
+        // sender drops the first and serves the second from the next message on, which the
+        // first send after `expect(1)` proves by reaching it.
+        let prefix = format!("furrow_ipc_unix_back_{}_", std::process::id());
+        let bus = Bus::new("r1", "t", Some(&prefix))
+            .unwrap()
+            .over(Transport::Unix);
+        let first = bus.receiver::<PoseMsg>("pose").unwrap();
+        let tx = bus.sender::<PoseMsg>("pose").unwrap();
+        tx.connect(1).unwrap();
+        let pose = |k: u64| {
+            let mut p = PoseMsg::default();
+            p.stamp(k, k, k);
+            p
+        };
+        tx.send(&pose(0)).unwrap();
+        assert_eq!(first.try_recv().unwrap().map(|m| m.seq()), Some(0));
+        drop(first);
+        // A receiver killed with -9 leaves its socket file behind, nobody listening on it.
+        let dir = crate::uds::channel_dir(&prefix, &bus.service_name("pose"));
+        let stale = dir.join("999999-0.sock");
+        {
+            let (addr, len) = crate::uds::address(&stale).unwrap();
+            // SAFETY: a new socket bound to a valid address, then closed.
+            unsafe {
+                let fd = libc::socket(libc::AF_UNIX, libc::SOCK_SEQPACKET, 0);
+                assert_eq!(
+                    libc::bind(fd, (&addr as *const libc::sockaddr_un).cast(), len),
+                    0
+                );
+                libc::close(fd);
+            }
+        }
+        assert_eq!(tx.receivers(), 1, "the stale socket is still there");
+        tx.send(&pose(1)).unwrap();
+        assert!(
+            !stale.exists(),
+            "the sender removed the stale socket it could not reach"
+        );
+        let second = bus.receiver::<PoseMsg>("pose").unwrap();
+        tx.expect(1);
+        tx.send(&pose(2)).unwrap();
+        let got = second
+            .wait(Duration::from_secs(1))
+            .unwrap()
+            .map(|m| m.seq());
+        drop((second, tx));
+        assert!(crate::uds::remove_run(&prefix));
+        cleanup(&prefix);
+        assert_eq!(got, Some(2));
     }
 
     /// The far end of `pose_messages_cross_a_process_boundary`: echoes each pose back with x

@@ -62,7 +62,7 @@ fn sockets(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// A socket address for `path`.
-fn address(path: &Path) -> Result<(libc::sockaddr_un, libc::socklen_t), Error> {
+pub(crate) fn address(path: &Path) -> Result<(libc::sockaddr_un, libc::socklen_t), Error> {
     use std::os::unix::ffi::OsStrExt;
     // SAFETY: sockaddr_un is plain data; all zeroes is a valid (empty) address.
     let mut a: libc::sockaddr_un = unsafe { std::mem::zeroed() };

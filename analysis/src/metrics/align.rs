@@ -77,6 +77,34 @@ pub struct Aligned {
 }
 
 impl Aligned {
+    /// Empty columns with room for `n` samples each (so a long log's are not grown twice their
+    /// size).
+    fn with_capacity(n: usize) -> Aligned {
+        let f = || Vec::with_capacity(n);
+        Aligned {
+            log_time: Vec::with_capacity(n),
+            t: f(),
+            x: f(),
+            y: f(),
+            theta: f(),
+            ref_x: f(),
+            ref_y: f(),
+            ref_theta: f(),
+            ref_s: f(),
+            x_e: f(),
+            y_e: f(),
+            theta_e: f(),
+            position_error: f(),
+            path_s: f(),
+            cross_track: f(),
+            along_track: f(),
+            heading_error: f(),
+            cmd_v: f(),
+            cmd_omega: f(),
+            saturated: Vec::with_capacity(n),
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.t.len()
@@ -175,7 +203,7 @@ pub fn align_on(
     };
 
     let path = run.path.as_ref();
-    let mut a = Aligned::default();
+    let mut a = Aligned::with_capacity(pt.len());
     let (mut ri, mut ci) = (0usize, 0usize);
     let mut s_prev: Option<f64> = None;
     // On a closed path the first projection is in [0, L): shift the tracked arc length by

@@ -223,18 +223,6 @@ fn analyze_with(
     let settle_s = opts.settle_s.unwrap_or(cfg.metrics.settle_s);
     let dt = cfg.sim.control_period_s;
     let info = RunInfo::of(cfg, source.name(), aligned.len() as f64 * dt, settle_s);
-    let samples: Vec<Sample> = (0..aligned.len())
-        .map(|i| Sample {
-            t: aligned.t[i],
-            x_e: aligned.x_e[i],
-            y_e: aligned.y_e[i],
-            theta_e: aligned.theta_e[i],
-            cross_track: aligned.cross_track[i],
-            v: aligned.cmd_v[i],
-            omega: aligned.cmd_omega[i],
-            saturated: aligned.saturated[i],
-        })
-        .collect();
     // The fits use the GPS intervals after the settle time, like the statistics.
     // A log without usable GPS or wheel channels still gets its tracking metrics.
     let mut intervals = gps_intervals::intervals(&log).unwrap_or_else(|e| {
@@ -254,6 +242,19 @@ fn analyze_with(
             let mut tracking =
                 metrics::tracking(&aligned, settle_s, opts.band_m, lap, &segment_starts(&run));
             tracking.field_job = metrics::field_job::of(&aligned, cfg, settle_s);
+            // The samples of the summary only while it is computed.
+            let samples: Vec<Sample> = (0..aligned.len())
+                .map(|i| Sample {
+                    t: aligned.t[i],
+                    x_e: aligned.x_e[i],
+                    y_e: aligned.y_e[i],
+                    theta_e: aligned.theta_e[i],
+                    cross_track: aligned.cross_track[i],
+                    v: aligned.cmd_v[i],
+                    omega: aligned.cmd_omega[i],
+                    saturated: aligned.saturated[i],
+                })
+                .collect();
             (summarize(&info, &samples), tracking)
         },
     );
