@@ -16,8 +16,10 @@ mod support {
 }
 use support::circle_log::{self, channel, put};
 
-/// More than two batches of the 100 Hz channels, and not a whole number of them.
-const STEPS: u64 = 2 * BATCH_ROWS as u64 + 1234;
+/// Two and a half batches of the 100 Hz channels: a batch runs past BATCH_ROWS to the end of
+/// its chunk (a 1 MiB chunk of this log holds about 1 500 rows of a channel), so half a batch
+/// is left whatever the two batches took.
+const STEPS: u64 = 2 * BATCH_ROWS as u64 + BATCH_ROWS as u64 / 2;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("furrow-report-stream-{name}"));
@@ -95,9 +97,26 @@ fn the_streamed_report_is_the_report_of_the_whole_log() {
             assert!(a == b, "{name} differs");
         }
     }
-    // Seven channels and the errors; no staging directory is left behind.
+    // Seven channels and the errors; no staging directory is left behind, in the dataset or
+    // beside it.
     assert_eq!(tables, 8, "{:?}", s.keys().collect::<Vec<_>>());
-    assert!(s.keys().all(|k| !k.contains(".staging")));
+    for dir in [d.join("streamed"), d.join("streamed/parquet")] {
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            names.iter().all(|n| !n.starts_with('.')),
+            "{dir:?}: {names:?}"
+        );
+    }
+    assert_eq!(
+        std::fs::read_dir(d.join("streamed/parquet"))
+            .unwrap()
+            .count(),
+        1,
+        "only robot=stream"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -192,6 +211,31 @@ fn kept_columns_are_sorted_like_the_whole_table_and_the_sink_gets_every_row() {
 }
 
 #[test]
+fn a_report_whose_second_log_fails_leaves_no_tables_of_the_first() {
+    // The first log is analysed and its tables staged; the second is refused: the report
+    // fails and the dataset gets nothing, not the first run's tables without their errors.
+    let d = tmp("second");
+    let good = d.join("good.mcap");
+    write_log(&good, 2_000, false);
+    let bad = d.join("bad.mcap");
+    std::fs::write(&bad, b"not a log").unwrap();
+    let out = d.join("out");
+    let e =
+        furrow_analysis::report::command::run(&furrow_analysis::report::command::ReportOptions {
+            logs: vec![good, bad],
+            out: out.clone(),
+            settle_s: Some(0.0),
+            band_m: 0.05,
+            quiet: true,
+        })
+        .unwrap_err();
+    assert!(e.to_string().contains("bad.mcap"), "{e}");
+    let left: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn a_failed_streamed_analysis_leaves_no_tables() {
     // A log the reader takes but the analysis refuses (no config): the staged tables go.
     let d = tmp("failed");
@@ -212,7 +256,7 @@ fn a_failed_streamed_analysis_leaves_no_tables() {
         .err()
         .expect("a log without its config is refused");
     assert!(e.to_string().contains("config"), "{e}");
-    let left: Vec<_> = std::fs::read_dir(out.join("parquet")).unwrap().collect();
+    let left: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
     assert!(left.is_empty(), "{left:?}");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -351,7 +351,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
             }
             RecvPath::Unix(r) => {
                 let mut m = std::mem::MaybeUninit::<T>::uninit();
-                // SAFETY: `m` is `size_of::<T>()` writable bytes; when a whole datagram of
+                // SAFETY: `m` is `size_of::<T>()` writable bytes; when a whole message of
                 // that size was taken, it is a `T` a sender of this channel sent (the run's
                 // sockets are its own), so it is initialised.
                 unsafe { Ok(r.try_recv(m.as_mut_ptr().cast())?.then(|| m.assume_init())) }
@@ -411,7 +411,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Receiver<T> {
 }
 
 /// Removes every file iceoryx2 created under a run's unique `prefix` in /dev/shm and
-/// /tmp/iceoryx2, and the run's socket directories ([`uds::ROOT`]), once all of the run's
+/// /tmp/iceoryx2, and the run's socket directories ([`uds::root`]), once all of the run's
 /// processes have ended; returns how many.
 pub fn remove_prefix_files(prefix: &str) -> usize {
     let mut n = usize::from(uds::remove_run(prefix));
@@ -532,9 +532,11 @@ mod tests {
 
     #[test]
     fn unix_channels_queue_a_buffer_of_messages_per_receiver() {
-        // A receiver that reads nothing while BUFFER messages are sent gets them all, in
-        // order, afterwards; a second receiver of the same channel reads as they come; one
-        // more message than the queue holds is dropped for the slow one only.
+        // A receiver that reads nothing while 4·BUFFER messages are sent gets the first ones,
+        // in order, afterwards: at least BUFFER when the sender could size its buffer for them
+        // (as root, or with net.core.wmem_max large enough), and never all (the newest are
+        // dropped for it when its queue is full). A second receiver of the same channel that
+        // reads as they come gets every one.
         let prefix = format!("furrow_ipc_unix_{}_", std::process::id());
         let bus = Bus::new("r1", "t", Some(&prefix))
             .unwrap()
@@ -546,8 +548,9 @@ mod tests {
         let tx = bus.sender::<PoseMsg>("pose").unwrap();
         assert_eq!(tx.receivers(), 2);
         tx.connect(2).unwrap();
+        let sent = 4 * BUFFER as u64;
         let mut fast_got = 0;
-        for k in 0..BUFFER as u64 + 1 {
+        for k in 0..sent {
             let mut p = PoseMsg::default();
             p.stamp(k, k, k);
             tx.send(&p).unwrap();
@@ -568,12 +571,19 @@ mod tests {
             "the run's sockets are in their directory"
         );
         cleanup(&prefix);
-        assert_eq!(fast_got, BUFFER + 1);
+        assert_eq!(fast_got, sent);
+        let wmem_max: usize = std::fs::read_to_string("/proc/sys/net/core/wmem_max")
+            .ok()
+            .and_then(|s| s.trim().parse().ok())
+            .unwrap_or(0);
+        // SAFETY: geteuid(2) cannot fail.
+        let sized = unsafe { libc::geteuid() } == 0
+            || wmem_max >= crate::uds::queued(std::mem::size_of::<PoseMsg>());
+        let least = if sized { BUFFER } else { 1 };
         assert!(
-            slow_got.len() >= BUFFER,
-            "{} of {}",
-            slow_got.len(),
-            BUFFER + 1
+            (least..sent as usize).contains(&slow_got.len()),
+            "{} of {sent} (sized for {BUFFER}: {sized})",
+            slow_got.len()
         );
         assert!(slow_got.iter().enumerate().all(|(i, &s)| s == i as u64));
     }

@@ -1,23 +1,30 @@
-//! The bus's channels over Unix domain datagram sockets, for `[runtime] transport = "unix"`:
-//! the same stack, the same messages, with a socket hand-off where iceoryx2 shares memory, so
+//! The bus's channels over Unix domain sockets (sequenced packets), for
+//! `[runtime] transport = "unix"`: the same stack, the same messages, with a socket hand-off where iceoryx2 shares memory, so
 //! `furrow bench e2e` can measure what shared memory saves on the real pipeline.
 //!
-//! A channel is a directory, `/tmp/furrow-uds/<prefix>/<service name>/`; each receiver listens
-//! on a `SOCK_SEQPACKET` socket in it (`<pid>-<n>.sock`), and each sender connects to every
-//! socket there and sends each message, its `#[repr(C)]` bytes as they are, on each connection
-//! without blocking. Sequenced packets keep a message whole, and unlike unconnected datagrams
-//! they are not held to `net.unix.max_dgram_qlen` (10 on most systems) queued messages: a
-//! connection's queue is its sender's socket buffer, sized for [`BUFFER`] messages.
+//! A channel is a directory, `/tmp/furrow-uds-<uid>/<prefix>/<service name>/`; each receiver
+//! listens on a `SOCK_SEQPACKET` socket in it (`<pid>-<n>.sock`, made listening under another
+//! name and then renamed, so a sender never finds a socket that does not listen yet), and each
+//! sender connects to every socket there and sends each message, its `#[repr(C)]` bytes as they
+//! are, on each connection without blocking. Sequenced packets keep a message whole, and
+//! unlike unconnected datagrams they are not held to `net.unix.max_dgram_qlen` (10 on most
+//! systems) queued messages: a connection's queue is its sender's socket buffer, sized for [`BUFFER`] messages where the
+//! process may raise it (as root, or with `net.core.wmem_max` large enough; else as many as
+//! `wmem_max` holds).
 //! Semantics beside iceoryx2's:
 //! - when a connection's queue is full the newest message is dropped for that receiver
 //!   (iceoryx2 overwrites the oldest);
 //! - there is no history: a receiver gets what is sent after the sender connected to it. A
 //!   sender looks for receivers whenever the channel's directory changed (a `stat` per send),
-//!   so a receiver that appears, or comes back after a restart, gets the very next message;
+//!   so a receiver that appears, or comes back after a restart, gets the very next message
+//!   (where the file system's time stamps tell two changes apart: nanoseconds on tmpfs);
+//! - what discovery costs is on the socket side of any comparison: the `stat` per send, and an
+//!   `accept` when a receiver finds no message waiting;
 //! - the socket is its own wake-up: a blocked receiver wakes when a message arrives.
 //!
-//! Only Furrow's processes of one run connect to its sockets (directory mode 0700), so a
-//! message of the right size is a message of the channel's type.
+//! Only the user's own processes can reach the sockets (the root directory is the user's, mode
+//! 0700, checked), and only Furrow's of one run use its directory, so a message of the right
+//! size is a message of the channel's type.
 
 use crate::error::Error;
 use crate::ipc::BUFFER;
@@ -26,8 +33,11 @@ use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
 
-/// Root of every run's channel directories.
-pub const ROOT: &str = "/tmp/furrow-uds";
+/// Root of this user's runs' channel directories.
+pub fn root() -> PathBuf {
+    // SAFETY: geteuid(2) cannot fail.
+    PathBuf::from(format!("/tmp/furrow-uds-{}", unsafe { libc::geteuid() }))
+}
 
 fn os(what: String) -> impl FnOnce(std::io::Error) -> Error {
     move |e| Error::Ipc(format!("{what}: {e}"))
@@ -35,16 +45,47 @@ fn os(what: String) -> impl FnOnce(std::io::Error) -> Error {
 
 /// The directory of a run's (`prefix`) channel `service`.
 pub fn channel_dir(prefix: &str, service: &str) -> PathBuf {
-    Path::new(ROOT).join(prefix).join(service)
+    root().join(prefix).join(service)
 }
 
 fn make_dir(dir: &Path) -> Result<(), Error> {
-    use std::os::unix::fs::DirBuilderExt;
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+    let root = root();
     std::fs::DirBuilder::new()
         .recursive(true)
         .mode(0o700)
         .create(dir)
-        .map_err(os(format!("cannot create {}", dir.display())))
+        .map_err(os(format!("cannot create {}", dir.display())))?;
+    let m =
+        std::fs::symlink_metadata(&root).map_err(os(format!("cannot read {}", root.display())))?;
+    // SAFETY: geteuid(2) cannot fail.
+    let me = unsafe { libc::geteuid() };
+    if !m.is_dir() || m.uid() != me || m.mode() & 0o077 != 0 {
+        return Err(Error::Ipc(format!(
+            "{} is not a directory of this user's (uid {me}) that only it can open: another \
+             user's messages could reach this run; remove it (it holds only sockets of ended \
+             runs) and start again",
+            root.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Whether the process that made socket `path` (`<pid>-<n>.sock`) is gone.
+fn owner_gone(path: &Path) -> bool {
+    let pid = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .and_then(|s| s.split('-').next())
+        .and_then(|p| p.parse::<libc::pid_t>().ok());
+    match pid {
+        // SAFETY: kill(2) with signal 0 only checks that the process exists.
+        Some(pid) if pid > 0 => {
+            let alive = unsafe { libc::kill(pid, 0) } == 0;
+            !alive && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
+        }
+        _ => false,
+    }
 }
 
 /// The receivers' sockets in `dir`.
@@ -70,7 +111,8 @@ pub(crate) fn address(path: &Path) -> Result<(libc::sockaddr_un, libc::socklen_t
     let bytes = path.as_os_str().as_bytes();
     if bytes.len() >= a.sun_path.len() {
         return Err(Error::Ipc(format!(
-            "socket path {} is longer than a Unix socket address allows ({} bytes)",
+            "socket path {} is longer than a Unix socket address allows ({} bytes): use a \
+             shorter --prefix or robot name",
             path.display(),
             a.sun_path.len() - 1
         )));
@@ -126,8 +168,9 @@ fn last_error() -> std::io::Error {
     std::io::Error::last_os_error()
 }
 
-/// Bytes the kernel holds for a queued message of `size` bytes, bookkeeping included.
-fn queued(size: usize) -> usize {
+/// Bytes of socket buffer for [`BUFFER`] queued messages of `size` bytes, the kernel's
+/// bookkeeping of each (about 1 KiB) included.
+pub fn queued(size: usize) -> usize {
     BUFFER * (size + 1024)
 }
 
@@ -187,12 +230,18 @@ impl Sender {
             };
             if r != 0 {
                 match last_error().raw_os_error() {
-                    // A socket nobody listens on: its receiver died; the file goes.
+                    // A socket nobody listens on, of a process that is gone (killed, so it
+                    // could not remove it): the file goes. One whose process lives is tried
+                    // again at the next send.
                     Some(libc::ECONNREFUSED) => {
-                        let _ = std::fs::remove_file(&path);
+                        if owner_gone(&path) {
+                            let _ = std::fs::remove_file(&path);
+                        } else {
+                            self.scanned.set(None);
+                        }
                     }
-                    // Gone meanwhile, or its backlog is full: the next look tries again.
-                    Some(libc::ENOENT | libc::EAGAIN) => {}
+                    // Gone meanwhile, or its backlog is full: the next send looks again.
+                    Some(libc::ENOENT | libc::EAGAIN) => self.scanned.set(None),
                     _ => {
                         return Err(Error::Ipc(format!(
                             "cannot connect to {}: {}",
@@ -284,9 +333,14 @@ impl Receiver {
         make_dir(dir)?;
         let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let path = dir.join(format!("{}-{n}.sock", std::process::id()));
-        let _ = std::fs::remove_file(&path);
+        // Bound and listening under another name first: a sender that finds the `.sock` can
+        // connect at once.
+        let making = path.with_extension("making");
+        for p in [&path, &making] {
+            let _ = std::fs::remove_file(p);
+        }
         let listener = seqpacket()?;
-        let (addr, len) = address(&path)?;
+        let (addr, len) = address(&making)?;
         // SAFETY: a valid sockaddr_un of `len` bytes on our own socket; then listen(2).
         let r = unsafe {
             let r = libc::bind(
@@ -301,12 +355,21 @@ impl Receiver {
             }
         };
         if r != 0 {
+            let e = last_error();
+            let _ = std::fs::remove_file(&making);
             return Err(Error::Ipc(format!(
-                "cannot listen on {}: {}",
-                path.display(),
-                last_error()
+                "cannot listen on {}: {e}",
+                making.display()
             )));
         }
+        std::fs::rename(&making, &path).map_err(|e| {
+            let _ = std::fs::remove_file(&making);
+            Error::Ipc(format!(
+                "cannot name {} {}: {e}",
+                making.display(),
+                path.display()
+            ))
+        })?;
         Ok(Receiver {
             path,
             size,
@@ -340,14 +403,9 @@ impl Receiver {
                     ))),
                 };
             }
-            // SAFETY: a new descriptor nothing else owns.
+            // SAFETY: a new descriptor nothing else owns. (A Unix connection's queue is its
+            // sender's buffer: nothing to size here.)
             let fd = unsafe { OwnedFd::from_raw_fd(fd) };
-            buffer(
-                &fd,
-                libc::SO_RCVBUFFORCE,
-                libc::SO_RCVBUF,
-                queued(self.size),
-            );
             self.conns.borrow_mut().push(fd);
             n += 1;
         }
@@ -471,5 +529,5 @@ impl Drop for Receiver {
 
 /// Removes the channel directories of the run `prefix`; true when there were any.
 pub fn remove_run(prefix: &str) -> bool {
-    std::fs::remove_dir_all(Path::new(ROOT).join(prefix)).is_ok()
+    std::fs::remove_dir_all(root().join(prefix)).is_ok()
 }

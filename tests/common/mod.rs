@@ -249,7 +249,7 @@ pub fn shm_entries(prefix: &str) -> Vec<String> {
 pub fn assert_no_shm(prefix: &str) {
     let left = shm_entries(prefix);
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
-    let sockets = std::path::Path::new(furrow_runtime::uds::ROOT).join(prefix);
+    let sockets = furrow_runtime::uds::root().join(prefix);
     assert!(!sockets.exists(), "left: {}", sockets.display());
 }
 

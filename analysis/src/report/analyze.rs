@@ -53,9 +53,10 @@ pub struct RunReport {
     pub spans: Vec<EventSpan>,
     /// Warnings (truncation, skipped channels).
     pub warnings: Vec<String>,
-    /// The channels' Parquet files already written (by [`analyze_into`]), relative to the run's
-    /// directory; `None` when the report writes them from [`RunReport::log`].
-    pub parquet: Option<Vec<String>>,
+    /// The channels' Parquet tables written while the log was read (by [`analyze_into`]),
+    /// staged until the report is written; `None` when the report writes them from
+    /// [`RunReport::log`].
+    pub parquet: Option<parquet::StagedTables>,
 }
 
 /// A reader that hashes what passes through it (FNV-1a 64), so the run's id costs no second
@@ -172,8 +173,9 @@ pub fn analyze(
     analyze_with(path, opts, progress, None)
 }
 
-/// As [`analyze`], writing each channel's Parquet table under `out` ([`parquet::run_dir`]) by
-/// row groups while the log is read, on a second thread, and keeping in
+/// As [`analyze`], writing each channel's Parquet table by row groups while the log is read, on
+/// a second thread, staged under `out` until [`super::write_report`] into `out` places them in
+/// the run's directory ([`parquet::run_dir`]), and keeping in
 /// [`RunReport::log`] only the fields the analysis reads: memory is then a chunk, a batch per
 /// channel and those columns, not the whole log.
 pub fn analyze_into(
@@ -262,14 +264,7 @@ fn analyze_with(
         warnings.push(format!("field events not shown: {e}"));
         Vec::new()
     });
-    let parquet = match staged {
-        None => None,
-        Some(s) => Some(s.finish(&parquet::run_dir_of(
-            out.unwrap_or(Path::new("")),
-            &cfg.robot.name,
-            &run_id,
-        ))?),
-    };
+    let parquet = staged.map(parquet::Staged::finish).transpose()?;
     Ok(RunReport {
         run_id,
         parquet,

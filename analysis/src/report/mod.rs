@@ -34,20 +34,18 @@ pub fn write_report(out: &Path, runs: &[RunReport]) -> Result<Vec<String>, Error
     })?;
     // The tables on the other core, while the documents are made.
     let (tables, docs) = rayon::join(
-        || -> Result<Vec<String>, Error> {
-            let mut written = Vec::new();
-            for r in runs {
-                let dir = parquet::run_dir(Path::new(""), r);
-                for f in parquet::write_run(out, r)? {
-                    written.push(dir.join(f).display().to_string());
-                }
-            }
-            Ok(written)
+        || -> Result<Vec<Vec<String>>, Error> {
+            runs.iter().map(|r| parquet::write_run(out, r)).collect()
         },
         || documents(out, runs),
     );
-    let mut written = docs?;
-    written.extend(tables?);
+    let (mut written, tables) = (docs?, tables?);
+    // Staged tables join the dataset only once everything else is written.
+    for (r, files) in runs.iter().zip(&tables) {
+        parquet::place_run(out, r, files)?;
+        let dir = parquet::run_dir(Path::new(""), r);
+        written.extend(files.iter().map(|f| dir.join(f).display().to_string()));
+    }
     Ok(written)
 }
 

@@ -4,8 +4,10 @@
 //! and their errors ([`crate::metrics::align`]).
 //!
 //! [`Staged`] writes the channels' tables while the log is read: each batch of the reader is a
-//! row group, compressed on a writing thread, into a staging directory that becomes the run's
-//! once the analysis knows the robot and the run's id (and is removed if it fails). A channel's
+//! row group, compressed on a writing thread, into a staging directory beside the dataset
+//! (`out/.furrow-staging-<pid>-<n>`). The tables join the run's directory only once the whole
+//! report is written ([`place_run`]); if anything fails before, the staging directory is removed
+//! (and one a killed report left is removed by the next report into `out`). A channel's
 //! rows are then in the log's order, where a table written from memory is sorted by log time:
 //! the same for a log written in time order, as MCAP writers normally write.
 
@@ -38,14 +40,9 @@ pub fn channel_file(topic: &str) -> String {
 
 /// The directory of a run.
 pub fn run_dir(out: &Path, r: &RunReport) -> PathBuf {
-    run_dir_of(out, &r.run.config.robot.name, &r.run_id)
-}
-
-/// The directory of robot `robot`'s run `run_id`.
-pub fn run_dir_of(out: &Path, robot: &str, run_id: &str) -> PathBuf {
     out.join("parquet")
-        .join(format!("robot={robot}"))
-        .join(format!("run={run_id}"))
+        .join(format!("robot={}", r.run.config.robot.name))
+        .join(format!("run={}", r.run_id))
 }
 
 /// The aligned errors of samples `rows` as a table.
@@ -121,13 +118,13 @@ pub struct Staged {
 }
 
 impl Staged {
-    /// Starts the writing thread, into a staging directory under `out/parquet`.
+    /// Starts the writing thread, into a staging directory `out/.furrow-staging-<pid>-<n>`
+    /// (beside the dataset, not in it); removes those a killed report left.
     pub fn start(out: &Path) -> Result<Staged, Error> {
         static STAGED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let n = STAGED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir = out
-            .join("parquet")
-            .join(format!(".staging-{}-{n}", std::process::id()));
+        remove_abandoned(out);
+        let dir = out.join(format!("{STAGING}{}-{n}", std::process::id()));
         std::fs::create_dir_all(&dir)
             .map_err(|e| Error::Output(format!("cannot create {}: {e}", dir.display())))?;
         let (tx, rx) = sync_channel::<(String, DataFrame)>(IN_FLIGHT);
@@ -184,17 +181,49 @@ impl Staged {
         }
     }
 
-    /// Finishes the tables and moves them into `run_dir`; returns their file names.
-    pub fn finish(self, run_dir: &Path) -> Result<Vec<String>, Error> {
+    /// Finishes the tables; they stay staged until [`place_run`] moves them.
+    pub fn finish(mut self) -> Result<StagedTables, Error> {
         let files = self.join()?;
-        std::fs::create_dir_all(run_dir)
-            .map_err(|e| Error::Output(format!("cannot create {}: {e}", run_dir.display())))?;
-        for f in &files {
-            let to = run_dir.join(f);
-            std::fs::rename(self.dir.join(f), &to)
-                .map_err(|e| Error::Output(format!("cannot write {}: {e}", to.display())))?;
+        Ok(StagedTables {
+            dir: std::mem::take(&mut self.dir),
+            files,
+        })
+    }
+}
+
+/// A run's channel tables, written and staged; removed with it unless placed.
+#[derive(Debug)]
+pub struct StagedTables {
+    dir: PathBuf,
+    files: Vec<String>,
+}
+
+impl Drop for StagedTables {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Prefix of the staging directories in a report's output directory.
+const STAGING: &str = ".furrow-staging-";
+
+/// Removes the staging directories in `out` whose report process is gone (killed mid-way).
+fn remove_abandoned(out: &Path) {
+    let Ok(rd) = std::fs::read_dir(out) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name
+            .strip_prefix(STAGING)
+            .and_then(|r| r.split('-').next())
+            .and_then(|p| p.parse::<i32>().ok())
+        else {
+            continue;
+        };
+        if pid > 0 && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
         }
-        Ok(files)
     }
 }
 
@@ -217,27 +246,57 @@ impl RowSink for Staged {
 impl Drop for Staged {
     fn drop(&mut self) {
         let _ = self.join();
-        let _ = std::fs::remove_dir_all(&self.dir);
+        // A finished one gave its directory to its tables.
+        if !self.dir.as_os_str().is_empty() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
     }
 }
 
-/// Writes the run's tables; returns the files written (relative to `out`).
+/// Writes the run's tables (the errors beside its staged channels, or every table into its
+/// directory); returns their file names.
 pub fn write_run(out: &Path, r: &RunReport) -> Result<Vec<String>, Error> {
-    let dir = run_dir(out, r);
+    let dir = match &r.parquet {
+        Some(st) => st.dir.clone(),
+        None => run_dir(out, r),
+    };
     std::fs::create_dir_all(&dir)
         .map_err(|e| Error::Output(format!("cannot create {}: {e}", dir.display())))?;
-    let mut written = match &r.parquet {
-        Some(files) => files.clone(),
-        None => Vec::new(),
-    };
-    if r.parquet.is_none() {
-        for (topic, c) in &r.log.channels {
-            let name = channel_file(topic);
-            write(&dir.join(&name), &mut c.frame.clone())?;
-            written.push(name);
+    let mut written = Vec::new();
+    match &r.parquet {
+        Some(st) => written.extend(st.files.iter().cloned()),
+        None => {
+            for (topic, c) in &r.log.channels {
+                let name = channel_file(topic);
+                write(&dir.join(&name), &mut c.frame.clone())?;
+                written.push(name);
+            }
         }
     }
     write_errors(&dir.join("errors.parquet"), r)?;
     written.push("errors.parquet".into());
     Ok(written)
+}
+
+/// Moves a run's staged tables (`files`, with its errors) into its directory under `out`,
+/// once the whole report is written.
+pub fn place_run(out: &Path, r: &RunReport, files: &[String]) -> Result<(), Error> {
+    let Some(st) = &r.parquet else {
+        return Ok(());
+    };
+    let to = run_dir(out, r);
+    std::fs::create_dir_all(&to)
+        .map_err(|e| Error::Output(format!("cannot create {}: {e}", to.display())))?;
+    for f in files {
+        let (from, into) = (st.dir.join(f), to.join(f));
+        std::fs::rename(&from, &into).map_err(|e| {
+            Error::Output(format!(
+                "cannot move {} to {}: {e} (the report's output directory must be the one \
+                 its logs were analysed into)",
+                from.display(),
+                into.display()
+            ))
+        })?;
+    }
+    Ok(())
 }

@@ -24,7 +24,7 @@ pub enum Transport {
     /// iceoryx2 shared memory with event wake-ups: the stack's transport.
     #[default]
     Iceoryx2,
-    /// Unix domain datagram sockets, the same messages copied through the kernel: to measure
+    /// Unix domain sockets (sequenced packets), the same messages copied through the kernel: to measure
     /// what shared memory saves (`furrow bench e2e`).
     Unix,
 }
@@ -104,7 +104,7 @@ pub struct RuntimeConfig {
     /// (`spin_us` aside).
     pub spin_cpu: Option<usize>,
     /// How the channels between the processes carry messages: `"iceoryx2"` (shared memory,
-    /// the default) or `"unix"` (datagram sockets, for comparison).
+    /// the default) or `"unix"` (Unix sockets, for comparison).
     #[serde(default)]
     pub transport: Transport,
 }
