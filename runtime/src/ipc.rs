@@ -91,9 +91,11 @@ impl Bus {
         &self.config
     }
 
-    /// True once SIGINT or SIGTERM arrived.
+    /// True once SIGINT or SIGTERM arrived (the node's handler records them). What
+    /// `Node::wait(0)` checks, without its `nanosleep(0)`: a system call in every period of
+    /// every control process.
     pub fn stop_requested(&self) -> bool {
-        self.node.wait(Duration::ZERO).is_err()
+        iceoryx2_bb_posix::signal::SignalHandler::termination_requested()
     }
 
     fn services<T: ZeroCopySend + Debug + Copy + 'static>(
