@@ -32,6 +32,15 @@ fn stack(
     )
 }
 
+/// `furrow run` of `config` on the real-time clock with each of `sets` as a `--set`.
+fn realtime_run(config: &str, out: &std::path::Path, prefix: &str, sets: &[&str]) -> Command {
+    let mut extra = vec!["--clock", "realtime"];
+    for s in sets {
+        extra.extend(["--set", s]);
+    }
+    run_cmd(config, out, prefix, &extra)
+}
+
 fn run_cmd(config: &str, out: &std::path::Path, prefix: &str, extra: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_furrow"));
     c.current_dir(common::root())
@@ -88,18 +97,11 @@ fn latency(path: &std::path::Path) -> Vec<(u64, bool, f64, f64, u64)> {
 fn killed_controller_stops_the_wheels_within_timeout_and_ramp() {
     let (_one_at_a_time, out, prefix) = stack("fault_kill_controller");
     // smc on the field circle, 100 Hz, no restart; the run starts 3 s after launch.
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
-        &[
-            "--clock",
-            "realtime",
-            "--set",
-            "sim.duration_s=20",
-            "--set",
-            "controller.kind=smc",
-        ],
+        &["sim.duration_s=20", "controller.kind=smc"],
     )
     .spawn()
     .unwrap();
@@ -146,22 +148,15 @@ fn killed_controller_stops_the_wheels_within_timeout_and_ramp() {
 #[test]
 fn restarted_estimator_resumes_from_the_last_pose_not_the_start() {
     let (_one_at_a_time, out, prefix) = stack("fault_restart_estimator");
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
         &[
-            "--clock",
-            "realtime",
-            "--set",
             "sim.duration_s=8",
-            "--set",
             "metrics.settle_s=0",
-            "--set",
             "controller.kind=smc",
-            "--set",
             "estimator.kind=ekf",
-            "--set",
             "runtime.restart.estimator=on-failure",
         ],
     )
@@ -216,28 +211,18 @@ fn assert_resumed(out: &std::path::Path) {
 #[test]
 fn a_killed_composed_process_is_restarted_whole_and_resumes() {
     let (_one_at_a_time, out, prefix) = stack("fault_restart_composed");
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
         &[
-            "--clock",
-            "realtime",
-            "--set",
             "sim.duration_s=8",
-            "--set",
             "metrics.settle_s=0",
-            "--set",
             "controller.kind=smc",
-            "--set",
             "estimator.kind=ekf",
-            "--set",
             r#"runtime.compose=["estimator","reference","controller"]"#,
-            "--set",
             "runtime.restart.estimator=on-failure",
-            "--set",
             "runtime.restart.reference=on-failure",
-            "--set",
             "runtime.restart.controller=on-failure",
         ],
     )
@@ -283,24 +268,17 @@ fn a_killed_composed_process_is_restarted_whole_and_resumes() {
 #[test]
 fn a_composed_estimator_goes_on_while_the_separate_reference_is_stopped() {
     let (_one_at_a_time, out, prefix) = stack("fault_composed_ec_reference");
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
         &[
-            "--clock",
-            "realtime",
-            "--set",
             "sim.duration_s=8",
-            "--set",
             "metrics.settle_s=0",
-            "--set",
             "controller.kind=smc",
-            "--set",
             r#"runtime.compose=["estimator","controller"]"#,
             // The stopped reference sends no heartbeat: 1.5 s stopped plus up to a 0.5 s
             // heartbeat gap must not be taken for a hang (2 s by default).
-            "--set",
             "runtime.stall_timeout_s=4",
         ],
     )
@@ -361,22 +339,15 @@ fn a_composed_estimator_goes_on_while_the_separate_reference_is_stopped() {
 #[test]
 fn a_composed_process_on_its_own_core_polls_and_loses_nothing() {
     let (_one_at_a_time, out, prefix) = stack("realtime_composed_spin");
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
         &[
-            "--clock",
-            "realtime",
-            "--set",
             "sim.duration_s=6",
-            "--set",
             "metrics.settle_s=0",
-            "--set",
             "controller.kind=smc",
-            "--set",
             r#"runtime.compose=["estimator","reference","controller"]"#,
-            "--set",
             "runtime.spin_cpu=1",
         ],
     )
@@ -445,20 +416,14 @@ fn a_composed_process_on_its_own_core_polls_and_loses_nothing() {
 #[test]
 fn restarted_controller_resumes_and_the_run_completes() {
     let (_one_at_a_time, out, prefix) = stack("fault_restart_controller");
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
         &[
-            "--clock",
-            "realtime",
-            "--set",
             "sim.duration_s=10",
-            "--set",
             "metrics.settle_s=0",
-            "--set",
             "controller.kind=smc",
-            "--set",
             "runtime.restart.controller=on-failure",
         ],
     )
@@ -516,18 +481,13 @@ fn restarted_controller_resumes_and_the_run_completes() {
 #[test]
 fn killed_logger_leaves_the_loop_running_and_a_readable_partial_log() {
     let (_one_at_a_time, out, prefix) = stack("fault_kill_logger");
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/field-circle-7m.toml",
         &out,
         &prefix,
         &[
-            "--clock",
-            "realtime",
-            "--set",
             "sim.duration_s=6",
-            "--set",
             "metrics.settle_s=0",
-            "--set",
             "controller.kind=smc",
         ],
     )
@@ -814,20 +774,14 @@ fn realtime_xue2018_stays_in_its_lockstep_regime() {
 #[test]
 fn realtime_settings_are_applied_or_warned_about() {
     let (_one_at_a_time, out, prefix) = stack("rt_settings");
-    let child = run_cmd(
+    let child = realtime_run(
         "configs/row-offset.toml",
         &out,
         &prefix,
         &[
-            "--clock",
-            "realtime",
-            "--set",
             "sim.duration_s=4",
-            "--set",
             "metrics.settle_s=0",
-            "--set",
             "runtime.rt.hw_io.cpu=1",
-            "--set",
             "runtime.rt.hw_io.sched_fifo_priority=10",
         ],
     )

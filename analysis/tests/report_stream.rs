@@ -125,12 +125,7 @@ fn the_streamed_report_is_the_report_of_the_whole_log() {
 struct Rows(std::sync::Mutex<BTreeMap<String, Vec<DataFrame>>>);
 
 impl RowSink for Rows {
-    fn rows(
-        &self,
-        topic: &str,
-        _schema: &str,
-        rows: DataFrame,
-    ) -> Result<(), furrow_analysis::Error> {
+    fn rows(&self, topic: &str, rows: DataFrame) -> Result<(), furrow_analysis::Error> {
         self.0
             .lock()
             .unwrap()

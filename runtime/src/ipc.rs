@@ -532,6 +532,22 @@ mod tests {
         }
     }
 
+    /// A bus over Unix sockets under a prefix of this test's own.
+    fn unix_bus(name: &str) -> (String, Bus) {
+        let prefix = format!("{name}_{}_", std::process::id());
+        let bus = Bus::new("r1", "t", Some(&prefix))
+            .unwrap()
+            .over(Transport::Unix);
+        (prefix, bus)
+    }
+
+    /// Pose `k`, stamped `k` throughout.
+    fn pose(k: u64) -> PoseMsg {
+        let mut p = PoseMsg::default();
+        p.stamp(k, k, k);
+        p
+    }
+
     #[test]
     fn unix_channels_queue_a_buffer_of_messages_per_receiver() {
         // A receiver that reads nothing while 4·BUFFER messages are sent gets the first ones,
@@ -539,10 +555,7 @@ mod tests {
         // (as root, or with net.core.wmem_max large enough), and never all (the newest are
         // dropped for it when its queue is full). A second receiver of the same channel that
         // reads as they come gets every one.
-        let prefix = format!("furrow_ipc_unix_{}_", std::process::id());
-        let bus = Bus::new("r1", "t", Some(&prefix))
-            .unwrap()
-            .over(Transport::Unix);
+        let (prefix, bus) = unix_bus("furrow_ipc_unix");
         let (slow, fast) = (
             bus.receiver::<PoseMsg>("pose").unwrap(),
             bus.receiver::<PoseMsg>("pose").unwrap(),
@@ -553,9 +566,7 @@ mod tests {
         let sent = 4 * BUFFER as u64;
         let mut fast_got = 0;
         for k in 0..sent {
-            let mut p = PoseMsg::default();
-            p.stamp(k, k, k);
-            tx.send(&p).unwrap();
+            tx.send(&pose(k)).unwrap();
             let m = fast
                 .wait(Duration::from_secs(1))
                 .unwrap()
@@ -595,18 +606,10 @@ mod tests {
         // A receiver that goes (a process that died) and one that comes (its restart): the
         // sender drops the first and serves the second from the next message on, which the
         // first send after `expect(1)` proves by reaching it.
-        let prefix = format!("furrow_ipc_unix_back_{}_", std::process::id());
-        let bus = Bus::new("r1", "t", Some(&prefix))
-            .unwrap()
-            .over(Transport::Unix);
+        let (prefix, bus) = unix_bus("furrow_ipc_unix_back");
         let first = bus.receiver::<PoseMsg>("pose").unwrap();
         let tx = bus.sender::<PoseMsg>("pose").unwrap();
         tx.connect(1).unwrap();
-        let pose = |k: u64| {
-            let mut p = PoseMsg::default();
-            p.stamp(k, k, k);
-            p
-        };
         tx.send(&pose(0)).unwrap();
         assert_eq!(first.try_recv().unwrap().map(|m| m.seq()), Some(0));
         drop(first);

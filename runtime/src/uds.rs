@@ -144,10 +144,11 @@ fn seqpacket() -> Result<OwnedFd, Error> {
     Ok(unsafe { OwnedFd::from_raw_fd(fd) })
 }
 
-/// Sets a socket buffer size: the forced option where allowed (as root), else the capped one.
-fn buffer(fd: &OwnedFd, forced: libc::c_int, capped: libc::c_int, bytes: usize) {
+/// Sets a connection's send buffer (its queue): past `net.core.wmem_max` where allowed (as
+/// root), else up to it.
+fn send_buffer(fd: &OwnedFd, bytes: usize) {
     let want = bytes.min(libc::c_int::MAX as usize) as libc::c_int;
-    for opt in [forced, capped] {
+    for opt in [libc::SO_SNDBUFFORCE, libc::SO_SNDBUF] {
         // SAFETY: a c_int option value of the right size on our own socket.
         let r = unsafe {
             libc::setsockopt(
@@ -252,12 +253,7 @@ impl Sender {
                 }
                 continue;
             }
-            buffer(
-                &fd,
-                libc::SO_SNDBUFFORCE,
-                libc::SO_SNDBUF,
-                queued(self.size),
-            );
+            send_buffer(&fd, queued(self.size));
             peers.push(Peer { path, fd });
         }
         Ok(())

@@ -132,8 +132,8 @@ pub type Keep = dyn Fn(&str, &str) -> bool;
 /// batches cut at the first chunk boundary past [`BATCH_ROWS`] rows; at the end one last batch
 /// per channel, possibly empty, so every channel is seen.
 pub trait RowSink {
-    /// `rows` of channel `topic` (schema `schema`): `log_time`, then every field.
-    fn rows(&self, topic: &str, schema: &str, rows: DataFrame) -> Result<(), Error>;
+    /// `rows` of channel `topic`: `log_time`, then every field.
+    fn rows(&self, topic: &str, rows: DataFrame) -> Result<(), Error>;
 }
 
 /// Rows of a channel gathered before they go to the sink: a Parquet row group's worth.
@@ -187,7 +187,7 @@ impl ChannelState {
         }
         match sink {
             None => Ok(()),
-            Some(sink) => sink.rows(&self.topic, &layout.message, frame),
+            Some(sink) => sink.rows(&self.topic, frame),
         }
     }
 

@@ -228,7 +228,7 @@ fn remove_abandoned(out: &Path) {
 }
 
 impl RowSink for Staged {
-    fn rows(&self, topic: &str, _schema: &str, rows: DataFrame) -> Result<(), Error> {
+    fn rows(&self, topic: &str, rows: DataFrame) -> Result<(), Error> {
         let sent = match self.tx.lock() {
             Ok(tx) => tx.as_ref().map(|tx| tx.send((topic.to_string(), rows))),
             Err(_) => None,
