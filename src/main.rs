@@ -45,6 +45,8 @@ enum Command {
     Logger(cli::process::LoggerArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
     Report(cli::report::ReportArgs),
+    /// Convert a log for other tools: `--ros2` writes a rosbag2 bag of standard ROS 2 messages.
+    Export(cli::export::ExportArgs),
     /// Identify the plant a log was driven on (slip, track, motor lag, GNSS noise and latency)
     /// and write it as DIR/plant.toml and DIR/identification.json.
     Identify(cli::identify::IdentifyArgs),
@@ -75,6 +77,7 @@ fn main() -> ExitCode {
         Command::Composed(a) => cli::process::composed(a),
         Command::Logger(a) => cli::process::logger(a),
         Command::Report(a) => cli::report::run(a),
+        Command::Export(a) => cli::export::run(a),
         Command::Emulate(a) => cli::emulate::run(a),
         Command::Plan(a) => cli::plan::run(a),
         Command::Identify(a) => cli::identify::run(a),

@@ -4,6 +4,7 @@
 //! - [`read`]: MCAP → one `DataFrame` per channel, decoded from the schemas in the file;
 //! - [`run`]: the config stored in the log, the path rebuilt from it, the clock;
 //! - [`events`]: the scripted field events (`/events`) as time spans;
+//! - [`export`]: a log as a rosbag2 bag of standard ROS 2 messages;
 //! - [`metrics`]: pose against path: cross-track, along-track, heading, position error;
 //! - [`fits`]: slip, kinematic calibration, error distribution (faer least squares);
 //! - [`identify`]: the plant a log was driven on (slip, track, motor lag, GNSS noise), as a
@@ -23,6 +24,7 @@
 
 pub mod error;
 pub mod events;
+pub mod export;
 pub mod files;
 pub mod fits;
 pub mod frame;

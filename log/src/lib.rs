@@ -5,6 +5,7 @@
 //!   Furrow's code; [`schema`] moves the derived schemas into the `furrow` package;
 //! - [`views`]: Foxglove's well-known schemas for the 3D and Map panels;
 //! - [`records`]: the names of the metadata records and their keys;
+//! - [`ros2`]: the messages as ROS 2 types, their definitions and their CDR encoding;
 //! - [`recorder`]: what one control period writes, the same for `furrow sim` and the logger;
 //! - [`summary`]: the typed run summary (`summary.json`: tracking, latency, CPU), written by
 //!   one function; [`stats`]: its statistics and the one percentile definition (linear
@@ -18,6 +19,7 @@
 pub mod error;
 pub mod recorder;
 pub mod records;
+pub mod ros2;
 pub mod schema;
 pub mod simulator;
 pub mod stats;

@@ -46,16 +46,22 @@ pub fn reference_in_frame(r: &ReferenceMsg) -> PoseInFrame {
     }
 }
 
-/// `foxglove.LocationFix` of a GPS fix, with its diagonal covariance (σ² east/north, (2σ)² up).
-pub fn location_fix(g: &GpsFixMsg) -> LocationFix {
+/// A fix's position covariance, row-major over east, north, up: diagonal, σ² east and north
+/// and (2σ)² up (receivers' vertical error is about twice the horizontal).
+pub fn fix_covariance(g: &GpsFixMsg) -> [f64; 9] {
     let h = g.sigma_m * g.sigma_m;
+    [h, 0.0, 0.0, 0.0, h, 0.0, 0.0, 0.0, 4.0 * h]
+}
+
+/// `foxglove.LocationFix` of a GPS fix, with its covariance ([`fix_covariance`]).
+pub fn location_fix(g: &GpsFixMsg) -> LocationFix {
     LocationFix {
         timestamp: Some(stamp(g.valid_ns)),
         frame_id: "gps".into(),
         latitude: g.latitude_deg,
         longitude: g.longitude_deg,
         altitude: g.altitude_m,
-        position_covariance: vec![h, 0.0, 0.0, 0.0, h, 0.0, 0.0, 0.0, 4.0 * h],
+        position_covariance: fix_covariance(g).to_vec(),
         position_covariance_type: location_fix::PositionCovarianceType::DiagonalKnown as i32,
         heading: None,
         velocity: None,

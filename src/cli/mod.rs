@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod emulate;
+pub mod export;
 pub mod identify;
 pub mod plan;
 pub mod process;

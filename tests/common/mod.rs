@@ -72,7 +72,8 @@ pub fn num(v: &serde_json::Value, pointer: &str) -> f64 {
 }
 
 /// A Python interpreter with the third-party `mcap` reader and its protobuf support, `shapely`
-/// and `geojson` (the readers the field plans are checked with): a virtual
+/// and `geojson` (the readers the field plans are checked with), `rosbags` and
+/// `mcap-ros2-support` (the ROS 2 bag readers): a virtual
 /// environment under cargo's temporary directory, created and filled from
 /// `tests/support/requirements.txt` on first use, so `cargo test` needs nothing installed but
 /// `python3` (with `venv`) and access to PyPI.
@@ -81,7 +82,10 @@ pub fn python_with_mcap() -> PathBuf {
     let py = venv.join("bin/python3");
     let ready = |py: &Path| {
         Command::new(py)
-            .args(["-c", "import mcap, mcap_protobuf, shapely, geojson"])
+            .args([
+                "-c",
+                "import mcap, mcap_protobuf, shapely, geojson, rosbags, mcap_ros2",
+            ])
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false)
