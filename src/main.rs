@@ -43,6 +43,8 @@ enum Command {
     Composed(cli::process::NodeArgs),
     /// The logger process.
     Logger(cli::process::LoggerArgs),
+    /// The live view: a Foxglove WebSocket server fed from the bus (started by `furrow run --live`).
+    Viz(cli::process::VizArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
     Report(cli::report::ReportArgs),
     /// Convert a log for other tools: `--ros2` writes a rosbag2 bag of standard ROS 2 messages.
@@ -76,6 +78,7 @@ fn main() -> ExitCode {
         Command::Controller(a) => cli::process::alone(Process::Controller, a),
         Command::Composed(a) => cli::process::composed(a),
         Command::Logger(a) => cli::process::logger(a),
+        Command::Viz(a) => cli::process::viz(a),
         Command::Report(a) => cli::report::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Emulate(a) => cli::emulate::run(a),

@@ -4,7 +4,8 @@
 //! message).
 
 mod common;
-use common::{assert_no_shm, assert_same_messages, fresh_dir, furrow};
+use common::{assert_no_shm, assert_same_messages, fresh_dir, fresh_dir_path, furrow};
+use furrow_control::msg::topic;
 
 /// `--set` arguments for each of `sets`.
 fn with_sets<'a>(mut args: Vec<&'a str>, sets: &[&'a str]) -> Vec<&'a str> {
@@ -188,4 +189,46 @@ fn thirty_lockstep_runs_with_the_truth_port_first_lose_nothing() {
         assert_eq!(s["steps"], 10_000, "run {i}: every period recorded");
         assert_no_shm(&prefix);
     }
+}
+
+/// `[[params]]`: changes scripted in time take effect in the first period at or after their
+/// time, in `furrow run` as in `furrow sim` (the same messages, `/params` included, and the
+/// same summary); before it every command is the unchanged run's, from it on they differ.
+#[test]
+fn scripted_parameter_changes_in_lockstep_equal_sim_and_change_the_law() {
+    let changes = r#"params=[{ at_s = 8.0, set = { "controller.k1" = 1.5, "controller.c" = 4.0 } }, { at_s = 12.005, set = { "controller.k2" = 3.0 } }]"#;
+    let base = [
+        "sim.duration_s=20",
+        "metrics.settle_s=5",
+        "controller.kind=smc",
+    ];
+    let mut sets = base.to_vec();
+    sets.push(changes);
+    let summary = equivalent("configs/field-circle-7m.toml", "params", &sets);
+    let told: Vec<(f64, &str)> = summary["param_changes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c["t_s"].as_f64().unwrap(), c["name"].as_str().unwrap()))
+        .collect();
+    // 12.005 s at 10 ms periods: period 1201, 12.01 s.
+    assert_eq!(told.len(), 3, "{told:?}");
+    for ((t, name), (want_t, want)) in told.iter().zip([
+        (8.0, "controller.c"),
+        (8.0, "controller.k1"),
+        (12.01, "controller.k2"),
+    ]) {
+        assert!((t - want_t).abs() < 1e-9 && *name == want, "{told:?}");
+    }
+    let with = common::mcap_messages(&fresh_dir_path("lockstep_sim_params").join("run.mcap"));
+    assert_eq!(with[topic::PARAMS].len(), 3);
+    let plain = fresh_dir("lockstep_params_none");
+    common::sim("configs/field-circle-7m.toml", &plain, &base);
+    let without = common::mcap_messages(&plain.join("run.mcap"));
+    assert!(!without.contains_key(topic::PARAMS));
+    let (a, b) = (&with[topic::COMMAND], &without[topic::COMMAND]);
+    assert_eq!(a.len(), b.len());
+    let first = a.iter().zip(b).position(|(x, y)| x.2 != y.2);
+    // Commands are numbered from period 0: the first to differ is period 800's.
+    assert_eq!(first, Some(800), "the change took effect elsewhere");
 }

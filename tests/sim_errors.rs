@@ -150,3 +150,65 @@ fn bad_hardware_sections_name_the_field_and_the_fix() {
         "nothing written"
     );
 }
+
+/// `[[params]]` and `[live]`: each mistake named with its entry, the field and the fix.
+#[test]
+fn bad_parameter_changes_and_live_settings_are_reported() {
+    let dir = fresh_dir("bad_params");
+    let o = dir.join("out");
+    let o = o.to_str().unwrap();
+    for (set, expected) in [
+        (
+            r#"params=[{ at_s = 5.0, set = { "controller.kx" = 1.0 } }]"#,
+            &[
+                "params[0].set",
+                "controller.kx cannot be changed while smc drives",
+                "the live parameters are controller.k1",
+            ][..],
+        ),
+        (
+            r#"params=[{ at_s = 1.0, set = { "controller.k1" = -1.0 } }]"#,
+            &["params[0].set: controller.k1 must be > 0, got -1"][..],
+        ),
+        (
+            r#"params=[{ at_s = 1.0, set = { "controller.k1" = 1.0 } }, { at_s = 500.0, set = { "controller.k2" = 1.0 } }]"#,
+            &["params[1].at_s must be < sim.duration_s"][..],
+        ),
+        (
+            r#"params=[{ at_s = 1.0, set = {} }]"#,
+            &["params[0].set is empty"][..],
+        ),
+        (
+            r#"live.every={ "/nope" = 2 }"#,
+            &[
+                "live.every: \"/nope\" is not a channel of the live view",
+                "/pose",
+            ][..],
+        ),
+        (
+            r#"live.every={ "/wheels" = 0 }"#,
+            &["live.every.\"/wheels\" must be at least 1"][..],
+        ),
+        (
+            "live.backlog=0",
+            &["live.backlog must be between 1 and 1048576"][..],
+        ),
+    ] {
+        let mut wants = vec!["configs/row-offset.toml"];
+        wants.extend_from_slice(expected);
+        fails_with(
+            &[
+                "sim",
+                "configs/row-offset.toml",
+                "--out",
+                o,
+                "--set",
+                "controller.kind=smc",
+                "--set",
+                set,
+            ],
+            &wants,
+        );
+    }
+    assert!(!dir.join("out").exists(), "nothing is written");
+}

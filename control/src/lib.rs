@@ -41,6 +41,7 @@ pub mod kinematics;
 pub mod motor;
 pub mod msg;
 pub mod node;
+pub mod params;
 pub mod reference;
 pub mod rng;
 pub mod route;

@@ -618,6 +618,37 @@ pub struct LatencyMsg {
 }
 stamped!(LatencyMsg, [applied_v, applied_omega]);
 
+/// Where a parameter change came from, in [`ParamMsg::source`].
+pub mod param_source {
+    /// `[[events]]` in the config.
+    pub const SCRIPTED: u32 = 0;
+    /// The live view.
+    pub const LIVE: u32 = 1;
+}
+
+/// A parameter change ([`crate::params`]): asked for on `/params/set` (the live view → the
+/// controller), applied on `/params` (the controller → the log), stamped with the period it
+/// took effect in.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
+#[cfg_attr(feature = "foxglove", derive(foxglove::Encode))]
+pub struct ParamMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// The new value.
+    pub value: f64,
+    /// When the change was asked for: the live view's time when a client set it, the
+    /// period's own time for a scripted change; `valid_ns − asked_ns` is how long it took.
+    pub asked_ns: u64,
+    /// Index of the parameter in [`crate::params::NAMES`].
+    pub param: u32,
+    /// One of [`param_source`].
+    pub source: u32,
+}
+stamped!(ParamMsg, [value]);
+
 /// The first sequence number of the controller's stop commands, which answer no period (its
 /// input went stale): far above any period, so they are never taken for one.
 pub const STOP_SEQ: u64 = 1 << 63;
@@ -642,12 +673,36 @@ pub mod topic {
     pub const DEVICES: &str = "/status/devices";
     /// Lockstep only: the logger's progress (`StatusMsg::periods`), which paces hw-io.
     pub const LOGGED: &str = "/logged";
+    /// Parameter changes applied by the controller ([`ParamMsg`](super::ParamMsg)).
+    pub const PARAMS: &str = "/params";
+    /// Parameter changes asked for by the live view.
+    pub const PARAMS_SET: &str = "/params/set";
     /// Foxglove views (well-known schemas, for the 3D and Map panels).
     pub const VIEW_ROBOT: &str = "/foxglove/robot";
     pub const VIEW_ROBOT_TRUTH: &str = "/foxglove/robot_truth";
     pub const VIEW_REFERENCE: &str = "/foxglove/reference";
     pub const VIEW_GPS: &str = "/foxglove/gps";
     pub const VIEW_PATH: &str = "/foxglove/path";
+
+    /// The channels the live view streams (`furrow run --live`): the bus's and the views.
+    pub const LIVE: [&str; 16] = [
+        POSE,
+        POSE_TRUTH,
+        REFERENCE,
+        COMMAND,
+        WHEELS,
+        GPS,
+        TRACKING_ERROR,
+        STATUS,
+        LATENCY,
+        DEVICES,
+        VIEW_ROBOT,
+        VIEW_ROBOT_TRUTH,
+        VIEW_REFERENCE,
+        VIEW_GPS,
+        VIEW_PATH,
+        PARAMS,
+    ];
 
     /// The channels a process can wait on, numbered from 1 for [`StatusMsg::waiting_on`](super::StatusMsg::waiting_on).
     const WAITABLE: [&str; 8] = [

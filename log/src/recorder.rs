@@ -19,8 +19,8 @@ use furrow_control::field_events::{FieldConditions, FieldEvents};
 use furrow_control::geometry::Pose2;
 use furrow_control::kinematics::tracking_error;
 use furrow_control::msg::{
-    topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg, PoseMsg,
-    ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
+    param_source, topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg,
+    ParamMsg, PoseMsg, ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
 };
 use furrow_control::node::seconds;
 use furrow_control::reference::{cross_track, Path};
@@ -28,7 +28,7 @@ use furrow_control::Scenario;
 
 use crate::error::Error;
 use crate::records;
-use crate::summary::{summarize, RunInfo, Sample, TrackingSummary};
+use crate::summary::{summarize, ParamChanged, RunInfo, Sample, TrackingSummary};
 use crate::views;
 use crate::writer::{Channel, LogWriter};
 
@@ -64,6 +64,8 @@ struct Channels {
     devices: Option<Channel>,
     /// Simulator with `[[events]]` only: the field conditions.
     events: Option<EventChannel>,
+    /// Added with the first parameter change, so a run without one keeps its channels.
+    params: Option<Channel>,
 }
 
 /// The `/events` channel and the conditions last written.
@@ -98,6 +100,7 @@ pub struct SummaryRecorder {
     given_up_steps: u64,
     /// The true pose's first projection.
     first_s: Option<f64>,
+    param_changes: Vec<ParamChanged>,
 }
 
 impl SummaryRecorder {
@@ -123,6 +126,7 @@ impl SummaryRecorder {
             slowed_steps: 0,
             given_up_steps: 0,
             first_s: None,
+            param_changes: Vec::new(),
         }
     }
 
@@ -157,6 +161,22 @@ impl SummaryRecorder {
         self.first_s.get_or_insert(ts);
     }
 
+    /// A parameter change the controller applied.
+    pub fn param(&mut self, m: &ParamMsg) {
+        self.param_changes.push(ParamChanged {
+            t_s: seconds(m.valid_ns, self.origin_ns),
+            name: furrow_control::params::name(m.param)
+                .unwrap_or("unknown")
+                .to_string(),
+            value: m.value,
+            source: match m.source {
+                param_source::LIVE => "live",
+                _ => "scripted",
+            }
+            .to_string(),
+        });
+    }
+
     /// The summary of the periods recorded.
     pub fn finish(mut self) -> TrackingSummary {
         self.info.duration_s = self.samples.len() as f64 * self.dt;
@@ -167,6 +187,7 @@ impl SummaryRecorder {
             (Some(a), Some(b)) => b - a,
             _ => 0.0,
         });
+        s.param_changes = self.param_changes;
         s
     }
 }
@@ -250,6 +271,7 @@ impl<W: Write + Seek> Recorder<W> {
                     } else {
                         None
                     },
+                    params: None,
                 };
                 if cfg.log.views {
                     use foxglove::schemas::{LocationFix, PoseInFrame, SceneUpdate};
@@ -403,6 +425,20 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn devices(&mut self, m: &DeviceStatusMsg) -> Result<()> {
         if let Some((l, ch)) = self.log.as_mut() {
             if let Some(c) = ch.devices.as_mut() {
+                l.write(c, m.publish_ns, m.publish_ns, m)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Logs a parameter change the controller applied (`/params`) and tells the summary.
+    pub fn params(&mut self, m: &ParamMsg) -> Result<()> {
+        self.summary.param(m);
+        if let Some((l, ch)) = self.log.as_mut() {
+            if ch.params.is_none() {
+                ch.params = Some(l.channel::<ParamMsg>(topic::PARAMS)?);
+            }
+            if let Some(c) = ch.params.as_mut() {
                 l.write(c, m.publish_ns, m.publish_ns, m)?;
             }
         }

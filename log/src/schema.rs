@@ -1,6 +1,7 @@
 //! Schemas of Furrow's own messages: the `foxglove::Encode` derive's descriptors, moved into
 //! the `furrow` protobuf package so every log names them `furrow.PoseMsg`, ….
 
+use foxglove::Encode;
 use prost::Message as _;
 
 use crate::error::Error;
@@ -33,4 +34,20 @@ pub fn rename_package(name: &str, data: &[u8]) -> Result<(String, Vec<u8>), Erro
         }
     }
     Ok((format!("{PACKAGE}.{short}"), set.encode_to_vec()))
+}
+
+/// The schema a channel of `T` carries in the log, and in the live view: (name, encoding,
+/// data). Foxglove's own well-known types keep their names; Furrow's are renamed into the
+/// `furrow` package ([`rename_package`]).
+pub fn schema_of<T: Encode>(topic: &str) -> Result<(String, String, Vec<u8>), Error> {
+    let schema = T::get_schema().ok_or_else(|| Error::Schema {
+        what: topic.to_string(),
+        detail: "the message type has no schema".into(),
+    })?;
+    let (name, data) = if schema.name.starts_with("foxglove.") {
+        (schema.name.clone(), schema.data.to_vec())
+    } else {
+        rename_package(&schema.name, &schema.data)?
+    };
+    Ok((name, schema.encoding.clone(), data))
 }

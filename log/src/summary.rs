@@ -86,6 +86,20 @@ pub struct TrackingSummary {
     /// the start, counting laps (m). `None` where unknown.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub path_progress_m: Option<f64>,
+    /// Parameter changes the controller applied (`/params`), in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub param_changes: Vec<ParamChanged>,
+}
+
+/// A parameter change as the summary tells it: "gains changed at t = …".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamChanged {
+    /// When it took effect: the period's time since the start (s).
+    pub t_s: f64,
+    pub name: String,
+    pub value: f64,
+    /// `scripted` (`[[params]]`) or `live` (the live view).
+    pub source: String,
 }
 
 /// Descriptive fields of a run, copied into the summary.
@@ -151,6 +165,7 @@ pub fn summarize(info: &RunInfo, samples: &[Sample]) -> TrackingSummary {
             speed_given_up_s: None,
         },
         path_progress_m: None,
+        param_changes: Vec::new(),
     }
 }
 
@@ -326,7 +341,7 @@ impl RunSummary {
             s.command.reference_slowed_s.unwrap_or(f64::NAN),
             s.command.speed_given_up_s.unwrap_or(f64::NAN),
             out.display()
-        )
+        ) + &changes(&s.param_changes)
     }
 
     /// Writes `summary.json` at `path`: the one place the file is written.
@@ -347,6 +362,25 @@ impl RunSummary {
             path: path.to_path_buf(),
             source,
         })
+    }
+}
+
+/// `; gains changed at t = 5.00 s (controller.k1 = 2), …` for the summary line; empty when
+/// nothing changed.
+fn changes(c: &[ParamChanged]) -> String {
+    let told: Vec<String> = c
+        .iter()
+        .map(|p| {
+            format!(
+                "t = {:.2} s ({} = {}, {})",
+                p.t_s, p.name, p.value, p.source
+            )
+        })
+        .collect();
+    if told.is_empty() {
+        String::new()
+    } else {
+        format!("; gains changed at {}", told.join(", "))
     }
 }
 

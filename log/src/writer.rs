@@ -24,7 +24,7 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
 use crate::error::Error;
-use crate::schema::rename_package;
+use crate::schema::schema_of;
 
 type Result<T> = std::result::Result<T, Error>;
 
@@ -273,24 +273,16 @@ impl<W: Write + Seek> LogWriter<W> {
 
     /// Adds a channel on `topic` for messages of type `T`.
     pub fn channel<T: Encode>(&mut self, topic: &str) -> Result<Channel> {
-        let schema = T::get_schema().ok_or_else(|| Error::Schema {
-            what: topic.to_string(),
-            detail: "the message type has no schema".into(),
-        })?;
-        let (name, data) = if schema.name.starts_with("foxglove.") {
-            (schema.name.clone(), schema.data.to_vec())
-        } else {
-            rename_package(&schema.name, &schema.data)?
-        };
+        let (name, encoding, data) = schema_of::<T>(topic)?;
         let id = match &mut self.sink {
             Sink::Here(w) => {
-                let sid = w.add_schema(&name, &schema.encoding, &data)?;
+                let sid = w.add_schema(&name, &encoding, &data)?;
                 w.add_channel(sid, topic, &T::get_message_encoding(), &BTreeMap::new())?
             }
             Sink::Thread(worker) => {
                 let (done, id) = sync_channel(1);
                 worker.send(Op::Channel {
-                    schema: (name, schema.encoding.clone(), data),
+                    schema: (name, encoding, data),
                     topic: topic.to_string(),
                     encoding: T::get_message_encoding(),
                     done,

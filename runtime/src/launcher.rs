@@ -51,7 +51,12 @@ pub struct RunOptions {
     pub set: Vec<String>,
     /// iceoryx2 prefix of this run; `None`: the robot's, [`default_prefix`].
     pub prefix: Option<String>,
+    /// Serve the live view (`furrow viz`) here.
+    pub live: Option<std::net::SocketAddr>,
 }
+
+/// The live view's address when `--live` names none: Foxglove's default port, on loopback.
+pub const LIVE_ADDR: &str = "127.0.0.1:8765";
 
 /// What a finished run wrote.
 #[derive(Debug, Clone)]
@@ -314,18 +319,11 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     let status_rx = bus.receiver::<StatusMsg>(topic::STATUS)?;
     let exe = std::env::current_exe().map_err(Error::os("cannot find the furrow executable"))?;
     let composed = cfg.runtime.composed();
-    let spawn = |id: Process, resume: Option<&PoseMsg>| -> Result<Child> {
-        let name = id.name();
+    // `furrow <command> CONFIG --set … --clock … --prefix … --origin-ns …`, a child that dies
+    // with the launcher.
+    let command = |command: &str| -> Command {
         let mut c = Command::new(&exe);
-        c.arg(if composed.contains(&id) {
-            "composed"
-        } else {
-            name
-        })
-        .arg(&args.config);
-        if let Some(p) = resume {
-            c.arg("--resume-pose").arg(crate::resume::encode(p));
-        }
+        c.arg(command).arg(&args.config);
         for s in &args.set {
             c.arg("--set").arg(s);
         }
@@ -337,9 +335,6 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             "--origin-ns",
             &origin_ns.to_string(),
         ]);
-        if id == Process::Logger {
-            c.arg("--out").arg(&args.out);
-        }
         // A child must not outlive the launcher (killed, or its terminal gone): it gets
         // SIGTERM when the launcher dies.
         // SAFETY: prctl in the forked child before exec; async-signal-safe.
@@ -350,7 +345,38 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
                 Ok(())
             });
         }
+        c
+    };
+    let spawn = |id: Process, resume: Option<&PoseMsg>| -> Result<Child> {
+        let name = id.name();
+        let mut c = command(if composed.contains(&id) {
+            "composed"
+        } else {
+            name
+        });
+        if let Some(p) = resume {
+            c.arg("--resume-pose").arg(crate::resume::encode(p));
+        }
+        if id == Process::Logger {
+            c.arg("--out").arg(&args.out);
+        }
         c.spawn().map_err(Error::os(format!("cannot start {name}")))
+    };
+    // The live view first, so it subscribes before the first period; it is not supervised: if
+    // it dies the run goes on without it.
+    let mut viz = match args.live {
+        Some(addr) => {
+            let mut c = command("viz");
+            c.arg("--live")
+                .arg(addr.to_string())
+                .arg("--out")
+                .arg(&args.out);
+            Some(
+                c.spawn()
+                    .map_err(Error::os("cannot start the live view (viz)"))?,
+            )
+        }
+        None => None,
     };
     let mut procs: Vec<Proc> = Vec::new();
     // Composed nodes run in the process of the first of them.
@@ -413,6 +439,15 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         if let Some(rx) = &pose_rx {
             while let Some(p) = rx.try_recv()? {
                 last_pose = Some(p);
+            }
+        }
+        if let Some(c) = viz.as_mut() {
+            if let Ok(Some(st)) = c.try_wait() {
+                eprintln!(
+                    "run: the live view stopped ({}); the run goes on without it",
+                    describe(&st)
+                );
+                viz = None;
             }
         }
         if bus.stop_requested() {
@@ -534,6 +569,9 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             signal(c, libc::SIGTERM);
         }
     }
+    if let Some(c) = &viz {
+        signal(c, libc::SIGTERM);
+    }
     let deadline = monotonic_ns() + 3_000_000_000;
     for p in procs.iter_mut() {
         let name = p.name();
@@ -556,6 +594,20 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             std::thread::sleep(Duration::from_millis(10));
         }
         p.child = None;
+    }
+    if let Some(mut c) = viz.take() {
+        loop {
+            match c.try_wait() {
+                Ok(Some(_)) | Err(_) => break,
+                Ok(None) if monotonic_ns() > deadline => {
+                    ignored.push("viz".to_string());
+                    let _ = c.kill();
+                    let _ = c.wait();
+                    break;
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(10)),
+            }
+        }
     }
     for name in &ignored {
         eprintln!("run: {name} ignored SIGTERM for 3 s; killed");

@@ -109,6 +109,9 @@ pub fn simulate_with<W: Write + Seek>(
                 command,
             };
             rec.step(&step)?;
+            for m in controller.take_applied() {
+                rec.params(&m)?;
+            }
             observe(&step);
             hw.actuate(
                 Twist {

@@ -1,5 +1,5 @@
-//! The on-robot process commands (`furrow hw-io|estimator|reference|controller|composed|logger`),
-//! as the launcher starts them.
+//! The on-robot process commands (`furrow hw-io|estimator|reference|controller|composed|logger`)
+//! and the live view's (`furrow viz`), as the launcher starts them.
 
 use std::path::PathBuf;
 
@@ -36,6 +36,19 @@ pub struct LoggerArgs {
     /// Output directory for run.mcap and summary.json.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+}
+
+/// Arguments of `furrow viz`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct VizArgs {
+    #[command(flatten)]
+    node: NodeArgs,
+    /// Where the live view's WebSocket server listens.
+    #[arg(long, value_name = "ADDR:PORT", default_value = furrow_runtime::launcher::LIVE_ADDR)]
+    live: std::net::SocketAddr,
+    /// Directory for `live.json` (what was forwarded and lost) at the end.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 impl TryFrom<NodeArgs> for NodeOptions {
@@ -77,4 +90,13 @@ pub fn logger(a: LoggerArgs) -> anyhow::Result<()> {
         &NodeOptions::try_from(a.node)?,
         &a.out,
     )?)
+}
+
+/// Runs the live view.
+pub fn viz(a: VizArgs) -> anyhow::Result<()> {
+    Ok(process::viz::run(&process::viz::VizOptions {
+        node: NodeOptions::try_from(a.node)?,
+        addr: a.live,
+        out: a.out,
+    })?)
 }

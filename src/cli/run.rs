@@ -1,4 +1,5 @@
-//! `furrow run CONFIG [--out DIR] [--clock C] [--set K=V]... [--compare LIST]`: the launcher.
+//! `furrow run CONFIG [--out DIR] [--clock C] [--set K=V]... [--compare LIST] [--live [ADDR]]`:
+//! the launcher.
 
 use std::path::PathBuf;
 
@@ -29,6 +30,11 @@ pub struct RunArgs {
     /// Do not print the human summary.
     #[arg(long)]
     quiet: bool,
+    /// Serve a live view (Foxglove WebSocket) of the run at ADDR:PORT, from a process of its
+    /// own; `[live]` in the config decimates channels.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = furrow_runtime::launcher::LIVE_ADDR)]
+    live: Option<std::net::SocketAddr>,
 }
 
 /// Runs `furrow run`.
@@ -51,6 +57,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             clock: a.clock,
             set,
             prefix: a.prefix.clone(),
+            live: a.live,
         };
         let done = launcher::run(&opts)?;
         if !a.quiet {

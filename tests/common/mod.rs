@@ -73,7 +73,7 @@ pub fn num(v: &serde_json::Value, pointer: &str) -> f64 {
 
 /// A Python interpreter with the third-party `mcap` reader and its protobuf support, `shapely`
 /// and `geojson` (the readers the field plans are checked with), `rosbags` and
-/// `mcap-ros2-support` (the ROS 2 bag readers): a virtual
+/// `mcap-ros2-support` (the ROS 2 bag readers), `websockets` (the live view's client): a virtual
 /// environment under cargo's temporary directory, created and filled from
 /// `tests/support/requirements.txt` on first use, so `cargo test` needs nothing installed but
 /// `python3` (with `venv`) and access to PyPI.
@@ -84,7 +84,7 @@ pub fn python_with_mcap() -> PathBuf {
         Command::new(py)
             .args([
                 "-c",
-                "import mcap, mcap_protobuf, shapely, geojson, rosbags, mcap_ros2",
+                "import mcap, mcap_protobuf, shapely, geojson, rosbags, mcap_ros2, websockets",
             ])
             .output()
             .map(|o| o.status.success())
@@ -142,6 +142,20 @@ pub fn mcap_messages(path: &Path) -> std::collections::BTreeMap<String, Vec<(u64
         ));
     }
     out
+}
+
+/// Per channel: the name of its schema, from the file's summary, read with the `mcap` crate.
+pub fn mcap_schemas(path: &Path) -> std::collections::BTreeMap<String, String> {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    summary
+        .channels
+        .values()
+        .map(|c| {
+            let schema = c.schema.as_ref().map_or(String::new(), |s| s.name.clone());
+            (c.topic.clone(), schema)
+        })
+        .collect()
 }
 
 /// A protobuf field value of a flat message.

@@ -146,6 +146,26 @@ impl ControllerConfig {
         ]
     }
 
+    /// The gain named `field` (`k1`, `kx`, …: a name of [`Self::gains`]), to be set.
+    pub fn gain_mut(&mut self, field: &str) -> Option<&mut Option<f64>> {
+        Some(match field {
+            "k1" => &mut self.k1,
+            "k2" => &mut self.k2,
+            "k3" => &mut self.k3,
+            "phi" => &mut self.phi,
+            "c" => &mut self.c,
+            "kx" => &mut self.kx,
+            "ky" => &mut self.ky,
+            "ktheta" => &mut self.ktheta,
+            "lookahead_min_m" => &mut self.lookahead_min_m,
+            "lookahead_time_s" => &mut self.lookahead_time_s,
+            "k" => &mut self.k,
+            "k_soft" => &mut self.k_soft,
+            "k_yaw" => &mut self.k_yaw,
+            _ => return None,
+        })
+    }
+
     /// Checks every gain in the table, the chosen law's and the others': a gain kept for
     /// `--set controller.kind=…` must be one that law can run with, found now rather than when
     /// the law is switched to in the field.

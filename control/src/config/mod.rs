@@ -15,6 +15,7 @@ mod field;
 mod gps;
 mod gyro;
 mod hw;
+mod live;
 mod log;
 mod plant;
 mod reference;
@@ -37,6 +38,7 @@ pub use field::{
 pub use gps::GpsConfig;
 pub use gyro::GyroConfig;
 pub use hw::{GpsDeviceConfig, HwConfig, HwKind, MotorDeviceConfig, MotorProtocol, OriginMode};
+pub use live::LiveConfig;
 pub use log::LogConfig;
 pub use plant::{EncoderConfig, Ground, PlantConfig, MULTIPLIER_RANGE};
 pub use reference::{Direction, ReferenceConfig, ReferenceKind, TimingKind};
@@ -90,6 +92,12 @@ pub struct Config {
     /// The simulated gyro; left out of the resolved config while all defaults.
     #[serde(default, skip_serializing_if = "GyroConfig::is_default")]
     pub gyro: GyroConfig,
+    /// Parameter changes scripted in time (`[[params]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<crate::params::ParamChange>,
+    /// The live view; left out of the resolved config while all defaults.
+    #[serde(default, skip_serializing_if = "LiveConfig::is_default")]
+    pub live: LiveConfig,
 }
 
 /// Reads `path`, applies `overrides` (`key.path=value`, the value parsed as TOML, else taken
@@ -255,6 +263,7 @@ impl Config {
             ));
         }
         self.gyro.validate()?;
+        self.live.validate()?;
         match (&self.field, self.reference.kind) {
             (Some(f), ReferenceKind::Route)
                 if f.pivots() && self.reference.timing == TimingKind::Time =>
@@ -280,6 +289,7 @@ impl Config {
             (sl, sr),
             crate::config::MAX_FIXES_IN_FLIGHT / self.gps.rate_hz,
         )?;
+        crate::params::validate(self)?;
         self.runtime.validate_rt()
     }
 

@@ -3,11 +3,15 @@
 
 use std::sync::Arc;
 
-use crate::config::TimingKind;
+use crate::config::{Config, ControllerConfig, TimingKind};
 use crate::controller::{pivot, AnyController, ControlInput, Controller, SlipEstimate};
+use crate::error::{positive, Error};
 use crate::geometry::{Pose2, RefPoint, Twist};
 use crate::kinematics::{tracking_error, wheel_speeds, Limits, Priority};
-use crate::msg::{segment, CommandMsg, PoseMsg, ReferenceMsg, Stamped, TrackingErrorMsg};
+use crate::msg::{
+    param_source, segment, CommandMsg, ParamMsg, PoseMsg, ReferenceMsg, Stamped, TrackingErrorMsg,
+};
+use crate::params;
 use crate::reference::{cross_track, Path};
 use crate::scenario::Scenario;
 
@@ -41,6 +45,44 @@ pub struct ControllerNode {
     pub speed_limited: bool,
     /// Steps with [`Self::speed_limited`] set.
     pub speed_limited_steps: u64,
+    /// The law's config, from which a gain change builds the law again.
+    controller: ControllerConfig,
+    /// Whether the pose timeout applies (real time) and so can be changed.
+    pose_timeout_applies: bool,
+    /// `[[params]]`: (first period, parameter, value), in order, and the next one due.
+    scripted: Vec<(u64, u32, f64)>,
+    next_scripted: usize,
+    /// Changes applied since the process last took them ([`Self::applied`]), to publish on
+    /// `/params`; room for the scripted ones and [`LIVE_PER_PERIOD`] live ones is reserved.
+    applied: Vec<ParamMsg>,
+    param_seq: u64,
+}
+
+/// Live changes one period takes at most; more wait for the next period (the live view
+/// sends one per parameter set, so a flood is spread over periods, never allocated for).
+pub const LIVE_PER_PERIOD: usize = 16;
+
+/// `[[params]]` as (first period, parameter, value), in time order: a change at `at_s` takes
+/// effect from the first period at or after it.
+fn scripted(cfg: &Config) -> Vec<(u64, u32, f64)> {
+    let dt = cfg.sim.control_period_s;
+    let mut out: Vec<(u64, u32, f64)> = cfg
+        .params
+        .iter()
+        .flat_map(|p| {
+            // The period of `at_s`, not one later for a rounding of at_s / dt.
+            let period = ((p.at_s / dt) * (1.0 - 1e-12)).ceil() as u64;
+            p.set
+                .iter()
+                .filter_map(move |(name, &v)| Some((period, params::id(name)?, v)))
+        })
+        .collect();
+    out.sort_by_key(|&(period, _, _)| period);
+    out
+}
+
+fn scripted_count(cfg: &Config) -> usize {
+    cfg.params.iter().map(|p| p.set.len()).sum()
 }
 
 impl ControllerNode {
@@ -67,7 +109,66 @@ impl ControllerNode {
             },
             speed_limited: false,
             speed_limited_steps: 0,
+            controller: cfg.controller.clone(),
+            pose_timeout_applies: pose_timeout_s.is_finite(),
+            scripted: scripted(cfg),
+            next_scripted: 0,
+            applied: Vec::with_capacity(scripted_count(cfg) + LIVE_PER_PERIOD),
+            param_seq: 0,
         }
+    }
+
+    /// Applies parameter `param` = `value` ([`crate::params`]), asked for at `asked_ns`, from
+    /// period `pose` on: the
+    /// law built again with the new gain (its internal state starts afresh), or the new
+    /// timeout. A change the law refuses is refused whole, with the config's message. The
+    /// change is queued for [`Self::take_applied`] when there is room ([`LIVE_PER_PERIOD`]).
+    pub fn set_param(
+        &mut self,
+        param: u32,
+        value: f64,
+        source: u32,
+        asked_ns: u64,
+        pose: &PoseMsg,
+    ) -> Result<(), Error> {
+        let name = params::name(param)
+            .ok_or_else(|| Error::invalid(format!("no parameter number {param}")))?;
+        if let Some(c) = params::with_gain(&self.controller, name, value) {
+            self.law = AnyController::from_config(&c)?;
+            self.controller = c;
+        } else {
+            positive(name, value)?;
+            match name {
+                "runtime.pose_timeout_s" if self.pose_timeout_applies => {
+                    self.pose_timeout_ns = (value * 1e9) as u64
+                }
+                "runtime.pose_timeout_s" => {}
+                _ => self.max_dead_reckoning_s = value,
+            }
+        }
+        if self.applied.len() < self.applied.capacity() {
+            self.applied.push(ParamMsg {
+                seq: self.param_seq,
+                valid_ns: pose.valid_ns,
+                publish_ns: pose.publish_ns,
+                value,
+                asked_ns,
+                param,
+                source,
+            });
+        }
+        self.param_seq += 1;
+        Ok(())
+    }
+
+    /// The changes applied since the last call, in order, for `/params`.
+    pub fn take_applied(&mut self) -> std::vec::Drain<'_, ParamMsg> {
+        self.applied.drain(..)
+    }
+
+    /// Whether another live change fits in this period's queue.
+    pub fn takes_live(&self) -> bool {
+        self.applied.len() < self.applied.capacity()
     }
 
     /// One period: the command for `pose` against `reference`, published at `now_ns`.
@@ -79,6 +180,14 @@ impl ControllerNode {
         reference: &ReferenceMsg,
         now_ns: u64,
     ) -> (TrackingErrorMsg, CommandMsg) {
+        while let Some(&(period, param, value)) = self.scripted.get(self.next_scripted) {
+            if pose.seq < period {
+                break;
+            }
+            self.next_scripted += 1;
+            // `[[params]]` was validated with the config: a refusal cannot happen here.
+            let _ = self.set_param(param, value, param_source::SCRIPTED, pose.valid_ns, pose);
+        }
         let p = Pose2 {
             x: pose.x,
             y: pose.y,

@@ -20,8 +20,8 @@ use std::time::{Duration, Instant};
 use furrow_control::config::{HwKind, RuntimeConfig};
 use furrow_control::msg::status_flags::{DEAD_RECKONING, POSE_STALE, SPEED_LIMITED};
 use furrow_control::msg::{
-    topic, CommandMsg, GpsFixMsg, PoseMsg, Process, ReferenceMsg, Stamped, TickMsg,
-    TrackingErrorMsg, WheelsMsg, STOP_SEQ,
+    param_source, topic, CommandMsg, GpsFixMsg, ParamMsg, PoseMsg, Process, ReferenceMsg, Stamped,
+    TickMsg, TrackingErrorMsg, WheelsMsg, STOP_SEQ,
 };
 use furrow_control::node::{ControllerNode, EstimatorNode, ReferenceNode};
 use furrow_control::Scenario;
@@ -121,6 +121,9 @@ struct Controller {
     ref_rx: Option<Receiver<ReferenceMsg>>,
     err_tx: Sender<TrackingErrorMsg>,
     cmd_tx: Sender<CommandMsg>,
+    /// Parameter changes asked for (the live view) and applied (for the log).
+    params_rx: Receiver<ParamMsg>,
+    params_tx: Sender<ParamMsg>,
     ctl: ControllerNode,
     pending_pose: Option<PoseMsg>,
     pending_ref: Option<ReferenceMsg>,
@@ -214,6 +217,8 @@ impl Chain {
                 ref_rx,
                 err_tx: node.bus.sender(topic::TRACKING_ERROR)?,
                 cmd_tx: node.bus.sender(topic::COMMAND)?,
+                params_rx: node.bus.receiver(topic::PARAMS_SET)?,
+                params_tx: node.bus.sender(topic::PARAMS)?,
                 ctl: ControllerNode::new(scenario, timeout),
                 pending_pose: None,
                 pending_ref: None,
@@ -527,7 +532,25 @@ impl Controller {
         } else {
             p.publish_ns
         };
+        // Live parameter changes take effect at this period's boundary, a bounded number of
+        // them (the rest wait in the channel for the next period).
+        while self.ctl.takes_live() {
+            let Some(m) = self.params_rx.try_recv()? else {
+                break;
+            };
+            if let Err(e) = self
+                .ctl
+                .set_param(m.param, m.value, param_source::LIVE, m.asked_ns, &p)
+            {
+                // The live view validated it; a refusal here means the two disagree.
+                eprintln!("controller: parameter change refused: {e}");
+            }
+        }
         let (e, c) = self.ctl.step(&p, &r, now);
+        // Before the command: a logger that has the command has the changes it ran with.
+        for m in self.ctl.take_applied() {
+            self.params_tx.send(&m)?;
+        }
         self.err_tx.send(&e)?;
         self.cmd_tx.send(&c)?;
         self.last = Some(p);

@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use furrow_control::config::HwKind;
 use furrow_control::msg::{
-    state, topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, PoseMsg, Process,
+    state, topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, ParamMsg, PoseMsg, Process,
     ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
 };
 use furrow_log::summary::{LatencyRecorder, RunSummary};
@@ -112,6 +112,7 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
         Some(node.bus.receiver::<DeviceStatusMsg>(topic::DEVICES)?)
     };
     let latency_rx = node.bus.receiver::<LatencyMsg>(topic::LATENCY)?;
+    let params_rx = node.bus.receiver::<ParamMsg>(topic::PARAMS)?;
     let logged_tx = node.bus.sender::<StatusMsg>(topic::LOGGED)?;
     let lockstep = opts.clock == ClockMode::Lockstep;
     let mut latency = LatencyRecorder::default();
@@ -171,6 +172,10 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
                 }
                 continue;
             };
+            // The controller sends a period's parameter changes before its command.
+            while let Some(m) = params_rx.try_recv()? {
+                rec.params(&m)?;
+            }
             if c.seq >= STOP_SEQ {
                 // The controller's stop while its input is stale: the command hw-io gets.
                 lost.seen("/command (stops)", c.seq);
