@@ -171,6 +171,7 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
         deployments,
         [
             (1000, "separate"),
+            (1000, "live"),
             (1000, "unix"),
             (1000, "separate_spin"),
             (1000, "unix_spin"),
@@ -192,6 +193,13 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
         .as_f64()
         .unwrap();
     assert_eq!(ratio, p99("unix_spin") / p99("separate_spin"));
+    let live = e2e["results"]["live_over_separate"]["sensed_to_applied_p99"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(live, p99("live") / p99("separate"));
+    // The live run's client read the run: at least the poses of 0.2 s at 1 kHz.
+    let decoded = runs[1]["live_client_decoded"].as_u64().unwrap();
+    assert!(decoded >= 200, "the live client decoded {decoded} messages");
     for r in runs {
         for s in [
             "pose_to_applied",

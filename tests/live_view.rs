@@ -246,8 +246,8 @@ fn a_rude_client_is_answered_and_the_run_goes_on() {
     }
     let live = json(&out.join("live.json"));
     let p = &live["params"];
-    // 500 sets of an unknown parameter: the first 50 of the second refused as unknown, the
-    // rest for the rate, each answered.
+    // 500 sets of an unknown parameter, sent within a second or two: up to 50 a second are
+    // refused as unknown, the rest for the rate, each with its status.
     assert_eq!(p["accepted"], 0);
     assert_eq!(
         p["refused"].as_u64().unwrap() + p["rate_limited"].as_u64().unwrap(),

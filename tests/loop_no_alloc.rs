@@ -1,6 +1,7 @@
 //! Heap allocations of one iteration of the hw-io, estimator, reference and controller process
 //! loops — sense, receive over iceoryx2, step the node, send over iceoryx2, apply the command
-//! through the watchdog — after start-up (10 000 iterations, this thread only), with the allocator the `furrow` binary uses
+//! through the watchdog — after start-up (10 000 iterations, this thread only, with two
+//! scripted parameter changes), with the allocator the `furrow` binary uses
 //! ([`Recycling`]). The nodes and our channel wrapper allocate nothing; iceoryx2 0.10's
 //! `Publisher::loan_uninit` allocates one small `Rc` per sample (found with a backtrace at the
 //! allocation; `receive`, `notify` and the listener allocate nothing), freed on `send`: the
@@ -39,6 +40,9 @@ fn process_loop_never_reaches_the_system_heap() {
         &[
             "gyro.enabled=true".to_string(),
             "gyro.noise_sigma_radps=0.01".to_string(),
+            // Two scripted parameter changes inside the measured window: building the law
+            // again allocates nothing either.
+            r#"params=[{ at_s = 20.0, set = { "controller.k1" = 0.7 } }, { at_s = 60.0, set = { "controller.c" = 3.0, "runtime.max_dead_reckoning_s" = 2.0 } }]"#.to_string(),
         ],
     )
     .unwrap();
@@ -88,6 +92,7 @@ fn process_loop_never_reaches_the_system_heap() {
         cfg.robot.max_wheel_accel_mps2,
     );
     let dt = cfg.sim.control_period_s;
+    let mut applied = 0;
     let mut iteration = |k: u64| {
         // hw-io senses (5 Hz GPS, encoders every period) and publishes
         let ns = hw.now_ns();
@@ -114,6 +119,7 @@ fn process_loop_never_reaches_the_system_heap() {
         // controller
         let r = ref_rx.wait(Duration::from_millis(100)).unwrap().unwrap();
         let (e, c) = ctl.step(&p, &r, ns);
+        applied += ctl.take_applied().count();
         err_tx.send(&e).unwrap();
         cmd_tx.send(&c).unwrap();
         // hw-io takes the command and applies it
@@ -138,6 +144,7 @@ fn process_loop_never_reaches_the_system_heap() {
             iteration(k);
         }
     });
+    assert_eq!(applied, 3, "the scripted changes were applied");
     // wheels, truth, pose, reference, error, command every period; a fix every 20th.
     let sends = 6 * 10_000 + 10_000 / 20;
     assert_eq!(

@@ -68,10 +68,13 @@ fn an_exported_bag_reads_in_rosbags_and_mcap_ros2_as_the_log() {
             );
         }
         assert_eq!(v["rosbags"][topic]["durability"], "VOLATILE", "{topic}");
-        assert!(
-            stdout.contains(topic) && stdout.contains(&format!(" {n}\n")),
-            "{stdout}"
-        );
+        // The command's table: the topic, its type and its count on one line.
+        let words: Vec<&str> = stdout
+            .lines()
+            .map(|l| l.split_whitespace().collect::<Vec<_>>())
+            .find(|w| w.first() == Some(&topic))
+            .unwrap_or_default();
+        assert_eq!(words, [topic, ty, &n.to_string()], "{stdout}");
     }
     let st = &v["rosbags"]["/tf_static"];
     assert_eq!(st["count"], 1);
@@ -86,10 +89,12 @@ fn an_exported_bag_reads_in_rosbags_and_mcap_ros2_as_the_log() {
     for what in [
         "odom.x",
         "odom.yaw",
+        "odom.var_y",
         "truth.y",
         "tf.yaw",
         "fix.latitude",
         "fix.status",
+        "fix.variance_up",
         "cmd_vel.omega",
         "tracking_error.cross_track",
         "odom_mcap_ros2.x",

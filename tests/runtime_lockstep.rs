@@ -193,7 +193,8 @@ fn thirty_lockstep_runs_with_the_truth_port_first_lose_nothing() {
 
 /// `[[params]]`: changes scripted in time take effect in the first period at or after their
 /// time, in `furrow run` as in `furrow sim` (the same messages, `/params` included, and the
-/// same summary); before it every command is the unchanged run's, from it on they differ.
+/// same summary, which `furrow report` tells again from the log); before it every command is
+/// the unchanged run's, from it on they differ.
 #[test]
 fn scripted_parameter_changes_in_lockstep_equal_sim_and_change_the_law() {
     let changes = r#"params=[{ at_s = 8.0, set = { "controller.k1" = 1.5, "controller.c" = 4.0 } }, { at_s = 12.005, set = { "controller.k2" = 3.0 } }]"#;
@@ -220,8 +221,23 @@ fn scripted_parameter_changes_in_lockstep_equal_sim_and_change_the_law() {
     ]) {
         assert!((t - want_t).abs() < 1e-9 && *name == want, "{told:?}");
     }
-    let with = common::mcap_messages(&fresh_dir_path("lockstep_sim_params").join("run.mcap"));
+    let sim_log = fresh_dir_path("lockstep_sim_params").join("run.mcap");
+    let with = common::mcap_messages(&sim_log);
     assert_eq!(with[topic::PARAMS].len(), 3);
+    // The report tells the changes from the log as the run's summary told them.
+    let report = fresh_dir("lockstep_params_report");
+    let o = furrow(&[
+        "report",
+        sim_log.to_str().unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        common::summary_json(&report)["param_changes"],
+        summary["param_changes"]
+    );
     let plain = fresh_dir("lockstep_params_none");
     common::sim("configs/field-circle-7m.toml", &plain, &base);
     let without = common::mcap_messages(&plain.join("run.mcap"));

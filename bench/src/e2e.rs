@@ -2,7 +2,8 @@
 //! simulated hw-io over iceoryx2 — at 1 kHz and at 100 Hz, as five processes, on one CPU,
 //! and with estimator, reference and controller composed in one process (blocking, and
 //! polling on a core of its own); and the five processes with their channels over Unix
-//! sockets, blocking and polling, against the same over iceoryx2.
+//! sockets, blocking and polling, against the same over iceoryx2; and the five processes with
+//! the live view (`--live`) and a WebSocket client reading every channel, against without.
 //!
 //! Latency is hw-io's own measurement, one record per period on the log's `/latency` channel:
 //! pose valid (the period's tick) → command published by the controller → command taken by
@@ -27,6 +28,7 @@ use super::{Report, Target};
 /// Default periods at 1 kHz (20 s); the 100 Hz run lasts as long.
 pub const DEFAULT_SAMPLES: u64 = 20_000;
 const CONFIG: &str = include_str!("../../configs/field-circle-7m.toml");
+const LIVE_CLIENT_PY: &str = include_str!("../../tests/support/live_client.py");
 /// Samples (ns) of every period whose command was in time.
 type Samples = Vec<u64>;
 
@@ -96,6 +98,8 @@ enum Deployment {
     Unix,
     /// Over Unix sockets, the estimator polling on a CPU of its own.
     UnixSpin,
+    /// A process per node, with the live view (`--live`) and a client reading every channel.
+    Live,
 }
 
 impl Deployment {
@@ -108,6 +112,7 @@ impl Deployment {
             Deployment::SeparateSpin => ", spin",
             Deployment::Unix => ", Unix sockets",
             Deployment::UnixSpin => ", Unix sockets, spin",
+            Deployment::Live => ", live view + client",
         }
     }
 
@@ -120,6 +125,7 @@ impl Deployment {
             Deployment::SeparateSpin => "-spin",
             Deployment::Unix => "-unix",
             Deployment::UnixSpin => "-unix-spin",
+            Deployment::Live => "-live",
         }
     }
 
@@ -129,7 +135,7 @@ impl Deployment {
         const UNIX: &str = r#"runtime.transport="unix""#;
         let spin = format!("runtime.spin_cpu={}", cpus - 1);
         match self {
-            Deployment::Separate => vec![],
+            Deployment::Separate | Deployment::Live => vec![],
             // The last CPU: the first takes most device interrupts.
             Deployment::OneCpu => Process::ALL
                 .iter()
@@ -155,6 +161,8 @@ struct RunResult {
     sensed_to_applied: Stats,
     misses: u64,
     summary: RunSummary,
+    /// Live runs: messages the client decoded, or why it decoded none.
+    client: Option<std::result::Result<u64, String>>,
 }
 
 fn run_stack(
@@ -174,6 +182,16 @@ fn run_stack(
     for set in deployment.sets(cpus) {
         cmd.arg("--set").arg(set);
     }
+    let client = if deployment == Deployment::Live {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .context("cannot find a free port for the live view")?
+            .port();
+        cmd.arg("--live").arg(format!("127.0.0.1:{port}"));
+        Some(live_client(out, port, duration_s + 3.0))
+    } else {
+        None
+    };
     let t0 = Instant::now();
     let st = cmd
         .arg("--out")
@@ -188,8 +206,19 @@ fn run_stack(
         .args(["--set", "metrics.settle_s=0.0"])
         .stdin(Stdio::null())
         .status()
-        .context("cannot start furrow run")?;
+        .context("cannot start furrow run");
+    let st = match st {
+        Ok(st) => st,
+        Err(e) => {
+            if let Some(Ok(c)) = client {
+                let _ = live_client_result(c);
+            }
+            return Err(e);
+        }
+    };
     let wall_s = t0.elapsed().as_secs_f64();
+    // The client's result, or why there is none; a client that is still there is stopped.
+    let client = client.map(|c| c.and_then(live_client_result));
     if !st.success() {
         bail!("furrow run at {hz} Hz failed ({st})");
     }
@@ -213,7 +242,59 @@ fn run_stack(
         sensed_to_applied: Stats::of_ns(&mut s2a).ok_or_else(none)?,
         misses,
         summary,
+        client,
     })
+}
+
+/// The live view's client (`tests/support/live_client.py`), started before the run: it
+/// connects once the server is up and reads every channel for `seconds`.
+fn live_client(
+    out: &Path,
+    port: u16,
+    seconds: f64,
+) -> std::result::Result<std::process::Child, String> {
+    let py = std::env::var("FURROW_BENCH_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = out.join("live_client.py");
+    std::fs::write(&script, LIVE_CLIENT_PY)
+        .map_err(|e| format!("cannot write {}: {e}", script.display()))?;
+    Command::new(&py)
+        .arg(&script)
+        .arg(format!("ws://127.0.0.1:{port}"))
+        .arg("read")
+        .arg(seconds.to_string())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot run {py}: {e}"))
+}
+
+/// Messages the client decoded, all channels, or why it decoded none (no Python with the
+/// `websockets` package, say: the run's figures stand without it).
+fn live_client_result(mut c: std::process::Child) -> std::result::Result<u64, String> {
+    // It reads for as long as the run lasts; a client still there after it is stopped.
+    let deadline = Instant::now() + std::time::Duration::from_secs(10);
+    while matches!(c.try_wait(), Ok(None)) && Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let _ = c.kill();
+    let o = c
+        .wait_with_output()
+        .map_err(|e| format!("cannot wait for the live client: {e}"))?;
+    if !o.status.success() {
+        return Err(format!(
+            "the live client failed ({}); set FURROW_BENCH_PYTHON to an interpreter with the \
+             websockets and protobuf packages (tests/support/requirements.txt)",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ));
+    }
+    let v: Value = serde_json::from_slice(&o.stdout)
+        .map_err(|e| format!("the live client's output is not JSON: {e}"))?;
+    Ok(v["channels"].as_object().map_or(0, |c| {
+        c.values().filter_map(|e| e["decoded"].as_u64()).sum()
+    }))
 }
 
 impl RunResult {
@@ -223,8 +304,9 @@ impl RunResult {
 }
 
 /// The runs, in table order.
-const RUNS: [(u64, Deployment); 8] = [
+const RUNS: [(u64, Deployment); 9] = [
     (1000, Deployment::Separate),
+    (1000, Deployment::Live),
     (1000, Deployment::Unix),
     (1000, Deployment::SeparateSpin),
     (1000, Deployment::UnixSpin),
@@ -301,6 +383,8 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             "summary_latency_us": r.summary.latency.map(|l| l.latency_us),
             "cpu": per,
             "cpu_wall_s": cpu_wall,
+            "live_client_decoded": r.client.as_ref().and_then(|c| c.as_ref().ok()),
+            "live_client_failed": r.client.as_ref().and_then(|c| c.as_ref().err()),
         }));
     }
     for p in cpu_names(&runs) {
@@ -329,6 +413,8 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
             "pose_to_applied_p99": u.pose_to_applied.p99_us / i.pose_to_applied.p99_us,
         })
     };
+    // What the live view with a client reading everything costs the control path.
+    let live_over_separate = over(Deployment::Live, Deployment::Separate);
     let unix_over_iceoryx2 = json!({
         "blocking": over(Deployment::Unix, Deployment::Separate),
         "spin": over(Deployment::UnixSpin, Deployment::SeparateSpin),
@@ -368,21 +454,30 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         "furrow run configs/field-circle-7m.toml --clock realtime (normal scheduling), {duration_s} s \
          per run; \"Unix sockets\": the same processes with their channels over Unix sockets \
          instead of iceoryx2; \"1 CPU\": all five processes pinned to one CPU; \"composed\": \
-         estimator, reference and controller in one process; \"spin\": the process the pose \
+         estimator, reference and controller in one process; \"live view + client\": `--live` \
+         with a WebSocket client reading every channel; \"spin\": the process the pose \
          starts in (the estimator, or the composed one) pinned to the last CPU, polling; CPU % \
          over the launcher's wall time ({:.1} s, 3 s of it start-up)\n{}\nsensors read → \
-         applied p99, Unix sockets over iceoryx2: {:.2}× blocking, {:.2}× with spin\n{}",
+         applied p99, Unix sockets over iceoryx2: {:.2}× blocking, {:.2}× with spin; with the \
+         live view and a client reading every channel over without: {:.2}× (deadline misses \
+         {} against {})\n{}",
         json_runs[0]["cpu_wall_s"].as_f64().unwrap_or(f64::NAN),
         lat.render(),
         ratio("blocking"),
         ratio("spin"),
+        live_over_separate["sensed_to_applied_p99"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+        of(Deployment::Live).misses,
+        of(Deployment::Separate).misses,
         cpu.render()
     );
     Ok(Report {
         name: "e2e",
         text,
         results: json!({"duration_s": duration_s, "config": "configs/field-circle-7m.toml",
-                        "runs": json_runs, "unix_over_iceoryx2": unix_over_iceoryx2}),
+                        "runs": json_runs, "unix_over_iceoryx2": unix_over_iceoryx2,
+                        "live_over_separate": live_over_separate}),
         targets,
     })
 }

@@ -620,7 +620,7 @@ stamped!(LatencyMsg, [applied_v, applied_omega]);
 
 /// Where a parameter change came from, in [`ParamMsg::source`].
 pub mod param_source {
-    /// `[[events]]` in the config.
+    /// `[[params]]` in the config.
     pub const SCRIPTED: u32 = 0;
     /// The live view.
     pub const LIVE: u32 = 1;

@@ -1,7 +1,7 @@
 //! Parameters that change while the robot drives: the law's gains and the controller's safety
 //! timeouts. A change comes from the live view (`furrow run --live`, a Foxglove Parameters
-//! panel) or from the config (`[[events]]` with `at_s` and `set`), is validated as the config
-//! is, applied by the controller at a period boundary, and logged on `/params`
+//! panel) or from the config (`[[params]]`, with `at_s` and `set`), is validated as the
+//! config is, applied by the controller at a period boundary, and logged on `/params`
 //! ([`crate::msg::ParamMsg`]) with the period it took effect in.
 //!
 //! What is not live, and why: the reference speed (a time-timed reference would jump along

@@ -19,8 +19,8 @@ use furrow_control::field_events::{FieldConditions, FieldEvents};
 use furrow_control::geometry::Pose2;
 use furrow_control::kinematics::tracking_error;
 use furrow_control::msg::{
-    param_source, topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg,
-    ParamMsg, PoseMsg, ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
+    topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg, ParamMsg, PoseMsg,
+    ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
 };
 use furrow_control::node::seconds;
 use furrow_control::reference::{cross_track, Path};
@@ -163,18 +163,7 @@ impl SummaryRecorder {
 
     /// A parameter change the controller applied.
     pub fn param(&mut self, m: &ParamMsg) {
-        self.param_changes.push(ParamChanged {
-            t_s: seconds(m.valid_ns, self.origin_ns),
-            name: furrow_control::params::name(m.param)
-                .unwrap_or("unknown")
-                .to_string(),
-            value: m.value,
-            source: match m.source {
-                param_source::LIVE => "live",
-                _ => "scripted",
-            }
-            .to_string(),
-        });
+        self.param_changes.push(ParamChanged::of(m, self.origin_ns));
     }
 
     /// The summary of the periods recorded.

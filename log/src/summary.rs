@@ -91,7 +91,7 @@ pub struct TrackingSummary {
     pub param_changes: Vec<ParamChanged>,
 }
 
-/// A parameter change as the summary tells it: "gains changed at t = …".
+/// A parameter change as the summary tells it: "parameters changed at t = …".
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParamChanged {
     /// When it took effect: the period's time since the start (s).
@@ -365,7 +365,27 @@ impl RunSummary {
     }
 }
 
-/// `; gains changed at t = 5.00 s (controller.k1 = 2), …` for the summary line; empty when
+impl ParamChanged {
+    /// A change as the controller logged it (`/params`), its time from the run's origin.
+    pub fn of(m: &furrow_control::msg::ParamMsg, origin_ns: u64) -> Self {
+        use furrow_control::msg::param_source;
+        ParamChanged {
+            t_s: furrow_control::node::seconds(m.valid_ns, origin_ns),
+            name: furrow_control::params::name(m.param)
+                .unwrap_or("unknown")
+                .to_string(),
+            value: m.value,
+            source: match m.source {
+                param_source::LIVE => "live",
+                _ => "scripted",
+            }
+            .to_string(),
+        }
+    }
+}
+
+/// `; parameters changed at t = 5.00 s (controller.k1 = 2, live), …` for the summary line;
+/// empty when
 /// nothing changed.
 fn changes(c: &[ParamChanged]) -> String {
     let told: Vec<String> = c
@@ -380,7 +400,7 @@ fn changes(c: &[ParamChanged]) -> String {
     if told.is_empty() {
         String::new()
     } else {
-        format!("; gains changed at {}", told.join(", "))
+        format!("; parameters changed at {}", told.join(", "))
     }
 }
 

@@ -68,6 +68,7 @@ def main(log_path, bag_dir):
         diff(what + ".v", m.twist.twist.linear.x, p.v)
         diff(what + ".omega", m.twist.twist.angular.z, p.omega)
         diff(what + ".var_x", m.pose.covariance[0], p.var_x)
+        diff(what + ".var_y", m.pose.covariance[7], p.var_y)
         diff(what + ".var_theta", m.pose.covariance[35], p.var_theta)
 
     def fix(m, g):
@@ -76,6 +77,7 @@ def main(log_path, bag_dir):
         diff("fix.longitude", m.longitude, g.longitude_deg)
         diff("fix.altitude", m.altitude, g.altitude_m)
         diff("fix.variance", m.position_covariance[0], g.sigma_m**2)
+        diff("fix.variance_up", m.position_covariance[8], (2 * g.sigma_m) ** 2)
         diff("fix.status", m.status.status, STATUS.get(g.quality, 0))
 
     def cmd(m, c):

@@ -115,6 +115,10 @@ async def main(url, mode, seconds, sets):
                     raw = await asyncio.wait_for(ws.recv(), left)
                 except asyncio.TimeoutError:
                     return
+                except websockets.ConnectionClosed:
+                    # The run ended and its view with it.
+                    out["closed_by_server"] = True
+                    return
                 await handle(raw)
 
         async def driving():
@@ -122,7 +126,7 @@ async def main(url, mode, seconds, sets):
             10 s; the time it took."""
             start = time.monotonic()
             while out["channels"].get("/pose", {}).get("decoded", 0) < 50:
-                if time.monotonic() - start > 10:
+                if time.monotonic() - start > 10 or out.get("closed_by_server"):
                     break
                 await read_for(0.05)
             return time.monotonic() - start

@@ -10,8 +10,8 @@ use crate::read::columns::LOG_TIME;
 use crate::read::{read_from, Keep, Log, ReadOptions, RowSink};
 use crate::run::Run;
 use furrow_control::config::ReferenceKind;
-use furrow_control::msg::topic;
-use furrow_log::summary::{summarize, RunInfo, Sample, TrackingSummary};
+use furrow_control::msg::{topic, ParamMsg};
+use furrow_log::summary::{summarize, ParamChanged, RunInfo, Sample, TrackingSummary};
 use std::io::Read;
 use std::path::Path;
 
@@ -130,12 +130,37 @@ const READ_FIELDS: &[(&str, &[&str])] = &[
     ),
     (topic::WHEELS, &["valid_ns", "left_mps", "right_mps"]),
     (topic::EVENTS, &["valid_ns", "active_mask"]),
+    (topic::PARAMS, &["valid_ns", "value", "param", "source"]),
 ];
 
 fn read_field(topic: &str, field: &str) -> bool {
     READ_FIELDS
         .iter()
         .any(|(t, fs)| *t == topic && (field == LOG_TIME || fs.contains(&field)))
+}
+
+/// The parameter changes of the log (`/params`), as the run's summary told them.
+fn param_changes(log: &Log, run: &Run) -> Result<Vec<ParamChanged>, Error> {
+    let Some(df) = log.channel(topic::PARAMS) else {
+        return Ok(Vec::new());
+    };
+    let t = topic::PARAMS;
+    let valid = crate::frame::u64s(df, t, "valid_ns")?;
+    let value = crate::frame::f64s(df, t, "value")?;
+    let param = crate::frame::f64s(df, t, "param")?;
+    let source = crate::frame::f64s(df, t, "source")?;
+    Ok((0..valid.len())
+        .map(|i| {
+            let m = ParamMsg {
+                valid_ns: valid[i],
+                value: value[i],
+                param: param[i] as u32,
+                source: source[i] as u32,
+                ..Default::default()
+            };
+            ParamChanged::of(&m, run.origin_ns)
+        })
+        .collect())
 }
 
 /// Arc lengths of a polyline's waypoints on its path (projected in order), for per-segment
@@ -260,6 +285,8 @@ fn analyze_with(
             (summarize(&info, &samples), tracking)
         },
     );
+    let mut summary = summary;
+    summary.param_changes = param_changes(&log, &run)?;
     let spans = event_spans(&log, &run).unwrap_or_else(|e| {
         warnings.push(format!("field events not shown: {e}"));
         Vec::new()

@@ -127,22 +127,22 @@ impl ControllerConfig {
         }
     }
 
-    /// Every gain in the table, by field name, whichever law reads it.
+    /// Every gain in the table, by its config key, whichever law reads it.
     fn all_gains(&self) -> [(&'static str, Option<f64>); 13] {
         [
-            ("k1", self.k1),
-            ("k2", self.k2),
-            ("k3", self.k3),
-            ("phi", self.phi),
-            ("c", self.c),
-            ("kx", self.kx),
-            ("ky", self.ky),
-            ("ktheta", self.ktheta),
-            ("lookahead_min_m", self.lookahead_min_m),
-            ("lookahead_time_s", self.lookahead_time_s),
-            ("k", self.k),
-            ("k_soft", self.k_soft),
-            ("k_yaw", self.k_yaw),
+            ("controller.k1", self.k1),
+            ("controller.k2", self.k2),
+            ("controller.k3", self.k3),
+            ("controller.phi", self.phi),
+            ("controller.c", self.c),
+            ("controller.kx", self.kx),
+            ("controller.ky", self.ky),
+            ("controller.ktheta", self.ktheta),
+            ("controller.lookahead_min_m", self.lookahead_min_m),
+            ("controller.lookahead_time_s", self.lookahead_time_s),
+            ("controller.k", self.k),
+            ("controller.k_soft", self.k_soft),
+            ("controller.k_yaw", self.k_yaw),
         ]
     }
 
@@ -172,7 +172,8 @@ impl ControllerConfig {
     pub fn validate(&self) -> Result<(), Error> {
         for (field, v) in self.all_gains() {
             if let Some(v) = v {
-                positive(&format!("controller.{field}"), v)?;
+                // A static name: a law built again while the robot drives allocates nothing.
+                positive(field, v)?;
             }
         }
         Ok(())

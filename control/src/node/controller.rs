@@ -52,8 +52,8 @@ pub struct ControllerNode {
     /// `[[params]]`: (first period, parameter, value), in order, and the next one due.
     scripted: Vec<(u64, u32, f64)>,
     next_scripted: usize,
-    /// Changes applied since the process last took them ([`Self::applied`]), to publish on
-    /// `/params`; room for the scripted ones and [`LIVE_PER_PERIOD`] live ones is reserved.
+    /// Changes applied since the process last took them ([`Self::take_applied`]), to publish
+    /// on `/params`; room for the scripted ones and [`LIVE_PER_PERIOD`] live ones is reserved.
     applied: Vec<ParamMsg>,
     param_seq: u64,
 }
@@ -166,9 +166,10 @@ impl ControllerNode {
         self.applied.drain(..)
     }
 
-    /// Whether another live change fits in this period's queue.
+    /// Whether another live change fits in this period's queue: [`LIVE_PER_PERIOD`] of them
+    /// (taken before the step), so the room kept for the scripted ones stays theirs.
     pub fn takes_live(&self) -> bool {
-        self.applied.len() < self.applied.capacity()
+        self.applied.len() < LIVE_PER_PERIOD
     }
 
     /// One period: the command for `pose` against `reference`, published at `now_ns`.

@@ -245,8 +245,9 @@ impl Chain {
             r.node.wait_connected(&[(&r.ref_tx, readers.reference)])?;
         }
         if let Some(c) = &mut chain.controller {
-            // Logger reads the error; hw-io and logger the command.
-            let expected: [(&dyn Port, usize); 2] = [(&c.err_tx, 1), (&c.cmd_tx, 2)];
+            // Logger reads the error and the parameter changes; hw-io and logger the command.
+            let expected: [(&dyn Port, usize); 3] =
+                [(&c.err_tx, 1), (&c.cmd_tx, 2), (&c.params_tx, 1)];
             c.node.wait_connected(&expected)?;
         }
         Ok(chain)

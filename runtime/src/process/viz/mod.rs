@@ -253,7 +253,6 @@ pub fn run(opts: &VizOptions) -> Result<()> {
     let (to_loop, from_handler) = std::sync::mpsc::channel();
     let handler = Arc::new(params::LiveParams::new(
         opts.node.config.clone(),
-        opts.node.set.clone(),
         &scenario,
         to_loop,
     ));

@@ -1,9 +1,10 @@
 //! The live view's parameters: a Foxglove Parameters panel reads the run's live parameters
-//! (`furrow_control::params`) and sets them. A set is validated as the config is — the
-//! scenario loaded again with the change as one more `--set`, so a bad value is refused with
-//! the config's own message — and then handed to the view's loop, which sends it to the
-//! controller on `/params/set`; the controller applies it at its next period and logs it on
-//! `/params`.
+//! (`furrow_control::params`) and sets them. A set is validated as the config is
+//! (`params::apply` on the run's config as changed so far: the law built again, the section
+//! checked, a refusal worded as loading the file with that `--set` words it) and then handed
+//! to the view's loop, which sends it to the controller on `/params/set`; the controller
+//! applies it at its next period and logs it on `/params`. The values reported to clients
+//! are the accepted ones; the log says when each took effect.
 //!
 //! The view takes at most [`SETS_PER_S`] parameter sets a second; more are refused, each with
 //! an error status to its client, and counted.
@@ -17,6 +18,7 @@ use foxglove::websocket::{
     AnyClient, GetParametersResponder, Parameter, ParameterHandler, ParameterValue,
     SetParametersResponder,
 };
+use furrow_control::config::Config;
 use furrow_control::{params, Scenario};
 
 /// Parameter sets a second the view takes, from all clients together.
@@ -33,8 +35,8 @@ pub struct ParamCounts {
 }
 
 struct State {
-    /// The run's `--set` overrides, then every accepted change, in order.
-    sets: Vec<String>,
+    /// The run's config with every accepted change.
+    cfg: Config,
     /// Each live parameter's current value.
     values: Vec<(&'static str, f64)>,
     window: Instant,
@@ -52,18 +54,13 @@ pub struct LiveParams {
 }
 
 impl LiveParams {
-    /// The parameters of `scenario` (loaded from `config` with `sets`); accepted changes go
-    /// to `to_loop`.
-    pub fn new(
-        config: PathBuf,
-        sets: Vec<String>,
-        scenario: &Scenario,
-        to_loop: Sender<(u32, f64, u64)>,
-    ) -> Self {
+    /// The parameters of `scenario` (loaded from `config`); accepted changes go to
+    /// `to_loop`.
+    pub fn new(config: PathBuf, scenario: &Scenario, to_loop: Sender<(u32, f64, u64)>) -> Self {
         LiveParams {
             config,
             state: Mutex::new(State {
-                sets,
+                cfg: scenario.config.clone(),
                 values: params::of(&scenario.config),
                 window: Instant::now(),
                 in_window: 0,
@@ -113,10 +110,9 @@ impl LiveParams {
             Some(ParameterValue::Integer(v)) => *v as f64,
             _ => return refuse(st, format!("{name} must be a number")),
         };
-        let mut sets = st.sets.clone();
-        sets.push(format!("{name}={value:?}"));
-        if let Err(e) = Scenario::load(&self.config, &sets) {
-            return refuse(st, e.to_string());
+        let mut cfg = st.cfg.clone();
+        if let Err(e) = params::apply(&mut cfg, name, value) {
+            return refuse(st, format!("{}: {e}", self.config.display()));
         }
         let Some(id) = params::id(name) else {
             return refuse(st, format!("{name} has no parameter number"));
@@ -128,7 +124,7 @@ impl LiveParams {
         if !matches!(sent, Ok(true)) {
             return refuse(st, format!("{name}: the live view is stopping"));
         }
-        st.sets = sets;
+        st.cfg = cfg;
         if let Some(v) = st.values.iter_mut().find(|(n, _)| *n == name) {
             v.1 = value;
         }
