@@ -198,7 +198,10 @@ fn a_live_client_sees_every_channel_and_sets_a_gain() {
     let applied = &msgs[topic::PARAMS];
     assert_eq!(applied.len(), 1);
     let m = common::decode_flat(&applied[0].2);
-    let (valid, asked) = (common::u(&m, 2), common::u(&m, 5));
+    // Both on the wall clock: when the change was asked for, and when the pose of the period
+    // it took effect in was published (`valid_ns` is the period's nominal time, which a
+    // slewed wall clock drifts from).
+    let (published, asked) = (common::u(&m, 3), common::u(&m, 5));
     assert_eq!(common::f(&m, 4), 1.5);
     assert_eq!(
         common::u(&m, 6) as u32,
@@ -207,8 +210,8 @@ fn a_live_client_sees_every_channel_and_sets_a_gain() {
     assert_eq!(common::u(&m, 7) as u32, param_source::LIVE);
     let period_ns = 10_000_000;
     assert!(
-        valid + period_ns >= asked && valid <= asked + 2 * period_ns,
-        "asked at {asked}, applied at {valid}"
+        published + period_ns >= asked && published <= asked + 2 * period_ns,
+        "asked at {asked}, applied with the pose published at {published}"
     );
     let changes = &json(&out.join("summary.json"))["param_changes"];
     assert_eq!(changes.as_array().unwrap().len(), 1, "{changes}");

@@ -64,14 +64,15 @@ fn realtime_start(node: &Node) -> u64 {
 }
 
 /// Real time: takes every command that arrives until just before `next_tick`; the one of
-/// period `k` (whose pose was valid at `valid_ns`, whose sensors were read at `sensed_ns`) is
-/// measured. For the first `poll` it polls for it without blocking (`runtime.spin_cpu`).
+/// period `k` (whose pose was valid at `valid_ns`, whose tick's deadline is `tick_ns` on the
+/// wall clock, whose sensors were read at `sensed_ns`) is measured. For the first `poll` it
+/// polls for it without blocking (`runtime.spin_cpu`).
 fn wait_command_realtime(
     wake: &mut PeriodicWait,
     cmd_rx: &Receiver<CommandMsg>,
     watchdog: &mut CommandWatchdog,
     k: u64,
-    (valid_ns, sensed_ns): (u64, u64),
+    (valid_ns, tick_ns, sensed_ns): (u64, u64, u64),
     (next_tick, poll): (u64, Duration),
 ) -> Result<LatencyMsg> {
     // Never past the moment the loop must stop taking commands for this tick.
@@ -103,7 +104,7 @@ fn wait_command_realtime(
         if let Some(c) = got {
             let taken = realtime_ns();
             if watchdog.on_command(&c, taken) && c.seq == k {
-                lat.pose_to_command_ns = c.publish_ns as i64 - c.valid_ns as i64;
+                lat.pose_to_command_ns = c.publish_ns as i64 - tick_ns as i64;
                 lat.command_to_applied_ns = taken as i64 - c.publish_ns as i64;
                 lat.sensed_to_applied_ns = taken as i64 - sensed_ns as i64;
                 lat.deadline_miss = false;
@@ -277,6 +278,16 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
             node.status.waiting_on = 0;
         }
         let valid_ns = node.origin_ns + k * dt_ns;
+        // In real time, the tick's deadline on the wall clock as it reads now, which the
+        // latency is measured from: the schedule runs on CLOCK_MONOTONIC, and CLOCK_REALTIME
+        // may be slewed or stepped against it (NTP), so the nominal `valid_ns` drifts from the
+        // stamps taken with `realtime_ns` (by 0.5 % on the 2-vCPU VM on 2026-12-17).
+        let tick_ns = if realtime {
+            let late = monotonic_ns().saturating_sub(start_mono + k * dt_ns);
+            realtime_ns().saturating_sub(late)
+        } else {
+            valid_ns
+        };
         // In real time: the moment the sensors are read.
         let now = node.now(valid_ns);
         let s = hw.sense(now);
@@ -311,7 +322,7 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
                 &ports.commands,
                 &mut watchdog,
                 k,
-                (valid_ns, now),
+                (valid_ns, tick_ns, now),
                 (next_tick, poll_command),
             )?)
         } else {
