@@ -10,8 +10,14 @@
 //! - `seq`: per-channel sequence number, from 0;
 //! - `valid_ns`: the time the content is valid for (e.g. the GPS epoch of a fix), in ns since
 //!   the Unix epoch on the run's clock (simulated clock: the config's epoch plus simulated time);
-//! - `publish_ns`: the time it was published on the same clock. Latency is
-//!   `publish_ns − valid_ns`, measured, never guessed.
+//! - `publish_ns`: the time it was published on the same clock, read when it is published.
+//!
+//! In real time the run's clock is the wall clock (CLOCK_REALTIME), and a period's `valid_ns`
+//! is its nominal time, origin + k·dt, while the periods are scheduled on CLOCK_MONOTONIC;
+//! the wall clock may be slewed or stepped against that (NTP; 0.5 % seen on a VM). So an age
+//! or a latency is measured between stamps read from the wall clock — a `publish_ns` and a
+//! later reading, or hw-io's tick mapped to the wall clock at the tick — never between a
+//! nominal `valid_ns` and a wall-clock reading.
 
 #[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;

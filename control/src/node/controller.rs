@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use crate::config::{Config, ControllerConfig, TimingKind};
 use crate::controller::{pivot, AnyController, ControlInput, Controller, SlipEstimate};
-use crate::error::{positive, Error};
+use crate::error::Error;
 use crate::geometry::{Pose2, RefPoint, Twist};
 use crate::kinematics::{tracking_error, wheel_speeds, Limits, Priority};
 use crate::msg::{
@@ -86,8 +86,9 @@ fn scripted_count(cfg: &Config) -> usize {
 }
 
 impl ControllerNode {
-    /// The scenario's law on its path and limits; a pose older than `pose_timeout_s` at the
-    /// step's time commands a stop (infinite in lockstep, where time never goes stale).
+    /// The scenario's law on its path and limits; a pose published more than
+    /// `pose_timeout_s` before the step's time commands a stop (infinite in lockstep, where
+    /// time never goes stale).
     pub fn new(scenario: &Scenario, pose_timeout_s: f64) -> Self {
         let cfg = &scenario.config;
         ControllerNode {
@@ -137,7 +138,11 @@ impl ControllerNode {
             self.law = AnyController::from_config(&c)?;
             self.controller = c;
         } else {
-            positive(name, value)?;
+            // As `[runtime]` validates it (> 0, infinity allowed: never), with a static message:
+            // a scripted change is applied inside the step.
+            if !(value > 0.0) {
+                return Err(Error::Rejected("a timeout must be > 0 s"));
+            }
             match name {
                 "runtime.pose_timeout_s" if self.pose_timeout_applies => {
                     self.pose_timeout_ns = (value * 1e9) as u64
@@ -164,6 +169,11 @@ impl ControllerNode {
     /// The changes applied since the last call, in order, for `/params`.
     pub fn take_applied(&mut self) -> std::vec::Drain<'_, ParamMsg> {
         self.applied.drain(..)
+    }
+
+    /// The pose timeout in force (ns): the config's, or the last change to it.
+    pub fn pose_timeout_ns(&self) -> u64 {
+        self.pose_timeout_ns
     }
 
     /// Whether another live change fits in this period's queue: [`LIVE_PER_PERIOD`] of them
@@ -209,7 +219,9 @@ impl ControllerNode {
         let path_s = reference.robot_s;
         let ct = cross_track(self.path.as_ref(), p.x, p.y, path_s);
         let finite = pose.is_finite() && reference.is_finite();
-        let stale = now_ns.saturating_sub(pose.valid_ns) > self.pose_timeout_ns;
+        // The pose's age since it was published, both on the run's clock: its `valid_ns` is
+        // the period's nominal time, which a slewed or stepped wall clock drifts from.
+        let stale = now_ns.saturating_sub(pose.publish_ns) > self.pose_timeout_ns;
         self.dead_reckoning = false;
         let requested = if !finite {
             self.rejected += 1;

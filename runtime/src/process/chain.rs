@@ -571,9 +571,11 @@ impl Controller {
             .ref_rx
             .as_ref()
             .expect("the reference is read from the bus");
-        let next_due = pose.valid_ns + self.node.scenario.config.sim.period_ns();
+        // A period after the pose was published, on one clock (its nominal `valid_ns` may be
+        // off the wall clock).
+        let next_due = pose.publish_ns + self.node.scenario.config.sim.period_ns();
         let until = Instant::now()
-            + Duration::from_nanos(next_due.saturating_sub(self.node.now(pose.valid_ns)));
+            + Duration::from_nanos(next_due.saturating_sub(self.node.now(pose.publish_ns)));
         loop {
             let m = match self.pending_ref.take() {
                 Some(m) => Some(m),
@@ -614,13 +616,14 @@ impl Controller {
         Ok(())
     }
 
-    /// In real time: the last pose answered is older than `runtime.pose_timeout_s` (simulated
-    /// time never goes stale).
+    /// In real time: the last pose answered was published longer ago than the pose timeout (simulated time never goes stale). Its publish time, not its `valid_ns`: both ends
+    /// on the wall clock, which may be slewed or stepped against the periods' nominal times.
     fn stale(&self) -> bool {
-        let timeout = self.node.scenario.config.runtime.pose_timeout_s;
+        // The controller's timeout: the config's, or a live change to it.
+        let timeout_ns = self.ctl.pose_timeout_ns();
         self.last.is_some_and(|p| {
             self.node.clock == ClockMode::Realtime
-                && self.node.now(0).saturating_sub(p.valid_ns) as f64 * 1e-9 > timeout
+                && self.node.now(0).saturating_sub(p.publish_ns) > timeout_ns
         })
     }
 
