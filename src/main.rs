@@ -45,6 +45,9 @@ enum Command {
     Logger(cli::process::LoggerArgs),
     /// The live view: a Foxglove WebSocket server fed from the bus (started by `furrow run --live`).
     Viz(cli::process::VizArgs),
+    /// The ROS 2 bridge: the bus on DDS, and /cmd_vel for teleop (also `furrow run --ros2`).
+    #[command(name = "ros2-bridge")]
+    Ros2Bridge(cli::process::NodeArgs),
     /// Analyse MCAP logs: tracking metrics, slip and error fits, HTML/Markdown report, Parquet.
     Report(cli::report::ReportArgs),
     /// Convert a log for other tools: `--ros2` writes a rosbag2 bag of standard ROS 2 messages.
@@ -79,6 +82,7 @@ fn main() -> ExitCode {
         Command::Composed(a) => cli::process::composed(a),
         Command::Logger(a) => cli::process::logger(a),
         Command::Viz(a) => cli::process::viz(a),
+        Command::Ros2Bridge(a) => cli::process::ros2_bridge(a),
         Command::Report(a) => cli::report::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Emulate(a) => cli::emulate::run(a),

@@ -65,15 +65,6 @@ fn client(port: u16, mode: &str, seconds: f64, sets: &str) -> serde_json::Value 
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
-fn finish(child: Child, prefix: &str) -> String {
-    let o = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    common::assert_no_shm(prefix);
-    err
-}
-
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -92,7 +83,7 @@ fn a_live_client_sees_every_channel_and_sets_a_gain() {
     let run = live_run(&out, prefix, port, &["sim.duration_s=10", "gps.rate_hz=20"]);
     let sets = r#"[["controller.k1", 1.5], ["controller.k1", -3], ["controller.nope", 1]]"#;
     let v = client(port, "read", 9.0, sets);
-    finish(run, prefix);
+    common::finish_run(run, prefix);
 
     assert_eq!(v["server"], "furrow field");
     assert!(v["capabilities"]
@@ -231,7 +222,7 @@ fn a_rude_client_is_answered_and_the_run_goes_on() {
     let port = free_port();
     let run = live_run(&out, prefix, port, &["sim.duration_s=6"]);
     let v = client(port, "rude", 3.0, "");
-    let err = finish(run, prefix);
+    let err = common::finish_run(run, prefix);
     let status: Vec<String> = v["status"]
         .as_array()
         .unwrap()
@@ -266,11 +257,7 @@ fn a_rude_client_is_answered_and_the_run_goes_on() {
     );
     // The client kept receiving, and hw-io applied a command in every period.
     assert!(v["channels"][topic::POSE]["decoded"].as_u64().unwrap() >= 100);
-    assert_eq!(json(&out.join("summary.json"))["latency_records"], 600);
-    assert!(
-        err.contains("hw-io: 600 periods, command watchdog fired 0 times"),
-        "{err}"
-    );
+    common::assert_every_period_applied(&out, &err, 600);
 }
 
 /// A client that stops reading for 5 s in a 1 kHz run loses messages (gaps in `seq`), and the
@@ -290,7 +277,7 @@ fn a_stalled_client_costs_the_robot_nothing() {
     ];
     let run = live_run(&out, prefix, port, &sets);
     let v = client(port, "stall", 5.0, "");
-    let err = finish(run, prefix);
+    let err = common::finish_run(run, prefix);
     let gaps = v["channels"][topic::POSE]["seq_gaps"].as_u64().unwrap();
     assert!(
         gaps > 0,
@@ -300,12 +287,7 @@ fn a_stalled_client_costs_the_robot_nothing() {
     // hw-io applied a command in every period (one `/latency` record each) and its watchdog
     // never fired. (The logger's own count of what it recorded is not the control path: it
     // sometimes misses period 0 at the start of a real-time run, with or without a client.)
-    let s = json(&out.join("summary.json"));
-    assert_eq!(s["latency_records"], 10_000);
-    assert!(
-        err.contains("hw-io: 10000 periods, command watchdog fired 0 times"),
-        "{err}"
-    );
+    common::assert_every_period_applied(&out, &err, 10_000);
     let live = json(&out.join("live.json"));
     assert_eq!(live["channels"][topic::POSE]["lost_on_bus"], 0);
 }

@@ -153,7 +153,7 @@ fn bad_hardware_sections_name_the_field_and_the_fix() {
 
 /// `[[params]]` and `[live]`: each mistake named with its entry, the field and the fix.
 #[test]
-fn bad_parameter_changes_and_live_settings_are_reported() {
+fn bad_parameter_changes_live_and_ros2_settings_are_reported() {
     let dir = fresh_dir("bad_params");
     let o = dir.join("out");
     let o = o.to_str().unwrap();
@@ -193,6 +193,22 @@ fn bad_parameter_changes_and_live_settings_are_reported() {
             "live.backlog=0",
             &["live.backlog must be between 1 and 1048576"][..],
         ),
+        (
+            "ros2.domain_id=233",
+            &["ros2.domain_id must be between 0 and 232"][..],
+        ),
+        (
+            r#"ros2.command_source="teleop""#,
+            &["ros2.command_source = \"teleop\" needs ros2.teleop = true"][..],
+        ),
+        (
+            r#"ros2.command_source="joystick""#,
+            &["unknown variant `joystick`", "controller", "teleop"][..],
+        ),
+        (
+            "ros2.teleop_timeout_s=0",
+            &["ros2.teleop_timeout_s must be above 0 and at most 10 s"][..],
+        ),
     ] {
         let mut wants = vec!["configs/row-offset.toml"];
         wants.extend_from_slice(expected);
@@ -211,4 +227,29 @@ fn bad_parameter_changes_and_live_settings_are_reported() {
         );
     }
     assert!(!dir.join("out").exists(), "nothing is written");
+}
+
+/// Teleop takes commands on the wall clock: a lockstep run with it is refused before it starts,
+/// with the fix.
+#[test]
+fn teleop_in_lockstep_is_refused() {
+    let dir = fresh_dir("teleop_lockstep");
+    let o = dir.join("out");
+    fails_with(
+        &[
+            "run",
+            "configs/row-offset.toml",
+            "--out",
+            o.to_str().unwrap(),
+            "--prefix",
+            "teleop_lockstep",
+            "--set",
+            "ros2.teleop=true",
+        ],
+        &[
+            "ros2.teleop takes commands on the wall clock",
+            "--clock realtime",
+        ],
+    );
+    common::assert_no_shm("teleop_lockstep");
 }

@@ -3,7 +3,8 @@
 //! and with estimator, reference and controller composed in one process (blocking, and
 //! polling on a core of its own); and the five processes with their channels over Unix
 //! sockets, blocking and polling, against the same over iceoryx2; and the five processes with
-//! the live view (`--live`) and a WebSocket client reading every channel, against without.
+//! the live view (`--live`) and a WebSocket client reading every channel, and the ROS 2
+//! bridge (`--ros2`), against without.
 //!
 //! Latency is hw-io's own measurement, one record per period on the log's `/latency` channel:
 //! pose valid (the period's tick) → command published by the controller → command taken by
@@ -98,7 +99,8 @@ enum Deployment {
     Unix,
     /// Over Unix sockets, the estimator polling on a CPU of its own.
     UnixSpin,
-    /// A process per node, with the live view (`--live`) and a client reading every channel.
+    /// A process per node, with the live view (`--live`) and a client reading every channel,
+    /// and the ROS 2 bridge (`--ros2`) publishing on DDS.
     Live,
 }
 
@@ -112,7 +114,7 @@ impl Deployment {
             Deployment::SeparateSpin => ", spin",
             Deployment::Unix => ", Unix sockets",
             Deployment::UnixSpin => ", Unix sockets, spin",
-            Deployment::Live => ", live view + client",
+            Deployment::Live => ", live view + client, ROS 2 bridge",
         }
     }
 
@@ -188,6 +190,11 @@ fn run_stack(
             .context("cannot find a free port for the live view")?
             .port();
         cmd.arg("--live").arg(format!("127.0.0.1:{port}"));
+        // A DDS domain of this bench alone.
+        let domain = 100 + std::process::id() % 100;
+        cmd.arg("--ros2")
+            .arg("--set")
+            .arg(format!("ros2.domain_id={domain}"));
         Some(live_client(out, port, duration_s + 3.0))
     } else {
         None
@@ -454,12 +461,12 @@ pub fn run(samples: Option<u64>, out: &Path) -> Result<Report> {
         "furrow run configs/field-circle-7m.toml --clock realtime (normal scheduling), {duration_s} s \
          per run; \"Unix sockets\": the same processes with their channels over Unix sockets \
          instead of iceoryx2; \"1 CPU\": all five processes pinned to one CPU; \"composed\": \
-         estimator, reference and controller in one process; \"live view + client\": `--live` \
-         with a WebSocket client reading every channel; \"spin\": the process the pose \
+         estimator, reference and controller in one process; \"live view + client, ROS 2 \
+         bridge\": `--live` with a WebSocket client reading every channel, and `--ros2`; \"spin\": the process the pose \
          starts in (the estimator, or the composed one) pinned to the last CPU, polling; CPU % \
          over the launcher's wall time ({:.1} s, 3 s of it start-up)\n{}\nsensors read → \
          applied p99, Unix sockets over iceoryx2: {:.2}× blocking, {:.2}× with spin; with the \
-         live view and a client reading every channel over without: {:.2}× (deadline misses \
+         live view, a client reading every channel and the ROS 2 bridge over without: {:.2}× (deadline misses \
          {} against {})\n{}",
         json_runs[0]["cpu_wall_s"].as_f64().unwrap_or(f64::NAN),
         lat.render(),

@@ -520,6 +520,8 @@ pub mod status_flags {
     /// Controller: the wheel limits bind and the speed along the path is reduced (path
     /// timing) or the schedule is given up before the path (time timing).
     pub const SPEED_LIMITED: u32 = 512;
+    /// hw-io: the wheels follow teleop (ROS 2's `/cmd_vel`), not the controller.
+    pub const TELEOP: u32 = 1024;
 }
 
 /// The period marker of real hardware (`/tick`): hw-io publishes it after the period's sensor
@@ -596,7 +598,9 @@ stamped!(DeviceStatusMsg, []);
 
 /// What hw-io applied in a real-time period and how late (`/latency`).
 ///
-/// `seq` is the period; the command is the one applied for it (the newest received).
+/// `seq` is the period; the command is the one applied for it (the newest received). While
+/// teleop is the source no period has a command of its own: the latencies are −1 and
+/// `deadline_miss` false.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
@@ -655,6 +659,29 @@ pub struct ParamMsg {
 }
 stamped!(ParamMsg, [value]);
 
+/// Where hw-io takes the wheels' commands from, in [`CommandSourceMsg::source`]
+/// (`crate::config::CommandSource`).
+pub mod command_source {
+    /// The controller's `/command`.
+    pub const CONTROLLER: u32 = 0;
+    /// ROS 2's `/cmd_vel` through the bridge (`/command/teleop`).
+    pub const TELEOP: u32 = 1;
+}
+
+/// A change of hw-io's command source (`/command/source`), asked for by the ROS 2 bridge.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
+#[cfg_attr(feature = "foxglove", derive(foxglove::Encode))]
+pub struct CommandSourceMsg {
+    pub seq: u64,
+    pub valid_ns: u64,
+    pub publish_ns: u64,
+    /// One of [`command_source`].
+    pub source: u32,
+}
+stamped!(CommandSourceMsg, []);
+
 /// The first sequence number of the controller's stop commands, which answer no period (its
 /// input went stale): far above any period, so they are never taken for one.
 pub const STOP_SEQ: u64 = 1 << 63;
@@ -683,6 +710,10 @@ pub mod topic {
     pub const PARAMS: &str = "/params";
     /// Parameter changes asked for by the live view.
     pub const PARAMS_SET: &str = "/params/set";
+    /// ROS 2's `/cmd_vel` as commands, from the bridge ([`CommandMsg`](super::CommandMsg)).
+    pub const TELEOP: &str = "/command/teleop";
+    /// hw-io's command source, switched from the bridge ([`CommandSourceMsg`](super::CommandSourceMsg)).
+    pub const COMMAND_SOURCE: &str = "/command/source";
     /// Foxglove views (well-known schemas, for the 3D and Map panels).
     pub const VIEW_ROBOT: &str = "/foxglove/robot";
     pub const VIEW_ROBOT_TRUTH: &str = "/foxglove/robot_truth";

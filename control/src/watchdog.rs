@@ -104,6 +104,18 @@ impl CommandWatchdog {
         self.held = hold;
     }
 
+    /// Hands the wheels to another command source at `now_ns`, timed out after `timeout_s`:
+    /// the previous source's commands (published up to now) are refused from here on, the
+    /// wheels ramp to zero until the new source's first command, and then ramp up to it. Not
+    /// counted as a firing: nothing went stale.
+    pub fn switch_source(&mut self, timeout_s: f64, now_ns: u64) {
+        self.timeout_ns = (timeout_s.max(0.0) * 1e9) as u64;
+        if self.state == WatchdogState::Running {
+            self.state = WatchdogState::Stopped;
+        }
+        self.fired_at_ns = Some(now_ns);
+    }
+
     /// The twist to apply for the period starting at `now_ns`, of length `dt` (s).
     pub fn output(&mut self, now_ns: u64, dt: f64) -> (Twist, WatchdogState) {
         if self.state == WatchdogState::Running
@@ -250,6 +262,44 @@ mod tests {
         assert!((applied[31] - (applied[30] + 0.02)).abs() < 1e-12);
         assert_eq!(w.rejected_stale, 21);
         assert_eq!(applied[99], 1.0);
+    }
+
+    #[test]
+    fn a_switched_source_refuses_the_old_ramps_down_and_times_out_on_its_own_timeout() {
+        // 0.2 s timeout, 2 m/s² ramp, 10 ms periods: the controller drives at 1 m/s; at
+        // period 10 teleop takes over with a 0.5 s timeout; its first command (0.5 m/s) comes
+        // at period 20 and its last at period 40.
+        let mut w = CommandWatchdog::new(0.2, 0.6, Some(2.0));
+        let mut applied = Vec::new();
+        for k in 0..120u64 {
+            let now = k * 10 * MS;
+            if k < 10 {
+                assert!(w.on_command(&cmd(1.0, 0.0, now), now));
+            }
+            if k == 10 {
+                w.switch_source(0.5, now);
+                // The controller's command in flight, published before the switch: refused.
+                assert!(!w.on_command(&cmd(1.0, 0.0, now - 5 * MS), now));
+            }
+            if (20..=40).contains(&k) {
+                assert!(w.on_command(&cmd(0.5, 0.0, now + MS), now + MS));
+            }
+            applied.push(w.output(now, 0.01));
+        }
+        // Down by a_max·dt = 0.02 m/s per period from the switch, with no timeout waited for;
+        // from period 20 toward teleop's 0.5 m/s by the same ramp, reached at period 34.
+        assert_eq!(applied[9].0.v, 1.0);
+        for (k, (tw, _)) in applied.iter().enumerate().take(35).skip(10) {
+            let want = (1.0 - 0.02 * (k - 9) as f64).max(0.5);
+            assert!((tw.v - want).abs() < 1e-12, "period {k}");
+        }
+        assert_eq!(applied[40].0.v, 0.5);
+        assert_eq!(w.rejected_stale, 1);
+        // The last command arrived at 0.401 s and the timeout is now 0.5 s: still running at
+        // period 90 (0.9 s), stopped at period 91; only that stop counts as a firing.
+        assert_eq!(applied[90].1, WatchdogState::Running);
+        assert_eq!(applied[91].1, WatchdogState::Stopped);
+        assert_eq!(w.fired, 1);
     }
 
     #[test]

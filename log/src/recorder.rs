@@ -19,8 +19,8 @@ use furrow_control::field_events::{FieldConditions, FieldEvents};
 use furrow_control::geometry::Pose2;
 use furrow_control::kinematics::tracking_error;
 use furrow_control::msg::{
-    topic, CommandMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg, ParamMsg, PoseMsg,
-    ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
+    topic, CommandMsg, CommandSourceMsg, DeviceStatusMsg, FieldEventMsg, GpsFixMsg, LatencyMsg,
+    ParamMsg, PoseMsg, ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
 };
 use furrow_control::node::seconds;
 use furrow_control::reference::{cross_track, Path};
@@ -66,6 +66,9 @@ struct Channels {
     events: Option<EventChannel>,
     /// Added with the first parameter change, so a run without one keeps its channels.
     params: Option<Channel>,
+    /// Teleop's commands and source switches (from the ROS 2 bridge), added with the first.
+    teleop: Option<Channel>,
+    source: Option<Channel>,
 }
 
 /// The `/events` channel and the conditions last written.
@@ -261,6 +264,8 @@ impl<W: Write + Seek> Recorder<W> {
                         None
                     },
                     params: None,
+                    teleop: None,
+                    source: None,
                 };
                 if cfg.log.views {
                     use foxglove::schemas::{LocationFix, PoseInFrame, SceneUpdate};
@@ -421,6 +426,32 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Logs a parameter change the controller applied (`/params`) and tells the summary.
+    /// A teleop command as hw-io received it (`/command/teleop`).
+    pub fn teleop(&mut self, m: &CommandMsg) -> Result<()> {
+        if let Some((l, ch)) = self.log.as_mut() {
+            let c = match &mut ch.teleop {
+                Some(c) => c,
+                None => ch.teleop.insert(l.channel::<CommandMsg>(topic::TELEOP)?),
+            };
+            l.write(c, m.publish_ns, m.publish_ns, m)?;
+        }
+        Ok(())
+    }
+
+    /// A switch of hw-io's command source (`/command/source`).
+    pub fn command_source(&mut self, m: &CommandSourceMsg) -> Result<()> {
+        if let Some((l, ch)) = self.log.as_mut() {
+            let c = match &mut ch.source {
+                Some(c) => c,
+                None => ch
+                    .source
+                    .insert(l.channel::<CommandSourceMsg>(topic::COMMAND_SOURCE)?),
+            };
+            l.write(c, m.publish_ns, m.publish_ns, m)?;
+        }
+        Ok(())
+    }
+
     pub fn params(&mut self, m: &ParamMsg) -> Result<()> {
         self.summary.param(m);
         if let Some((l, ch)) = self.log.as_mut() {

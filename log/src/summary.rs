@@ -207,7 +207,8 @@ impl LatencyRecorder {
         self.records += 1;
         if m.deadline_miss {
             self.deadline_misses += 1;
-        } else {
+        } else if m.pose_to_command_ns >= 0 {
+            // (Teleop periods have no command of their own to time.)
             self.pose_to_command_us
                 .push(m.pose_to_command_ns as f64 * 1e-3);
             self.command_to_applied_us

@@ -53,6 +53,8 @@ pub struct RunOptions {
     pub prefix: Option<String>,
     /// Serve the live view (`furrow viz`) here.
     pub live: Option<std::net::SocketAddr>,
+    /// Run the ROS 2 bridge (`furrow ros2-bridge`) beside the stack.
+    pub ros2: bool,
 }
 
 /// The live view's address when `--live` names none: Foxglove's default port, on loopback.
@@ -298,6 +300,9 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         }
         (Some(ClockMode::Lockstep), false) => ClockMode::Lockstep,
     };
+    cfg.ros2
+        .check_clock(clock)
+        .map_err(|e| e.within(args.config.display().to_string()))?;
     let started_mono = monotonic_ns();
     let prefix = args
         .prefix
@@ -362,22 +367,26 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         }
         c.spawn().map_err(Error::os(format!("cannot start {name}")))
     };
-    // The live view first, so it subscribes before the first period; it is not supervised: if
-    // it dies the run goes on without it.
-    let mut viz = match args.live {
-        Some(addr) => {
-            let mut c = command("viz");
-            c.arg("--live")
-                .arg(addr.to_string())
-                .arg("--out")
-                .arg(&args.out);
-            Some(
-                c.spawn()
-                    .map_err(Error::os("cannot start the live view (viz)"))?,
-            )
-        }
-        None => None,
-    };
+    // The live view and the ROS 2 bridge first, so they subscribe before the first period;
+    // they are not supervised: if one dies the run goes on without it.
+    let mut companions: Vec<(&str, Child)> = Vec::new();
+    if let Some(addr) = args.live {
+        let mut c = command("viz");
+        c.arg("--live")
+            .arg(addr.to_string())
+            .arg("--out")
+            .arg(&args.out);
+        let child = c
+            .spawn()
+            .map_err(Error::os("cannot start the live view (viz)"))?;
+        companions.push(("the live view", child));
+    }
+    if args.ros2 {
+        let child = command(crate::process::ros2_bridge::ROLE)
+            .spawn()
+            .map_err(Error::os("cannot start the ROS 2 bridge"))?;
+        companions.push(("the ROS 2 bridge", child));
+    }
     let mut procs: Vec<Proc> = Vec::new();
     // Composed nodes run in the process of the first of them.
     for id in START_ORDER
@@ -441,15 +450,16 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
                 last_pose = Some(p);
             }
         }
-        if let Some(c) = viz.as_mut() {
-            if let Ok(Some(st)) = c.try_wait() {
+        companions.retain_mut(|(what, c)| match c.try_wait() {
+            Ok(Some(st)) => {
                 eprintln!(
-                    "run: the live view stopped ({}); the run goes on without it",
+                    "run: {what} stopped ({}); the run goes on without it",
                     describe(&st)
                 );
-                viz = None;
+                false
             }
-        }
+            _ => true,
+        });
         if bus.stop_requested() {
             failure.get_or_insert_with(|| "interrupted".into());
             break;
@@ -569,7 +579,7 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             signal(c, libc::SIGTERM);
         }
     }
-    if let Some(c) = &viz {
+    for (_, c) in &companions {
         signal(c, libc::SIGTERM);
     }
     let deadline = monotonic_ns() + 3_000_000_000;
@@ -595,12 +605,12 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         }
         p.child = None;
     }
-    if let Some(mut c) = viz.take() {
+    for (what, mut c) in companions {
         loop {
             match c.try_wait() {
                 Ok(Some(_)) | Err(_) => break,
                 Ok(None) if monotonic_ns() > deadline => {
-                    ignored.push("viz".to_string());
+                    ignored.push(what.to_string());
                     let _ = c.kill();
                     let _ = c.wait();
                     break;

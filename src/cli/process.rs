@@ -1,5 +1,6 @@
 //! The on-robot process commands (`furrow hw-io|estimator|reference|controller|composed|logger`)
-//! and the live view's (`furrow viz`), as the launcher starts them.
+//! the live view's (`furrow viz`) and the ROS 2 bridge's (`furrow ros2-bridge`), as the
+//! launcher starts them.
 
 use std::path::PathBuf;
 
@@ -99,4 +100,9 @@ pub fn viz(a: VizArgs) -> anyhow::Result<()> {
         addr: a.live,
         out: a.out,
     })?)
+}
+
+/// Runs the ROS 2 bridge.
+pub fn ros2_bridge(a: NodeArgs) -> anyhow::Result<()> {
+    Ok(process::ros2_bridge::run(&NodeOptions::try_from(a)?)?)
 }

@@ -1,4 +1,4 @@
-//! `furrow run CONFIG [--out DIR] [--clock C] [--set K=V]... [--compare LIST] [--live [ADDR]]`:
+//! `furrow run CONFIG [--out DIR] [--clock C] [--set K=V]... [--compare LIST] [--live [ADDR]] [--ros2]`:
 //! the launcher.
 
 use std::path::PathBuf;
@@ -35,6 +35,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
           default_missing_value = furrow_runtime::launcher::LIVE_ADDR)]
     live: Option<std::net::SocketAddr>,
+    /// Run the ROS 2 bridge beside the stack (`furrow ros2-bridge`: `/odom`, `/fix`, `/tf`,
+    /// `/furrow/tracking_error`, and `/cmd_vel` with `[ros2] teleop = true`).
+    #[arg(long)]
+    ros2: bool,
 }
 
 /// Runs `furrow run`.
@@ -58,6 +62,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             set,
             prefix: a.prefix.clone(),
             live: a.live,
+            ros2: a.ros2,
         };
         let done = launcher::run(&opts)?;
         if !a.quiet {

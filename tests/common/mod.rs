@@ -73,10 +73,10 @@ pub fn num(v: &serde_json::Value, pointer: &str) -> f64 {
 
 /// A Python interpreter with the third-party `mcap` reader and its protobuf support, `shapely`
 /// and `geojson` (the readers the field plans are checked with), `rosbags` and
-/// `mcap-ros2-support` (the ROS 2 bag readers), `websockets` (the live view's client): a virtual
-/// environment under cargo's temporary directory, created and filled from
-/// `tests/support/requirements.txt` on first use, so `cargo test` needs nothing installed but
-/// `python3` (with `venv`) and access to PyPI.
+/// `mcap-ros2-support` (the ROS 2 bag readers), `websockets` (the live view's client),
+/// `cyclonedds` (the ROS 2 bridge's DDS peer): a virtual environment under cargo's temporary
+/// directory, created and filled from `tests/support/requirements.txt` on first use, so
+/// `cargo test` needs nothing installed but `python3` (with `venv`) and access to PyPI.
 pub fn python_with_mcap() -> PathBuf {
     let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("py-mcap");
     let py = venv.join("bin/python3");
@@ -84,7 +84,8 @@ pub fn python_with_mcap() -> PathBuf {
         Command::new(py)
             .args([
                 "-c",
-                "import mcap, mcap_protobuf, shapely, geojson, rosbags, mcap_ros2, websockets",
+                "import mcap, mcap_protobuf, shapely, geojson, rosbags, mcap_ros2, websockets, \
+                 cyclonedds",
             ])
             .output()
             .map(|o| o.status.success())
@@ -349,4 +350,27 @@ pub fn foreign_mcap(path: &Path) {
     )
     .unwrap();
     w.finish().unwrap();
+}
+
+/// Waits for a real-time `furrow run` started with piped output: it succeeded, nothing
+/// panicked, and its shared memory is gone; its stderr.
+pub fn finish_run(child: std::process::Child, prefix: &str) -> String {
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_no_shm(prefix);
+    err
+}
+
+/// hw-io applied a command in each of the run's `periods` (one `/latency` record each, in
+/// the summary in `dir`) and its watchdog never fired (its last line in `err`).
+pub fn assert_every_period_applied(dir: &Path, err: &str, periods: u64) {
+    assert_eq!(summary_json(dir)["latency_records"], periods);
+    assert!(
+        err.contains(&format!(
+            "hw-io: {periods} periods, command watchdog fired 0 times"
+        )),
+        "{err}"
+    );
 }

@@ -16,7 +16,8 @@ MODE:
   frame of an unknown opcode, a flood of parameter requests) and collects the server's status
   answers, then keeps reading as `read`;
 - `stall`: once the run drives, stops reading for SECONDS (the server's queue for it fills up), then
-  reads for 2 s more, counting what arrives.
+  reads until the server closes (the run ends; at most 30 s), counting what arrives: what the
+  kernel's buffers held (up to 4 MiB of loopback send buffer) comes first, then the gap.
 """
 import asyncio
 import base64
@@ -146,7 +147,7 @@ async def main(url, mode, seconds, sets):
             await driving()
             # Nothing read for `seconds`: the TCP buffers and the server's queue fill up.
             time.sleep(seconds)
-            await read_for(2.0)
+            await read_for(30.0)
         else:
             if sets:
                 seconds -= await driving()

@@ -20,6 +20,7 @@ mod log;
 mod plant;
 mod reference;
 mod robot;
+mod ros2;
 mod runtime;
 mod sim;
 
@@ -43,6 +44,7 @@ pub use log::LogConfig;
 pub use plant::{EncoderConfig, Ground, PlantConfig, MULTIPLIER_RANGE};
 pub use reference::{Direction, ReferenceConfig, ReferenceKind, TimingKind};
 pub use robot::RobotConfig;
+pub use ros2::{CommandSource, Ros2Config, MAX_DOMAIN_ID};
 pub use runtime::{
     RestartConfig, RestartPolicy, RtProcesses, RtSettings, RuntimeConfig, Transport,
 };
@@ -98,6 +100,9 @@ pub struct Config {
     /// The live view; left out of the resolved config while all defaults.
     #[serde(default, skip_serializing_if = "LiveConfig::is_default")]
     pub live: LiveConfig,
+    /// The ROS 2 bridge; left out of the resolved config while all defaults.
+    #[serde(default, skip_serializing_if = "Ros2Config::is_default")]
+    pub ros2: Ros2Config,
 }
 
 /// Reads `path`, applies `overrides` (`key.path=value`, the value parsed as TOML, else taken
@@ -264,6 +269,7 @@ impl Config {
         }
         self.gyro.validate()?;
         self.live.validate()?;
+        self.ros2.validate()?;
         match (&self.field, self.reference.kind) {
             (Some(f), ReferenceKind::Route)
                 if f.pivots() && self.reference.timing == TimingKind::Time =>

@@ -29,7 +29,7 @@ pub struct Header {
 }
 
 /// `geometry_msgs/msg/Vector3`, also `geometry_msgs/msg/Point` (the same three `float64`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Vector3 {
     pub x: f64,
     pub y: f64,
@@ -101,7 +101,7 @@ pub struct PoseWithCovariance {
 }
 
 /// `geometry_msgs/msg/Twist`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Twist {
     pub linear: Vector3,
     pub angular: Vector3,

@@ -5,11 +5,11 @@
 
 use std::time::Duration;
 
-use furrow_control::config::{Config, HwKind};
+use furrow_control::config::{CommandSource, Config, HwKind};
 use furrow_control::geometry::Twist;
 use furrow_control::msg::{
-    state, status_flags, topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, PoseMsg,
-    Process, StatusMsg, TickMsg, WheelsMsg,
+    state, status_flags, topic, CommandMsg, CommandSourceMsg, DeviceStatusMsg, GpsFixMsg,
+    LatencyMsg, PoseMsg, Process, StatusMsg, TickMsg, WheelsMsg,
 };
 use furrow_control::watchdog::{CommandWatchdog, WatchdogState};
 use furrow_hw_io::serial_hardware::SerialHardware;
@@ -65,13 +65,14 @@ fn realtime_start(node: &Node) -> u64 {
 
 /// Real time: takes every command that arrives until just before `next_tick`; the one of
 /// period `k` (whose pose was valid at `valid_ns`, whose tick's deadline is `tick_ns` on the
-/// wall clock, whose sensors were read at `sensed_ns`) is measured. For the first `poll` it
-/// polls for it without blocking (`runtime.spin_cpu`).
+/// wall clock, whose sensors were read at `sensed_ns`) is measured, and ends the wait. For
+/// the first `poll` it polls for it without blocking (`runtime.spin_cpu`). With `k` `None`
+/// (teleop, whose commands answer no period) it takes commands until the tick.
 fn wait_command_realtime(
     wake: &mut PeriodicWait,
     cmd_rx: &Receiver<CommandMsg>,
     watchdog: &mut CommandWatchdog,
-    k: u64,
+    (period, k): (u64, Option<u64>),
     (valid_ns, tick_ns, sensed_ns): (u64, u64, u64),
     (next_tick, poll): (u64, Duration),
 ) -> Result<LatencyMsg> {
@@ -81,12 +82,12 @@ fn wait_command_realtime(
             next_tick.saturating_sub(monotonic_ns() + 100_000),
         ));
     let mut lat = LatencyMsg {
-        seq: k,
+        seq: period,
         valid_ns,
         pose_to_command_ns: -1,
         command_to_applied_ns: -1,
         sensed_to_applied_ns: -1,
-        deadline_miss: true,
+        deadline_miss: k.is_some(),
         ..Default::default()
     };
     loop {
@@ -103,7 +104,7 @@ fn wait_command_realtime(
         };
         if let Some(c) = got {
             let taken = realtime_ns();
-            if watchdog.on_command(&c, taken) && c.seq == k {
+            if watchdog.on_command(&c, taken) && Some(c.seq) == k {
                 lat.pose_to_command_ns = c.publish_ns as i64 - tick_ns as i64;
                 lat.command_to_applied_ns = taken as i64 - c.publish_ns as i64;
                 lat.sensed_to_applied_ns = taken as i64 - sensed_ns as i64;
@@ -123,6 +124,52 @@ fn command_watchdog(cfg: &Config) -> CommandWatchdog {
     )
 }
 
+/// Teleop's inputs from the ROS 2 bridge (`[ros2] teleop = true`), and the source in force.
+struct TeleopIn {
+    commands: Receiver<CommandMsg>,
+    switches: Receiver<CommandSourceMsg>,
+    source: CommandSource,
+}
+
+impl TeleopIn {
+    /// Takes the source switches that came; on a change, hands the watchdog to the new source
+    /// with its timeout. Then drains the commands of the source not in force, so that none
+    /// is ever applied, nor left queued for a later switch.
+    fn poll(
+        &mut self,
+        cfg: &Config,
+        watchdog: &mut CommandWatchdog,
+        controller: &Receiver<CommandMsg>,
+        now_ns: u64,
+    ) -> Result<()> {
+        while let Some(m) = self.switches.try_recv()? {
+            match CommandSource::from_wire(m.source) {
+                Some(s) if s != self.source => {
+                    self.source = s;
+                    watchdog.switch_source(source_timeout(cfg, s), now_ns);
+                    eprintln!("hw-io: the wheels follow the {} from now", s.name());
+                }
+                Some(_) => {}
+                None => eprintln!("hw-io: unknown command source {} ignored", m.source),
+            }
+        }
+        let idle = match self.source {
+            CommandSource::Teleop => controller,
+            CommandSource::Controller => &self.commands,
+        };
+        while idle.try_recv()?.is_some() {}
+        Ok(())
+    }
+}
+
+/// The watchdog's timeout while `source` commands.
+fn source_timeout(cfg: &Config, source: CommandSource) -> f64 {
+    match source {
+        CommandSource::Controller => cfg.runtime.command_timeout_s,
+        CommandSource::Teleop => cfg.ros2.teleop_timeout_s,
+    }
+}
+
 /// What closes a period: the simulator's truth, or real hardware's tick.
 enum Closer {
     Truth(Sender<PoseMsg>),
@@ -140,6 +187,7 @@ struct Ports {
     latency: Sender<LatencyMsg>,
     /// The simulator only: the logger's progress, which paces lockstep.
     logged: Option<Receiver<StatusMsg>>,
+    teleop: Option<TeleopIn>,
 }
 
 impl Ports {
@@ -161,6 +209,16 @@ impl Ports {
         let logged = simulated
             .then(|| bus.receiver::<StatusMsg>(topic::LOGGED))
             .transpose()?;
+        let ros2 = &node.scenario.config.ros2;
+        let teleop = if ros2.teleop {
+            Some(TeleopIn {
+                commands: bus.receiver::<CommandMsg>(topic::TELEOP)?,
+                switches: bus.receiver::<CommandSourceMsg>(topic::COMMAND_SOURCE)?,
+                source: ros2.command_source,
+            })
+        } else {
+            None
+        };
         // Estimator and logger read every sensor channel; the estimator the tick, the logger
         // the device counters.
         let mut expected: Vec<(&dyn Port, usize)> = vec![(&wheels, 2), (&gps, 2)];
@@ -182,6 +240,7 @@ impl Ports {
             commands,
             latency,
             logged,
+            teleop,
         })
     }
 }
@@ -189,11 +248,17 @@ impl Ports {
 /// The loop of hw-io on any hardware.
 fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
     let cfg = node.scenario.config.clone();
-    let ports = Ports::open(&mut node, hw.simulated())?;
+    let realtime = node.clock == ClockMode::Realtime;
+    cfg.ros2.check_clock(node.clock)?;
+    let mut ports = Ports::open(&mut node, hw.simulated())?;
     let dt = cfg.sim.control_period_s;
     let dt_ns = cfg.sim.period_ns();
     let mut watchdog = command_watchdog(&cfg);
-    let realtime = node.clock == ClockMode::Realtime;
+    if let Some(t) = &ports.teleop {
+        if t.source != CommandSource::Controller {
+            watchdog.switch_source(source_timeout(&cfg, t.source), 0);
+        }
+    }
     // With a core for the control path, the command is polled for (a quarter period at most:
     // a command that does not come must not take hw-io's core for the whole period).
     let poll_command = match cfg.runtime.spin_cpu {
@@ -317,11 +382,21 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
         watchdog.hold(down != 0, now);
         let latency = if realtime {
             let next_tick = start_mono + (k + 1) * dt_ns;
+            let (rx, expect) = match ports.teleop.as_mut() {
+                Some(t) => {
+                    t.poll(&cfg, &mut watchdog, &ports.commands, now)?;
+                    match t.source {
+                        CommandSource::Teleop => (&t.commands, None),
+                        CommandSource::Controller => (&ports.commands, Some(k)),
+                    }
+                }
+                None => (&ports.commands, Some(k)),
+            };
             Some(wait_command_realtime(
                 &mut node.wake,
-                &ports.commands,
+                rx,
                 &mut watchdog,
-                k,
+                (k, expect),
                 (valid_ns, tick_ns, now),
                 (next_tick, poll_command),
             )?)
@@ -407,7 +482,11 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
         } else {
             0
         };
-        node.set_flags(watchdog_flag | device_flags)?;
+        let teleop_flag = match &ports.teleop {
+            Some(t) if t.source == CommandSource::Teleop => status_flags::TELEOP,
+            _ => 0,
+        };
+        node.set_flags(watchdog_flag | teleop_flag | device_flags)?;
         k += 1;
     }
     node.status.dropped = missed;

@@ -12,8 +12,8 @@ use std::time::Duration;
 
 use furrow_control::config::HwKind;
 use furrow_control::msg::{
-    state, topic, CommandMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, ParamMsg, PoseMsg, Process,
-    ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
+    state, topic, CommandMsg, CommandSourceMsg, DeviceStatusMsg, GpsFixMsg, LatencyMsg, ParamMsg,
+    PoseMsg, Process, ReferenceMsg, StatusMsg, TrackingErrorMsg, WheelsMsg,
 };
 use furrow_log::summary::{LatencyRecorder, RunSummary};
 use furrow_log::{LogWriter, Recorder, Step};
@@ -113,6 +113,16 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
     };
     let latency_rx = node.bus.receiver::<LatencyMsg>(topic::LATENCY)?;
     let params_rx = node.bus.receiver::<ParamMsg>(topic::PARAMS)?;
+    // Teleop's commands as the bridge sent them, and the source switches.
+    let teleop_rx = if cfg.ros2.teleop {
+        Some((
+            node.bus.receiver::<CommandMsg>(topic::TELEOP)?,
+            node.bus
+                .receiver::<CommandSourceMsg>(topic::COMMAND_SOURCE)?,
+        ))
+    } else {
+        None
+    };
     let logged_tx = node.bus.sender::<StatusMsg>(topic::LOGGED)?;
     let lockstep = opts.clock == ClockMode::Lockstep;
     let mut latency = LatencyRecorder::default();
@@ -152,6 +162,15 @@ pub fn run(opts: &NodeOptions, out: &Path) -> Result<()> {
             if let Some(rx) = &devices_rx {
                 while let Some(m) = rx.try_recv()? {
                     rec.devices(&m)?;
+                }
+            }
+            if let Some((commands, switches)) = &teleop_rx {
+                while let Some(m) = commands.try_recv()? {
+                    lost.seen(topic::TELEOP, m.seq);
+                    rec.teleop(&m)?;
+                }
+                while let Some(m) = switches.try_recv()? {
+                    rec.command_source(&m)?;
                 }
             }
             node.set_state(state::RUNNING)?;

@@ -1,5 +1,5 @@
 //! The on-robot processes: `furrow hw-io`, `estimator`, `reference`, `controller`, `logger`,
-//! and the live view's `viz`.
+//! the live view's `viz` and the ROS 2 bridge's `ros2-bridge`.
 //!
 //! Each process runs one iceoryx2 node of the robot per node of `furrow_control::node` it hosts
 //! (or the hardware), in receive → step → send; the control nodes alone or composed
@@ -14,6 +14,7 @@ pub mod chain;
 pub mod hw_io;
 pub mod logger;
 pub mod node;
+pub mod ros2_bridge;
 pub mod viz;
 
 pub use node::NodeOptions;

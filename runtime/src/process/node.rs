@@ -28,6 +28,25 @@ pub struct NodeOptions {
     pub resume_pose: Option<furrow_control::msg::PoseMsg>,
 }
 
+/// Messages lost on a channel that one publisher numbers, from the gaps in `seq`.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct SeqGaps {
+    next: Option<u64>,
+    /// Numbers skipped so far: overwritten in a full channel, or never sent.
+    pub lost: u64,
+}
+
+impl SeqGaps {
+    /// A message numbered `seq` arrived.
+    #[inline]
+    pub fn seen(&mut self, seq: u64) {
+        if let Some(next) = self.next {
+            self.lost += seq.saturating_sub(next);
+        }
+        self.next = Some(seq + 1);
+    }
+}
+
 /// Periods of start-up: the first sends of each channel (iceoryx2's lazy connections) and the
 /// recycling allocator's free lists filling up.
 pub const WARM_UP_PERIODS: u64 = 100;

@@ -32,7 +32,7 @@ use furrow_log::views;
 
 mod params;
 
-use super::node::NodeOptions;
+use super::node::{NodeOptions, SeqGaps};
 use crate::clock::{monotonic_ns, realtime_ns};
 use crate::error::{Error, Result};
 use crate::ipc::{Bus, Receiver, ZeroCopySend};
@@ -113,9 +113,8 @@ struct Stream<T: ZeroCopySend + Copy + std::fmt::Debug + 'static, V> {
     rx: Receiver<T>,
     out: Out,
     view: Option<(Out, View<T, V>)>,
-    /// The next `seq` expected, where one publisher numbers the channel.
-    next_seq: Option<u64>,
-    numbered: bool,
+    /// Where one publisher numbers the channel, its losses.
+    gaps: Option<SeqGaps>,
 }
 
 /// What the loop needs of a stream, whatever its message type.
@@ -136,11 +135,9 @@ where
         while let Some(m) = self.rx.try_recv()? {
             n += 1;
             self.out.counts.received += 1;
-            if self.numbered {
-                if let Some(next) = self.next_seq {
-                    self.out.counts.lost_on_bus += m.seq().saturating_sub(next);
-                }
-                self.next_seq = Some(m.seq() + 1);
+            if let Some(g) = self.gaps.as_mut() {
+                g.seen(m.seq());
+                self.out.counts.lost_on_bus = g.lost;
             }
             let ns = m.publish_ns();
             self.out.offer(&m, ns, buf);
@@ -177,9 +174,8 @@ where
         rx: bus.receiver::<T>(topic)?,
         out: Out::new::<T>(ctx, sc, topic)?,
         view,
-        next_seq: None,
         // Every process publishes its status: their numbers interleave.
-        numbered: topic != topic::STATUS,
+        gaps: (topic != topic::STATUS).then(SeqGaps::default),
     }))
 }
 
