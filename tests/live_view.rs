@@ -167,20 +167,22 @@ fn a_live_client_sees_every_channel_and_sets_a_gain() {
             .any(|s| s.contains("controller.nope is not a live parameter")),
         "{status:?}"
     );
-    let values = v["parameter_values"]
-        .as_array()
-        .unwrap()
-        .last()
-        .unwrap()
-        .clone();
-    let k1 = values["parameters"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["name"] == "controller.k1")
-        .unwrap()
-        .clone();
-    assert_eq!(k1["value"], 1.5);
+    // What every parameter is after the sets, and the updates (answers to no request) that
+    // the subscribed client got: one, the applied change.
+    let answers = v["parameter_values"].as_array().unwrap();
+    let k1_in = |m: &serde_json::Value| {
+        m["parameters"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == "controller.k1")
+            .map(|p| p["value"].clone())
+    };
+    let all = answers.iter().find(|m| m["id"] == "all").unwrap();
+    assert_eq!(k1_in(all), Some(1.5.into()));
+    let updates: Vec<_> = answers.iter().filter(|m| m.get("id").is_none()).collect();
+    assert_eq!(updates.len(), 1, "{answers:?}");
+    assert_eq!(k1_in(updates[0]), Some(1.5.into()));
     assert_eq!(forwarded["params"]["accepted"], 1);
     assert_eq!(forwarded["params"]["refused"], 2);
 

@@ -3,8 +3,9 @@ foxglove/ws-protocol), none of it Furrow code. Connects to a live view and print
 
     live_client.py URL MODE SECONDS [SETS]
 
-SETS (JSON, `[[name, value], ...]`): once 50 poses came (the run drives), sets each parameter in its own
-`setParameters` request and asks for every parameter (`getParameters`); the answers are in
+SETS (JSON, `[[name, value], ...]`): once 50 poses came (the run drives), subscribes to updates of
+the parameters named, sets each in its own `setParameters` request (id `set<i>`) and asks for
+every parameter (`getParameters`, id `all`); the answers and updates (no id) are in
 `parameter_values` and the statuses (refusals) in `status`.
 
 MODE:
@@ -151,6 +152,9 @@ async def main(url, mode, seconds, sets):
         else:
             if sets:
                 seconds -= await driving()
+                # Told of each change once the controller applied it (no request id).
+                await ws.send(json.dumps({"op": "subscribeParameterUpdates",
+                                          "parameterNames": sorted({n for n, _ in sets})}))
                 for i, (name, value) in enumerate(sets):
                     await ws.send(json.dumps({"op": "setParameters", "id": f"set{i}",
                                               "parameters": [{"name": name, "value": value}]}))

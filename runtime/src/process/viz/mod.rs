@@ -12,6 +12,9 @@
 //! client's oldest messages once its `[live] backlog` is full (the Foxglove SDK does, without
 //! telling; a client sees the gaps in the messages' `seq`). On SIGTERM it writes
 //! `live.json` (what it forwarded and lost, per channel) and stops.
+//!
+//! A client that subscribed to parameter updates gets each change when the controller has
+//! applied it (from `/params`), whoever asked for it: another client, or `[[params]]`.
 
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
@@ -20,6 +23,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use foxglove::schemas::SceneUpdate;
+use foxglove::websocket::Parameter;
 use foxglove::{ChannelBuilder, Context, Encode, PartialMetadata, RawChannel, Schema};
 use furrow_control::config::HwKind;
 use furrow_control::msg::{
@@ -246,6 +250,8 @@ pub fn run(opts: &VizOptions) -> Result<()> {
     let scene = views::path_scene(scenario.path.as_ref(), 0.0, scenario.path.length(), 0);
 
     let params_tx = bus.sender::<ParamMsg>(topic::PARAMS_SET)?;
+    // The changes as the controller applied them, for the clients subscribed to updates.
+    let applied_rx = bus.receiver::<ParamMsg>(topic::PARAMS)?;
     let (to_loop, from_handler) = std::sync::mpsc::channel();
     let handler = Arc::new(params::LiveParams::new(
         opts.node.config.clone(),
@@ -295,6 +301,11 @@ pub fn run(opts: &VizOptions) -> Result<()> {
                     source: param_source::LIVE,
                 })?;
                 param_seq += 1;
+            }
+            while let Some(m) = applied_rx.try_recv()? {
+                if let Some(name) = furrow_control::params::name(m.param) {
+                    server.publish_parameter_values(vec![Parameter::float64(name, m.value)]);
+                }
             }
             let now = monotonic_ns();
             if let Some(p) = path.as_mut() {

@@ -3,8 +3,9 @@
 //! (`params::apply` on the run's config as changed so far: the law built again, the section
 //! checked, a refusal worded as loading the file with that `--set` words it) and then handed
 //! to the view's loop, which sends it to the controller on `/params/set`; the controller
-//! applies it at its next period and logs it on `/params`. The values reported to clients
-//! are the accepted ones; the log says when each took effect.
+//! applies it at its next period and logs it on `/params`. The answer to a set is the value
+//! accepted (the controller cannot refuse what passed the config's checks); the clients that
+//! subscribed to updates get it again once the controller applied it, and the log says when.
 //!
 //! The view takes at most [`SETS_PER_S`] parameter sets a second; more are refused, each with
 //! an error status to its client, and counted.
