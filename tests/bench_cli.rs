@@ -229,11 +229,21 @@ fn every_benchmark_runs_in_a_tiny_configuration() {
                 "launcher",
             ]
         };
-        for p in processes {
+        // The live run has the live view and the ROS 2 bridge beside the stack.
+        let companions: &[&str] = if r["deployment"] == "live" {
+            &["viz", "ros2-bridge"]
+        } else {
+            &[]
+        };
+        for p in processes.iter().chain(companions) {
             let s = r["cpu"][p]["cpu_s"].as_f64().unwrap();
             assert!(s.is_finite() && s >= 0.0, "cpu of {p}: {r}");
         }
-        assert_eq!(r["cpu"].as_object().unwrap().len(), processes.len(), "{r}");
+        assert_eq!(
+            r["cpu"].as_object().unwrap().len(),
+            processes.len() + companions.len(),
+            "{r}"
+        );
     }
 
     let sim = bench("sim", 600, &out);

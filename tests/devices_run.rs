@@ -262,28 +262,51 @@ fn a_serial_log_replays_on_its_identified_plant_within_ten_percent() {
 }
 
 /// The config's own law, the paper's, through the devices. Saturated and chattering all the
-/// time it is chaotic: a period's different timing puts it on another orbit (two 30 s runs:
-/// 0.204 m and 0.563 m against the simulated hw-io's 0.493 m). So the bound it meets is the
-/// regime, not the figure: within a factor of 3 of the simulated hw-io, tens of centimetres
-/// off, never smc's 2 cm.
+/// time it is chaotic: a period's different timing puts it on another orbit (30 s runs:
+/// 0.204 m, 0.563 m, 0.125 m against the simulated hw-io's 0.493 m), so its p95 is no figure
+/// to compare within a factor. What holds is the regime: the wheel limits bind in nearly every
+/// period through the devices as on the simulated hw-io (99.97 % there in 30 s; smc's 10 %),
+/// it stays tens of centimetres off (never smc's 2 cm), and bounded (at most 3 times the
+/// simulated hw-io's p95).
 #[test]
 fn serial_xue2018_stays_in_the_regime_of_the_simulated_hw_io() {
     let d = 30.0;
     let run = serial_run("dev_e2e_xue2018", d, &[], &["controller.kind=xue2018"]);
     let (p95, n) = run.truth_p95(d);
     assert!(n >= 90, "{n} truth rows");
+    let sim_dir = fresh_dir("dev_e2e_xue2018_sim");
     let sim = common::sim(
         CONFIG,
-        &fresh_dir("dev_e2e_xue2018_sim"),
+        &sim_dir,
         &["controller.kind=xue2018", "sim.duration_s=30"],
     );
     let sim_p95 = num(&sim, "/cross_track_error_m/p95");
-    eprintln!("xue2018 cross-track p95: serial {p95} m, simulated hw-io {sim_p95} m");
+    // `/command` field 10: the limits scaled the law's command.
+    let saturated = |log: &common::Log| {
+        let c = &log["/command"];
+        let n = c
+            .iter()
+            .filter(|(_, _, b)| common::u(&common::decode_flat(b), 10) == 1);
+        n.count() as f64 / c.len() as f64
+    };
+    let (serial_sat, sim_sat) = (
+        saturated(&run.log),
+        saturated(&common::mcap_messages(&sim_dir.join("run.mcap"))),
+    );
+    eprintln!(
+        "xue2018 cross-track p95: serial {p95} m, simulated hw-io {sim_p95} m; saturated in \
+         {serial_sat} and {sim_sat} of the periods"
+    );
     assert!(
-        (sim_p95 / 3.0..=3.0 * sim_p95).contains(&p95),
+        sim_sat > 0.99,
+        "the simulated hw-io's xue2018 saturates: {sim_sat}"
+    );
+    assert!(serial_sat > 0.9, "through the devices too: {serial_sat}");
+    assert!(p95 > 0.1, "xue2018 does not track like smc: {p95} m");
+    assert!(
+        p95 <= 3.0 * sim_p95,
         "serial p95 {p95} vs simulated hw-io {sim_p95}"
     );
-    assert!(p95 > 0.1, "xue2018 does not track like smc: {p95} m");
 }
 
 #[test]

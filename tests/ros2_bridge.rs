@@ -13,9 +13,11 @@ use furrow_control::msg::{command_source, status_flags, topic, Process};
 /// One real-time run at a time: two at once on two cores would measure each other.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-/// A DDS domain of this test alone (tests of other binaries run at other times).
+/// A DDS domain of this test alone (tests of other binaries run at other times; `furrow bench`
+/// takes 51–100): 1–50, below 101, where RTPS's ports (7400 + 250·domain + …) stay out of
+/// Linux's ephemeral range (from 32768).
 fn domain(offset: u32) -> u32 {
-    100 + (std::process::id() + offset) % 100
+    1 + (std::process::id() + offset) % 50
 }
 
 /// `furrow run configs/field-circle-7m.toml --clock realtime --ros2` with smc, on its own
@@ -62,11 +64,9 @@ fn peer(python: &std::path::Path, domain: u32, seconds: f64, args: &[&str]) -> s
 }
 
 type Fields = BTreeMap<u32, common::Field>;
-/// Per channel: (log time, publish time, payload), as [`common::mcap_messages`] reads them.
-type Log = BTreeMap<String, Vec<(u64, u64, Vec<u8>)>>;
 
 /// A log channel's messages, decoded, by `valid_ns` (field 2).
-fn by_stamp(log: &Log, topic: &str) -> BTreeMap<u64, Fields> {
+fn by_stamp(log: &common::Log, topic: &str) -> BTreeMap<u64, Fields> {
     log.get(topic)
         .unwrap_or_else(|| panic!("no {topic} in the log"))
         .iter()
@@ -85,9 +85,11 @@ fn close(a: f64, b: f64, what: &str) {
     assert!((a - b).abs() <= 1e-9, "{what}: {a} vs {b}");
 }
 
-/// Every topic the bridge publishes reaches Cyclone DDS with the log's values; a Twist on
-/// `rt/cmd_vel` drives the wheels once the peer switched the source to teleop, and when the
-/// Twists stop the watchdog stops the wheels after `ros2.teleop_timeout_s`.
+/// Every topic the bridge publishes reaches Cyclone DDS with the log's values (`/tf_static`
+/// a reader that joined late); Twists on `rt/cmd_vel` are not applied while the controller
+/// drives, drive the wheels once the peer switched the source to teleop (a NaN one refused),
+/// and when they stop the watchdog stops the wheels after `ros2.teleop_timeout_s`; switched
+/// back, the controller drives again. An unknown source is refused.
 #[test]
 fn cyclone_dds_hears_the_bridge_and_drives_the_robot_by_teleop() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -100,16 +102,16 @@ fn cyclone_dds_hears_the_bridge_and_drives_the_robot_by_teleop() {
         prefix,
         d,
         &[
-            "sim.duration_s=16",
+            "sim.duration_s=20",
             "ros2.teleop=true",
             "ros2.teleop_timeout_s=0.5",
         ],
     );
-    // 0.3 m/s on 0.2 rad/s, for 3 s.
+    // 0.3 m/s on 0.2 rad/s, for 3 s; back to the controller 2 s after the last.
     let (v, w) = (0.3, 0.2);
-    let got = peer(&python, d, 13.0, &["--teleop", "0.3", "0.2", "3"]);
+    let got = peer(&python, d, 16.0, &["--teleop", "0.3", "0.2", "3", "2"]);
     let err = common::finish_run(run, prefix);
-    assert_eq!(got["state"], "silent", "the peer never drove: {err}");
+    assert_eq!(got["state"], "back", "the peer never drove: {err}");
 
     let log = common::mcap_messages(&out.join("run.mcap"));
     let poses = by_stamp(&log, topic::POSE);
@@ -187,90 +189,149 @@ fn cyclone_dds_hears_the_bridge_and_drives_the_robot_by_teleop() {
         assert_eq!([cov[0], cov[4], cov[8]], [s2, s2, 4.0 * s2]);
     }
 
-    // Teleop: the switch and every Twist reached the log (loopback loses nothing), within
-    // the wheel limits as sent.
-    let switches = &log[topic::COMMAND_SOURCE];
-    assert_eq!(switches.len(), 1);
-    assert_eq!(
-        u(&decode_flat(&switches[0].2), 4),
-        u64::from(command_source::TELEOP)
-    );
-    let sent = got["teleop"]["twists"].as_u64().unwrap();
+    // Teleop. The bridge forwarded the newest Twist of each poll: what it took, superseded
+    // or found stale is every Twist sent (5 early, the hold's, its NaN one), and the log has
+    // each one it took, as sent.
+    let t = &got["teleop"];
+    let n = |k: &str| t[k].as_u64().unwrap();
+    let sent = n("early_twists") + n("twists") + n("nan_twists");
     let teleop = &log[topic::TELEOP];
+    let counted = format!(
+        "took {} /cmd_vel (0 superseded, 0 stale), 2 source switches (1 refused), 0 undecodable",
+        teleop.len()
+    );
+    assert!(err.contains(&counted), "{counted} not in {err}");
     assert_eq!(teleop.len() as u64, sent, "{err}");
-    for (_, _, b) in teleop {
-        let c = decode_flat(b);
-        assert_eq!((f(&c, 4), f(&c, 5), u(&c, 10)), (v, w, 0));
+    let nan = teleop
+        .iter()
+        .map(|(_, _, b)| decode_flat(b))
+        .filter(|c| f(c, 4).is_nan())
+        .count();
+    assert_eq!(nan, 1);
+    // The switches hw-io got: teleop, then the controller ("joystick" was refused).
+    let switches: Vec<u64> = log[topic::COMMAND_SOURCE]
+        .iter()
+        .map(|(_, _, b)| u(&decode_flat(b), 4))
+        .collect();
+    assert_eq!(
+        switches,
+        [command_source::TELEOP, command_source::CONTROLLER].map(u64::from)
+    );
+    // hw-io, per period: when it applied (publish 3, the wall clock, which the peer's times
+    // are on), deadline miss 6, applied v 7 and ω 8, watchdog 9, source 11; and the
+    // controller's command of the period (v 4, ω 5 by seq 1), the one applied unless it came
+    // late.
+    let commands: BTreeMap<u64, (f64, f64)> = log[topic::COMMAND]
+        .iter()
+        .map(|(_, _, b)| {
+            let c = decode_flat(b);
+            (u(&c, 1), (f(&c, 4), f(&c, 5)))
+        })
+        .collect();
+    struct Period {
+        at: u64,
+        /// The period's command came late: the one before it was applied.
+        miss: bool,
+        applied: (f64, f64),
+        watchdog: u64,
+        source: u64,
+        command: Option<(f64, f64)>,
     }
-    // hw-io: /latency per period (valid 2, applied v 7 and ω 8, watchdog 9).
-    let periods: Vec<(u64, f64, f64, u64)> = log[topic::LATENCY]
+    let periods: Vec<Period> = log[topic::LATENCY]
         .iter()
         .map(|(_, _, b)| {
             let m = decode_flat(b);
-            (u(&m, 2), f(&m, 7), f(&m, 8), u(&m, 9))
+            Period {
+                at: u(&m, 3),
+                miss: u(&m, 6) == 1,
+                applied: (f(&m, 7), f(&m, 8)),
+                watchdog: u(&m, 9),
+                source: u(&m, 11),
+                command: commands.get(&u(&m, 1)).copied(),
+            }
         })
         .collect();
-    let first = got["teleop"]["first_ns"].as_u64().unwrap();
-    let last = got["teleop"]["last_ns"].as_u64().unwrap();
-    // From the first Twist the wheels ramp to it (2 m/s² per wheel: under 1 s from any speed
-    // the controller drove at on the circle) and then apply exactly it while Twists come.
-    let held: Vec<_> = periods
-        .iter()
-        .filter(|p| p.0 > first + 1_000_000_000 && p.0 < last)
-        .collect();
+    let between = |from: u64, to: u64| periods.iter().filter(move |p| p.at > from && p.at < to);
+    const S: u64 = 1_000_000_000;
+    const MS: u64 = 1_000_000;
+    // The bridge's poll (1 ms) and DDS on loopback: a Twist reaches hw-io this soon.
+    const DELIVERY: u64 = 50 * MS;
+    let (early, switched) = (n("early_ns"), n("source_sent_ns"));
+    let (first, last, back) = (n("first_ns"), n("last_ns"), n("back_ns"));
+    // Before the switch the controller drives: the early Twists (1.9 m/s) are not applied.
+    let before: Vec<_> = between(early - S, switched).collect();
+    assert!(before.len() > 100, "{}", before.len());
+    for p in &before {
+        assert_eq!((p.source, p.watchdog), (0, 1));
+        if !p.miss {
+            assert_eq!(Some(p.applied), p.command, "at {}", p.at);
+        }
+    }
+    // From the first Twist the wheels ramp to it at 2 m/s² a wheel: from the circle's 1 m/s
+    // (wheels 1 ∓ ω·0.3), down from the switch, then up to 0.3 ∓ 0.06, well within 1 s.
+    // Then exactly it while Twists come, the NaN one refused.
+    let held: Vec<_> = between(first + S, last).collect();
     assert!(held.len() > 150, "{} periods of teleop", held.len());
     for p in &held {
-        assert_eq!((p.1, p.2, p.3), (v, w, 1), "period at {}", p.0);
+        assert_eq!(
+            (p.applied, p.watchdog, p.source),
+            ((v, w), 1, 1),
+            "at {}",
+            p.at
+        );
     }
-    // The last Twist + 0.5 s, give or take a period: the watchdog stops (state 2) the wheels,
-    // which ramp down (0.3 m/s at 2 m/s²: 0.15 s) and stay at zero to the end.
-    let timeout = last + 500_000_000;
-    for p in periods
-        .iter()
-        .filter(|p| p.0 > last + 20_000_000 && p.0 < timeout - 20_000_000)
-    {
-        assert_eq!(p.3, 1, "stopped too early, at {}", p.0);
+    // The watchdog holds on for the 0.5 s timeout from the last Twist's arrival, then stops
+    // the wheels (state 2); they ramp down (the faster wheel 0.36 m/s at 2 m/s²: 0.18 s)
+    // and stay at zero until the switch back.
+    let timeout = last + 500 * MS;
+    for p in between(last, timeout) {
+        assert_eq!(p.watchdog, 1, "stopped early, at {}", p.at);
     }
-    let after: Vec<_> = periods
-        .iter()
-        .filter(|p| p.0 > timeout + 20_000_000)
-        .collect();
-    assert!(after.len() > 100, "{}", after.len());
-    for p in &after {
-        assert_eq!(p.3, 2, "not stopped at {}", p.0);
+    let stopped: Vec<_> = between(timeout + DELIVERY + 10 * MS, back).collect();
+    assert!(stopped.len() > 100, "{}", stopped.len());
+    for p in &stopped {
+        assert_eq!((p.watchdog, p.source), (2, 1), "not stopped at {}", p.at);
     }
-    for p in after.iter().filter(|p| p.0 > timeout + 200_000_000) {
-        assert_eq!((p.1, p.2), (0.0, 0.0), "still moving at {}", p.0);
+    for p in between(timeout + DELIVERY + 200 * MS, back) {
+        assert_eq!(p.applied, (0.0, 0.0), "still moving at {}", p.at);
     }
-    // /status of hw-io (process 4, flags 10): teleop from the switch, watchdog at the end.
-    let switched = got["teleop"]["source_sent_ns"].as_u64().unwrap();
-    let hw: Vec<(u64, u64)> = log[topic::STATUS]
+    // Back to the controller: its commands, through the ramp from rest (under 1 s again).
+    let again: Vec<_> = between(back + DELIVERY + S, u64::MAX).collect();
+    assert!(again.len() > 100, "{}", again.len());
+    for p in &again {
+        assert_eq!((p.source, p.watchdog), (0, 1));
+        if !p.miss {
+            assert_eq!(Some(p.applied), p.command, "at {}", p.at);
+        }
+    }
+    // /status of hw-io (process 4, rejected 8, flags 10, by publish time 3): teleop only
+    // between the switches; the NaN Twist refused and counted.
+    let hw: Vec<(u64, u64, u64)> = log[topic::STATUS]
         .iter()
         .map(|(_, _, b)| decode_flat(b))
         .filter(|m| u(m, 4) == Process::HwIo as u64)
-        .map(|m| (u(&m, 3), u(&m, 10)))
+        .map(|m| (u(&m, 3), u(&m, 10), u(&m, 8)))
         .collect();
     let teleop_flag = u64::from(status_flags::TELEOP);
+    for s in &hw {
+        // (A status of the period the switch back came in may still carry it.)
+        if s.0 < switched || s.0 > back + DELIVERY + 20 * MS {
+            assert_eq!(s.1 & teleop_flag, 0, "{s:?}");
+        }
+    }
     assert!(hw
         .iter()
-        .filter(|s| s.0 < switched)
-        .all(|s| s.1 & teleop_flag == 0));
-    let last_status = hw.last().unwrap().1;
-    assert_eq!(
-        last_status & (teleop_flag | u64::from(status_flags::COMMAND_WATCHDOG)),
-        teleop_flag | u64::from(status_flags::COMMAND_WATCHDOG),
-        "{hw:?}"
-    );
+        .any(|s| s.0 > first && s.0 < last && s.1 & teleop_flag != 0));
+    assert_eq!(hw.last().unwrap().2, 1, "the NaN Twist, refused once");
     assert!(
         err.contains("hw-io: the wheels follow the teleop from now"),
         "{err}"
     );
     assert!(
-        err.contains(&format!(
-            "took {sent} /cmd_vel, 1 source switches (0 refused)"
-        )),
+        err.contains("hw-io: the wheels follow the controller from now"),
         "{err}"
     );
+    assert!(err.contains("unknown source \"joystick\""), "{err}");
 }
 
 /// The bridge stopped (SIGSTOP) for 3 s and then killed costs the robot nothing: hw-io applies
@@ -285,7 +346,8 @@ fn a_stalled_then_killed_bridge_costs_the_robot_nothing() {
     let run = bridged_run(&out, prefix, domain(1), &["sim.duration_s=10"]);
     let pid = common::wait_pid("ros2-bridge", prefix);
     let signal = |sig| assert_eq!(unsafe { libc::kill(pid, sig) }, 0);
-    std::thread::sleep(std::time::Duration::from_secs(2));
+    // Past the run's origin (3 s after the launcher starts): the stack drives.
+    std::thread::sleep(std::time::Duration::from_secs(4));
     signal(libc::SIGSTOP);
     std::thread::sleep(std::time::Duration::from_secs(3));
     signal(libc::SIGCONT);

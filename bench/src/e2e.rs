@@ -52,8 +52,13 @@ fn latencies(log: &Path) -> Result<(Samples, Samples, Samples, u64)> {
     let p2c = f64s(df, LATENCY, "pose_to_command_ns")?;
     let c2a = f64s(df, LATENCY, "command_to_applied_ns")?;
     let s2a = f64s(df, LATENCY, "sensed_to_applied_ns")?;
+    let source = f64s(df, LATENCY, "source")?;
     let (mut a, mut b, mut c, mut misses) = (Vec::new(), Vec::new(), Vec::new(), 0);
     for i in 0..miss.len() {
+        // A teleop period has no command of its own to time.
+        if source[i] == f64::from(furrow_control::msg::command_source::TELEOP) {
+            continue;
+        }
         if miss[i] {
             misses += 1;
             continue;
@@ -190,8 +195,9 @@ fn run_stack(
             .context("cannot find a free port for the live view")?
             .port();
         cmd.arg("--live").arg(format!("127.0.0.1:{port}"));
-        // A DDS domain of this bench alone.
-        let domain = 100 + std::process::id() % 100;
+        // A DDS domain of this bench alone (the tests take 1–50), below 101 (RTPS ports out
+        // of Linux's ephemeral range).
+        let domain = 51 + std::process::id() % 50;
         cmd.arg("--ros2")
             .arg("--set")
             .arg(format!("ros2.domain_id={domain}"));

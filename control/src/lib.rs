@@ -46,6 +46,7 @@ pub mod reference;
 pub mod rng;
 pub mod route;
 pub mod scenario;
+pub mod teleop;
 pub mod watchdog;
 
 pub use error::Error;

@@ -598,9 +598,7 @@ stamped!(DeviceStatusMsg, []);
 
 /// What hw-io applied in a real-time period and how late (`/latency`).
 ///
-/// `seq` is the period; the command is the one applied for it (the newest received). While
-/// teleop is the source no period has a command of its own: the latencies are −1 and
-/// `deadline_miss` false.
+/// `seq` is the period; the command is the one applied for it (the newest received).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
@@ -625,6 +623,9 @@ pub struct LatencyMsg {
     /// command taken (ns); −1 if none arrived. Pose valid → applied less this is the tick's
     /// lateness: the timer's part and the pipeline's part are two figures.
     pub sensed_to_applied_ns: i64,
+    /// Where the applied command came from ([`command_source`]). A teleop period has no
+    /// command of its own to wait for or time: its latencies are −1, `deadline_miss` false.
+    pub source: u32,
 }
 stamped!(LatencyMsg, [applied_v, applied_omega]);
 

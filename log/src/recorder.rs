@@ -425,8 +425,7 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
-    /// Logs a parameter change the controller applied (`/params`) and tells the summary.
-    /// A teleop command as hw-io received it (`/command/teleop`).
+    /// A teleop command as the bridge forwarded it (`/command/teleop`).
     pub fn teleop(&mut self, m: &CommandMsg) -> Result<()> {
         if let Some((l, ch)) = self.log.as_mut() {
             let c = match &mut ch.teleop {
@@ -452,6 +451,7 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
+    /// Logs a parameter change the controller applied (`/params`) and tells the summary.
     pub fn params(&mut self, m: &ParamMsg) -> Result<()> {
         self.summary.param(m);
         if let Some((l, ch)) = self.log.as_mut() {

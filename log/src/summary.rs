@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use furrow_control::config::Config;
+use furrow_control::msg::command_source;
 
 use crate::error::Error;
 use crate::stats::{abs_stats, nan_if_null, AbsStats, Percentiles};
@@ -184,6 +185,9 @@ pub struct LatencySummary {
     pub latency_us_sensed_to_applied: Percentiles,
     /// Periods whose command came after the next tick.
     pub deadline_misses: u64,
+    /// Periods driven by teleop: no command of their own to time, in no percentile.
+    #[serde(default)]
+    pub teleop_periods: u64,
     /// `/latency` records received.
     pub latency_records: u64,
     /// Messages the logger missed (sequence gaps, or lost in the channels).
@@ -198,6 +202,7 @@ pub struct LatencyRecorder {
     pose_to_applied_us: Vec<f64>,
     sensed_to_applied_us: Vec<f64>,
     deadline_misses: u64,
+    teleop_periods: u64,
     records: u64,
 }
 
@@ -205,10 +210,12 @@ impl LatencyRecorder {
     /// Folds in one `/latency` record.
     pub fn record(&mut self, m: &furrow_control::msg::LatencyMsg) {
         self.records += 1;
-        if m.deadline_miss {
+        if m.source == command_source::TELEOP {
+            // No command of its own to time.
+            self.teleop_periods += 1;
+        } else if m.deadline_miss {
             self.deadline_misses += 1;
-        } else if m.pose_to_command_ns >= 0 {
-            // (Teleop periods have no command of their own to time.)
+        } else {
             self.pose_to_command_us
                 .push(m.pose_to_command_ns as f64 * 1e-3);
             self.command_to_applied_us
@@ -233,6 +240,7 @@ impl LatencyRecorder {
             latency_us_command_to_applied: Percentiles::of(&mut self.command_to_applied_us),
             latency_us_sensed_to_applied: Percentiles::of(&mut self.sensed_to_applied_us),
             deadline_misses: self.deadline_misses,
+            teleop_periods: self.teleop_periods,
             latency_records: self.records,
             messages_lost,
         }

@@ -135,11 +135,26 @@ impl Proc {
 /// The newest status of each node (by [`Process`] wire value), of its current instance.
 type Statuses = [StatusMsg; Process::ALL.len()];
 
-/// CPU seconds per process (all its instances) and the launcher's, over `wall_s`.
-fn cpu_summary(procs: &[Proc], wall_s: f64) -> CpuSummary {
+/// A process beside the stack (the live view, the ROS 2 bridge): not supervised.
+struct Companion {
+    /// What it is, in messages.
+    what: &'static str,
+    /// Its command name, its name in `cpu_s`.
+    role: &'static str,
+    child: Child,
+    /// CPU seconds, as last read (until it is reaped).
+    cpu_s: f64,
+}
+
+/// CPU seconds per process (all its instances), of the companions that ran to the end, and
+/// the launcher's, over `wall_s`.
+fn cpu_summary(procs: &[Proc], companions: &[(&str, f64)], wall_s: f64) -> CpuSummary {
     let mut cpu_s = BTreeMap::new();
     for p in procs {
         cpu_s.insert(p.name(), p.cpu_s.0 + p.cpu_s.1);
+    }
+    for (role, s) in companions {
+        cpu_s.insert(role.to_string(), *s);
     }
     // SAFETY: getrusage fills the struct we own.
     let me = unsafe {
@@ -369,23 +384,32 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
     };
     // The live view and the ROS 2 bridge first, so they subscribe before the first period;
     // they are not supervised: if one dies the run goes on without it.
-    let mut companions: Vec<(&str, Child)> = Vec::new();
+    let mut companions: Vec<Companion> = Vec::new();
     if let Some(addr) = args.live {
         let mut c = command("viz");
         c.arg("--live")
             .arg(addr.to_string())
             .arg("--out")
             .arg(&args.out);
-        let child = c
-            .spawn()
-            .map_err(Error::os("cannot start the live view (viz)"))?;
-        companions.push(("the live view", child));
+        companions.push(Companion {
+            what: "the live view",
+            role: "viz",
+            child: c
+                .spawn()
+                .map_err(Error::os("cannot start the live view (viz)"))?,
+            cpu_s: 0.0,
+        });
     }
     if args.ros2 {
-        let child = command(crate::process::ros2_bridge::ROLE)
-            .spawn()
-            .map_err(Error::os("cannot start the ROS 2 bridge"))?;
-        companions.push(("the ROS 2 bridge", child));
+        let role = crate::process::ros2_bridge::ROLE;
+        companions.push(Companion {
+            what: "the ROS 2 bridge",
+            role,
+            child: command(role)
+                .spawn()
+                .map_err(Error::os("cannot start the ROS 2 bridge"))?,
+            cpu_s: 0.0,
+        });
     }
     let mut procs: Vec<Proc> = Vec::new();
     // Composed nodes run in the process of the first of them.
@@ -450,10 +474,11 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
                 last_pose = Some(p);
             }
         }
-        companions.retain_mut(|(what, c)| match c.try_wait() {
+        companions.retain_mut(|c| match c.child.try_wait() {
             Ok(Some(st)) => {
                 eprintln!(
-                    "run: {what} stopped ({}); the run goes on without it",
+                    "run: {} stopped ({}); the run goes on without it",
+                    c.what,
                     describe(&st)
                 );
                 false
@@ -579,8 +604,8 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
             signal(c, libc::SIGTERM);
         }
     }
-    for (_, c) in &companions {
-        signal(c, libc::SIGTERM);
+    for c in &companions {
+        signal(&c.child, libc::SIGTERM);
     }
     let deadline = monotonic_ns() + 3_000_000_000;
     for p in procs.iter_mut() {
@@ -605,19 +630,22 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         }
         p.child = None;
     }
-    for (what, mut c) in companions {
+    let mut companion_cpu = Vec::new();
+    for mut c in companions {
         loop {
-            match c.try_wait() {
+            c.cpu_s = cpu_seconds(c.child.id()).unwrap_or(c.cpu_s);
+            match c.child.try_wait() {
                 Ok(Some(_)) | Err(_) => break,
                 Ok(None) if monotonic_ns() > deadline => {
-                    ignored.push(what.to_string());
-                    let _ = c.kill();
-                    let _ = c.wait();
+                    ignored.push(c.what.to_string());
+                    let _ = c.child.kill();
+                    let _ = c.child.wait();
                     break;
                 }
                 Ok(None) => std::thread::sleep(Duration::from_millis(10)),
             }
         }
+        companion_cpu.push((c.role, c.cpu_s));
     }
     for name in &ignored {
         eprintln!("run: {name} ignored SIGTERM for 3 s; killed");
@@ -644,7 +672,7 @@ pub fn run(args: &RunOptions) -> Result<RunOutcome> {
         .map_err(|e| Error::from(e).within("the logger wrote no readable summary"))?;
     if clock == ClockMode::Realtime {
         let wall_s = monotonic_ns().saturating_sub(started_mono) as f64 * 1e-9;
-        summary.cpu = Some(cpu_summary(&procs, wall_s));
+        summary.cpu = Some(cpu_summary(&procs, &companion_cpu, wall_s));
         summary.write(&summary_path)?;
     }
     Ok(RunOutcome { clock, summary })

@@ -127,6 +127,9 @@ pub fn python_with_mcap() -> PathBuf {
     py
 }
 
+/// Per channel: (log time, publish time, payload) of its messages, as [`mcap_messages`] reads them.
+pub type Log = std::collections::BTreeMap<String, Vec<(u64, u64, Vec<u8>)>>;
+
 /// Per channel: (log time, publish time, payload) of every message in `path`, in file order,
 /// read with the `mcap` crate. A file that ends early (no summary, cut chunk) is read up to the
 /// last complete record.

@@ -2,12 +2,17 @@
 `cyclonedds` package), with ROS 2's DDS names (`rt/odom`, `nav_msgs::msg::dds_::Odometry_`)
 and the types written out here from their `.msg` definitions (ROS 2 Jazzy's).
 
-    dds_peer.py DOMAIN SECONDS [--teleop V W HOLD_S]
+    dds_peer.py DOMAIN SECONDS [--teleop V W HOLD_S BACK_S]
 
-Subscribes to rt/odom, rt/fix, rt/tf, rt/tf_static and rt/furrow/tracking_error for SECONDS and
-prints what it received as JSON. With --teleop, once 100 odometry messages came it sends
-"teleop" on rt/furrow/command_source, then Twist(V, 0, 0; 0, 0, W) on rt/cmd_vel at 20 Hz for
-HOLD_S, then nothing, and reports when (CLOCK_REALTIME, ns) it sent the first and last Twist.
+Subscribes to rt/odom, rt/fix, rt/tf and rt/furrow/tracking_error for SECONDS and prints what it
+received as JSON; once 100 odometry messages came it also subscribes to rt/tf_static (a late
+joiner, which only a transient-local writer still serves). With --teleop, after those 100:
+- sends "joystick" on rt/furrow/command_source (no such source) and 5 Twists of 1.9 m/s on
+  rt/cmd_vel, 20 ms apart, while the controller is the source;
+- 0.2 s later sends "teleop", and 0.2 s after that Twist(V, 0, 0; 0, 0, W) at 20 Hz for HOLD_S,
+  one of them (the middle one) with a NaN speed;
+- then nothing, and BACK_S after the last Twist sends "controller".
+It reports when (CLOCK_REALTIME, ns) it sent each of these.
 """
 
 import json
@@ -178,7 +183,7 @@ def main():
     teleop = None
     if "--teleop" in sys.argv:
         i = sys.argv.index("--teleop")
-        teleop = tuple(float(a) for a in sys.argv[i + 1:i + 4])
+        teleop = tuple(float(a) for a in sys.argv[i + 1:i + 5])
     dp = DomainParticipant(domain)
     reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1000))
     latched = Qos(Policy.Reliability.Reliable(duration(seconds=1)),
@@ -187,16 +192,22 @@ def main():
         "odom": (DataReader(dp, Topic(dp, "rt/odom", Odometry), qos=reliable), odom_row),
         "fix": (DataReader(dp, Topic(dp, "rt/fix", NavSatFix), qos=reliable), fix_row),
         "tf": (DataReader(dp, Topic(dp, "rt/tf", TFMessage), qos=reliable), tf_rows),
-        "tf_static": (DataReader(dp, Topic(dp, "rt/tf_static", TFMessage), qos=latched), tf_rows),
         "tracking_error": (DataReader(dp, Topic(dp, "rt/furrow/tracking_error", TrackingError),
                                       qos=reliable), error_row),
     }
     got = {k: [] for k in readers}
+    got["tf_static"] = []
     cmd_vel = source = None
     if teleop:
         cmd_vel = DataWriter(dp, Topic(dp, "rt/cmd_vel", Twist))
         source = DataWriter(dp, Topic(dp, "rt/furrow/command_source", String))
-    sent = {"twists": 0, "first_ns": None, "last_ns": None, "source_sent_ns": None}
+    sent = {"twists": 0, "nan_twists": 0, "early_twists": 0, "first_ns": None, "last_ns": None,
+            "early_ns": None, "source_sent_ns": None, "back_ns": None}
+
+    def twist(v, w):
+        cmd_vel.write(Twist(linear=Vector3(v, 0.0, 0.0), angular=Vector3(0.0, 0.0, w)))
+        return time.time_ns()
+
     state = "listening"
     next_twist = 0.0
     end = time.monotonic() + seconds
@@ -209,23 +220,38 @@ def main():
                 else:
                     got[k].append(v)
         now = time.monotonic()
+        if "tf_static" not in readers and len(got["odom"]) >= 100:
+            readers["tf_static"] = (
+                DataReader(dp, Topic(dp, "rt/tf_static", TFMessage), qos=latched), tf_rows)
         if teleop and state == "listening" and len(got["odom"]) >= 100:
             # Matched first: a volatile sample sent before discovery reaches nobody.
             if cmd_vel.get_matched_subscriptions() and source.get_matched_subscriptions():
-                source.write(String(data="teleop"))
-                sent["source_sent_ns"] = time.time_ns()
-                state, next_twist, hold_end = "driving", now + 0.2, now + 0.2 + teleop[2]
+                source.write(String(data="joystick"))
+                sent["early_ns"] = time.time_ns()
+                for _ in range(5):
+                    twist(1.9, 0.0)
+                    sent["early_twists"] += 1
+                    time.sleep(0.02)
+                state, switch_at = "early", time.monotonic() + 0.2
+        if state == "early" and now >= switch_at:
+            source.write(String(data="teleop"))
+            sent["source_sent_ns"] = time.time_ns()
+            state, next_twist = "driving", now + 0.2
+            hold_end, middle = next_twist + teleop[2], next_twist + teleop[2] / 2
         if state == "driving" and now >= next_twist:
             if now >= hold_end:
-                state = "silent"
+                state, back_at = "silent", now + teleop[3]
             else:
-                cmd_vel.write(Twist(linear=Vector3(teleop[0], 0.0, 0.0),
-                                    angular=Vector3(0.0, 0.0, teleop[1])))
-                t = time.time_ns()
-                sent["twists"] += 1
+                nan = sent["nan_twists"] == 0 and now >= middle
+                t = twist(float("nan") if nan else teleop[0], teleop[1])
+                sent["nan_twists" if nan else "twists"] += 1
                 sent["first_ns"] = sent["first_ns"] or t
                 sent["last_ns"] = t
                 next_twist += 0.05
+        if state == "silent" and now >= back_at:
+            source.write(String(data="controller"))
+            sent["back_ns"] = time.time_ns()
+            state = "back"
         time.sleep(0.002)
     got["teleop"] = sent
     got["state"] = state

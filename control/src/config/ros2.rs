@@ -27,7 +27,7 @@ impl CommandSource {
         }
     }
 
-    /// The source of a wire value, or of its name (`"controller"`, `"teleop"`).
+    /// The source of a wire value.
     pub fn from_wire(v: u32) -> Option<Self> {
         [CommandSource::Controller, CommandSource::Teleop]
             .into_iter()

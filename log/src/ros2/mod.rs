@@ -97,6 +97,22 @@ pub fn command_twist(c: &CommandMsg) -> Twist {
     twist(c.v, c.omega)
 }
 
+/// A `geometry_msgs/msg/Twist` (ROS 2's `/cmd_vel`) as the command `seq` stamped `ns`: its
+/// planar part, `linear.x` and `angular.z` (a differential drive has no other), as asked;
+/// hw-io limits it (`furrow_control::teleop`).
+pub fn twist_command(t: &Twist, seq: u64, ns: u64) -> CommandMsg {
+    CommandMsg {
+        seq,
+        valid_ns: ns,
+        publish_ns: ns,
+        v: t.linear.x,
+        omega: t.angular.z,
+        v_requested: t.linear.x,
+        omega_requested: t.angular.z,
+        ..CommandMsg::default()
+    }
+}
+
 /// `sensor_msgs/msg/NavSatFix` of a fix. The status follows `nmea_navsat_driver`'s reading of
 /// the GGA quality: none → no fix, GPS → fix, DGPS → SBAS fix, RTK fixed or float → GBAS fix;
 /// the covariance is the log's view's ([`views::fix_covariance`]).
@@ -159,6 +175,24 @@ pub fn tracking_error(e: &TrackingErrorMsg) -> TrackingError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A `/cmd_vel` as it comes off the wire (a Twist's CDR body: linear x, y, z, then angular
+    /// x, y, z, six f64) becomes a command of its planar part.
+    #[test]
+    fn a_cmd_vel_is_its_planar_part() {
+        let body: Vec<u8> = [0.5f64, 9.0, 9.0, 9.0, 9.0, -0.25]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        let (t, used) = cdr_encoding::from_bytes::<Twist, LittleEndian>(&body).unwrap();
+        assert_eq!(used, 48);
+        let c = twist_command(&t, 4, 11);
+        assert_eq!(
+            (c.v, c.omega, c.v_requested, c.omega_requested),
+            (0.5, -0.25, 0.5, -0.25)
+        );
+        assert_eq!((c.seq, c.valid_ns, c.publish_ns), (4, 11, 11));
+    }
 
     /// CDR's rules written out by hand (OMG CDR: each primitive aligned to its size from the
     /// body's start, a string as u32 length with its NUL, then the bytes): the bytes of a

@@ -7,9 +7,10 @@ use std::time::Duration;
 
 use furrow_control::config::{CommandSource, Config, HwKind};
 use furrow_control::geometry::Twist;
+use furrow_control::kinematics::Limits;
 use furrow_control::msg::{
-    state, status_flags, topic, CommandMsg, CommandSourceMsg, DeviceStatusMsg, GpsFixMsg,
-    LatencyMsg, PoseMsg, Process, StatusMsg, TickMsg, WheelsMsg,
+    command_source, state, status_flags, topic, CommandMsg, CommandSourceMsg, DeviceStatusMsg,
+    GpsFixMsg, LatencyMsg, PoseMsg, Process, StatusMsg, TickMsg, WheelsMsg,
 };
 use furrow_control::watchdog::{CommandWatchdog, WatchdogState};
 use furrow_hw_io::serial_hardware::SerialHardware;
@@ -66,28 +67,39 @@ fn realtime_start(node: &Node) -> u64 {
 /// Real time: takes every command that arrives until just before `next_tick`; the one of
 /// period `k` (whose pose was valid at `valid_ns`, whose tick's deadline is `tick_ns` on the
 /// wall clock, whose sensors were read at `sensed_ns`) is measured, and ends the wait. For
-/// the first `poll` it polls for it without blocking (`runtime.spin_cpu`). With `k` `None`
-/// (teleop, whose commands answer no period) it takes commands until the tick.
+/// the first `poll` it polls for it without blocking (`runtime.spin_cpu`). With `teleop`'s
+/// limits (teleop drives: its commands answer no period) it takes each command, within those
+/// limits, until the tick.
 fn wait_command_realtime(
     wake: &mut PeriodicWait,
     cmd_rx: &Receiver<CommandMsg>,
     watchdog: &mut CommandWatchdog,
-    (period, k): (u64, Option<u64>),
+    (k, teleop): (u64, Option<&Limits>),
     (valid_ns, tick_ns, sensed_ns): (u64, u64, u64),
     (next_tick, poll): (u64, Duration),
 ) -> Result<LatencyMsg> {
+    // Teleop comes at its own rate, 10–50 Hz: nothing to spin for.
+    let poll = if teleop.is_some() {
+        Duration::ZERO
+    } else {
+        poll
+    };
     // Never past the moment the loop must stop taking commands for this tick.
     let poll_until = std::time::Instant::now()
         + poll.min(Duration::from_nanos(
             next_tick.saturating_sub(monotonic_ns() + 100_000),
         ));
     let mut lat = LatencyMsg {
-        seq: period,
+        seq: k,
         valid_ns,
         pose_to_command_ns: -1,
         command_to_applied_ns: -1,
         sensed_to_applied_ns: -1,
-        deadline_miss: k.is_some(),
+        deadline_miss: teleop.is_none(),
+        source: match teleop {
+            Some(_) => command_source::TELEOP,
+            None => command_source::CONTROLLER,
+        },
         ..Default::default()
     };
     loop {
@@ -104,7 +116,9 @@ fn wait_command_realtime(
         };
         if let Some(c) = got {
             let taken = realtime_ns();
-            if watchdog.on_command(&c, taken) && Some(c.seq) == k {
+            if let Some(limits) = teleop {
+                watchdog.on_command(&furrow_control::teleop::limit(&c, limits), taken);
+            } else if watchdog.on_command(&c, taken) && c.seq == k {
                 lat.pose_to_command_ns = c.publish_ns as i64 - tick_ns as i64;
                 lat.command_to_applied_ns = taken as i64 - c.publish_ns as i64;
                 lat.sensed_to_applied_ns = taken as i64 - sensed_ns as i64;
@@ -124,17 +138,20 @@ fn command_watchdog(cfg: &Config) -> CommandWatchdog {
     )
 }
 
-/// Teleop's inputs from the ROS 2 bridge (`[ros2] teleop = true`), and the source in force.
+/// Teleop's inputs from the ROS 2 bridge (`[ros2] teleop = true`), the source in force, and
+/// the speed limit every teleop command is held to here, whoever published it.
 struct TeleopIn {
     commands: Receiver<CommandMsg>,
     switches: Receiver<CommandSourceMsg>,
     source: CommandSource,
+    limits: Limits,
 }
 
 impl TeleopIn {
-    /// Takes the source switches that came; on a change, hands the watchdog to the new source
-    /// with its timeout. Then drains the commands of the source not in force, so that none
-    /// is ever applied, nor left queued for a later switch.
+    /// Takes the source switches that came, the last of them counting; on a change, hands
+    /// the watchdog to the new source with its timeout. Then drains the commands (and the
+    /// wake-ups) of the source not in force, so that none is ever applied, nor left queued
+    /// for a later switch.
     fn poll(
         &mut self,
         cfg: &Config,
@@ -142,23 +159,34 @@ impl TeleopIn {
         controller: &Receiver<CommandMsg>,
         now_ns: u64,
     ) -> Result<()> {
+        let mut asked = None;
         while let Some(m) = self.switches.try_recv()? {
-            match CommandSource::from_wire(m.source) {
-                Some(s) if s != self.source => {
-                    self.source = s;
-                    watchdog.switch_source(source_timeout(cfg, s), now_ns);
-                    eprintln!("hw-io: the wheels follow the {} from now", s.name());
-                }
-                Some(_) => {}
-                None => eprintln!("hw-io: unknown command source {} ignored", m.source),
+            asked = Some(m);
+        }
+        match asked.map(|m| (m, CommandSource::from_wire(m.source))) {
+            // From the moment the switch was asked for (the sender's clock, as the commands
+            // that follow it are stamped), not the later one it is taken at: a command sent
+            // just after the switch belongs to the new source.
+            Some((m, Some(s))) if s != self.source => {
+                self.source = s;
+                watchdog.switch_source(source_timeout(cfg, s), m.publish_ns.min(now_ns));
+                eprintln!("hw-io: the wheels follow the {} from now", s.name());
             }
+            Some((m, None)) => eprintln!("hw-io: unknown command source {} ignored", m.source),
+            _ => {}
         }
         let idle = match self.source {
             CommandSource::Teleop => controller,
             CommandSource::Controller => &self.commands,
         };
         while idle.try_recv()?.is_some() {}
+        idle.drain_wake_ups()?;
         Ok(())
+    }
+
+    /// The limits teleop's commands are held to while it drives.
+    fn driving(&self) -> Option<&Limits> {
+        (self.source == CommandSource::Teleop).then_some(&self.limits)
     }
 }
 
@@ -215,6 +243,7 @@ impl Ports {
                 commands: bus.receiver::<CommandMsg>(topic::TELEOP)?,
                 switches: bus.receiver::<CommandSourceMsg>(topic::COMMAND_SOURCE)?,
                 source: ros2.command_source,
+                limits: Limits::of(&node.scenario.config.robot),
             })
         } else {
             None
@@ -256,7 +285,8 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
     let mut watchdog = command_watchdog(&cfg);
     if let Some(t) = &ports.teleop {
         if t.source != CommandSource::Controller {
-            watchdog.switch_source(source_timeout(&cfg, t.source), 0);
+            // Nothing published before the run's origin drives it.
+            watchdog.switch_source(source_timeout(&cfg, t.source), node.origin_ns);
         }
     }
     // With a core for the control path, the command is polled for (a quarter period at most:
@@ -382,21 +412,21 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
         watchdog.hold(down != 0, now);
         let latency = if realtime {
             let next_tick = start_mono + (k + 1) * dt_ns;
-            let (rx, expect) = match ports.teleop.as_mut() {
+            let (rx, teleop) = match ports.teleop.as_mut() {
                 Some(t) => {
                     t.poll(&cfg, &mut watchdog, &ports.commands, now)?;
-                    match t.source {
-                        CommandSource::Teleop => (&t.commands, None),
-                        CommandSource::Controller => (&ports.commands, Some(k)),
+                    match t.driving() {
+                        Some(limits) => (&t.commands, Some(limits)),
+                        None => (&ports.commands, None),
                     }
                 }
-                None => (&ports.commands, Some(k)),
+                None => (&ports.commands, None),
             };
             Some(wait_command_realtime(
                 &mut node.wake,
                 rx,
                 &mut watchdog,
-                (k, expect),
+                (k, teleop),
                 (valid_ns, tick_ns, now),
                 (next_tick, poll_command),
             )?)
@@ -482,9 +512,9 @@ fn run_loop<H: Hardware>(mut node: Node, mut hw: H) -> Result<()> {
         } else {
             0
         };
-        let teleop_flag = match &ports.teleop {
-            Some(t) if t.source == CommandSource::Teleop => status_flags::TELEOP,
-            _ => 0,
+        let teleop_flag = match ports.teleop.as_ref().and_then(TeleopIn::driving) {
+            Some(_) => status_flags::TELEOP,
+            None => 0,
         };
         node.set_flags(watchdog_flag | teleop_flag | device_flags)?;
         k += 1;

@@ -13,9 +13,10 @@
 //! | `/furrow/tracking_error` | `furrow_msgs/msg/TrackingError` | `/tracking_error` |
 //!
 //! With `[ros2] teleop = true` it also takes `/cmd_vel` (`geometry_msgs/msg/Twist`) onto
-//! `/command/teleop` and `/furrow/command_source` (`std_msgs/msg/String`, `"controller"` or
-//! `"teleop"`) onto `/command/source`; hw-io applies teleop's commands through the same
-//! watchdog as the controller's when teleop is its source ([`teleop`]).
+//! `/command/teleop` (the newest of each poll, stamped when it was sent, none older than the
+//! teleop timeout) and `/furrow/command_source` (`std_msgs/msg/String`, `"controller"` or
+//! `"teleop"`) onto `/command/source`; hw-io holds teleop's commands to the wheels' speed limit
+//! and applies them through the same watchdog as the controller's when teleop is its source.
 //!
 //! Nothing here can slow the robot: it is one more subscriber of the bus, which overwrites
 //! the oldest message of a receiver that falls behind (counted here as lost). Writers are
@@ -27,7 +28,6 @@ pub mod teleop;
 
 use std::time::Duration;
 
-use furrow_control::kinematics::Limits;
 use furrow_control::msg::TrackingErrorMsg;
 use furrow_control::msg::{topic, CommandMsg, CommandSourceMsg, GpsFixMsg, PoseMsg, Stamped};
 use furrow_control::Scenario;
@@ -47,6 +47,8 @@ use crate::ipc::{Bus, Receiver, Sender, ZeroCopySend};
 pub const ROLE: &str = "ros2-bridge";
 /// Sleep between two polls when nothing came: a teleop command waits at most this long more.
 const IDLE: Duration = Duration::from_millis(1);
+/// Samples taken from one DDS reader in one poll, at most: the rest wait for the next.
+const TAKE_PER_POLL: usize = 256;
 
 /// A ROS 2 error as the bridge's, with what it was doing.
 fn dds<E: std::fmt::Debug>(what: String) -> impl FnOnce(E) -> Error {
@@ -126,20 +128,42 @@ where
     }
 }
 
+/// When a sample was sent: its writer's timestamp (the sender's wall clock), or now if it has
+/// none or one in the future (a clock ahead of ours).
+fn sent_at(info: &ros2_client::MessageInfo) -> u64 {
+    let now = realtime_ns();
+    info.source_timestamp()
+        .map_or(now, |t| (t.to_nanos().max(0) as u64).min(now))
+}
+
 /// Teleop's side: the ROS 2 readers and the bus's writers.
 struct Teleop {
     cmd_vel: Subscription<msgs::Twist>,
     source: Subscription<String>,
     commands: Sender<CommandMsg>,
     switches: Sender<CommandSourceMsg>,
-    limits: Limits,
+    /// A `/cmd_vel` sent longer ago than this is not forwarded (`ros2.teleop_timeout_s`).
+    max_age_ns: u64,
+    counts: TeleopCounts,
+}
+
+/// What teleop's side took and refused, printed at the end.
+#[derive(Debug, Default)]
+struct TeleopCounts {
+    /// `/cmd_vel` forwarded to hw-io.
     taken: u64,
-    switched: u64,
+    /// `/cmd_vel` superseded by a newer one in the same poll.
+    superseded: u64,
+    /// `/cmd_vel` sent longer ago than the teleop timeout (a stalled bridge's backlog).
+    stale: u64,
+    switches: u64,
     refused_switches: u64,
+    /// Samples that did not decode as their topic's type.
+    undecodable: u64,
 }
 
 impl Teleop {
-    fn open(node: &mut Node, bus: &Bus, limits: Limits) -> Result<Self> {
+    fn open(node: &mut Node, bus: &Bus, max_age_s: f64) -> Result<Self> {
         let qos = QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
         let t = ros_topic(node, ("/", "cmd_vel"), ("geometry_msgs", "Twist"), &qos)?;
         let cmd_vel = node
@@ -163,45 +187,73 @@ impl Teleop {
             source,
             commands,
             switches,
-            limits,
-            taken: 0,
-            switched: 0,
-            refused_switches: 0,
+            max_age_ns: (max_age_s * 1e9) as u64,
+            counts: TeleopCounts::default(),
         })
     }
 
-    /// Forwards what ROS 2 sent; the number of messages taken.
+    /// Forwards what ROS 2 sent since the last poll: the last source switch asked for, then
+    /// the newest `/cmd_vel` (so a flood costs hw-io one command a poll). Both are stamped
+    /// when they were sent ([`sent_at`]), so hw-io orders a switch and the Twists after it as
+    /// their sender did; a Twist sent longer ago than the teleop timeout is dropped: a bridge
+    /// that stalled must not replay what the operator has let go of. A sample that does not
+    /// decode is counted and skipped. The number of samples taken.
     fn forward(&mut self) -> Result<usize> {
         let mut n = 0;
-        while let Some((tw, _)) = self
-            .cmd_vel
-            .take()
-            .map_err(dds("reading /cmd_vel".into()))?
-        {
-            let c = teleop::command(&tw, &self.limits, self.taken, realtime_ns());
-            self.commands.send(&c)?;
-            self.taken += 1;
+        let mut asked: Option<(String, u64)> = None;
+        for _ in 0..TAKE_PER_POLL {
+            match self.source.take() {
+                Ok(Some((name, info))) => asked = Some((name, sent_at(&info))),
+                Ok(None) => break,
+                Err(e) => self.undecodable("/furrow/command_source", e),
+            }
             n += 1;
         }
-        while let Some((name, _)) = self
-            .source
-            .take()
-            .map_err(dds("reading /furrow/command_source".into()))?
-        {
-            n += 1;
-            match teleop::source_switch(&name, self.switched, realtime_ns()) {
+        if let Some((name, stamp)) = asked {
+            match teleop::source_switch(&name, self.counts.switches, stamp) {
                 Ok(m) => {
                     self.switches.send(&m)?;
-                    self.switched += 1;
+                    self.counts.switches += 1;
                     eprintln!("ros2-bridge: command source {:?} asked for", name.trim());
                 }
                 Err(e) => {
-                    self.refused_switches += 1;
+                    self.counts.refused_switches += 1;
                     eprintln!("ros2-bridge: {e}");
                 }
             }
         }
+        let mut newest: Option<(msgs::Twist, u64)> = None;
+        for _ in 0..TAKE_PER_POLL {
+            match self.cmd_vel.take() {
+                Ok(Some((tw, info))) => {
+                    if newest.is_some() {
+                        self.counts.superseded += 1;
+                    }
+                    newest = Some((tw, sent_at(&info)));
+                }
+                Ok(None) => break,
+                Err(e) => self.undecodable("/cmd_vel", e),
+            }
+            n += 1;
+        }
+        if let Some((tw, stamp)) = newest {
+            if realtime_ns() - stamp > self.max_age_ns {
+                self.counts.stale += 1;
+            } else {
+                let c = conv::twist_command(&tw, self.counts.taken, stamp);
+                self.commands.send(&c)?;
+                self.counts.taken += 1;
+            }
+        }
         Ok(n)
+    }
+
+    /// A sample of `topic` that did not decode: counted, the first one said.
+    fn undecodable<E: std::fmt::Debug>(&mut self, topic: &str, e: E) {
+        if self.counts.undecodable == 0 {
+            eprintln!("ros2-bridge: a sample on {topic} does not decode ({e:?}); skipped, counted");
+        }
+        self.counts.undecodable += 1;
     }
 }
 
@@ -251,7 +303,7 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
         volatile,
     )?;
     let mut teleop = if cfg.ros2.teleop {
-        Some(Teleop::open(&mut node, &bus, Limits::of(&cfg.robot))?)
+        Some(Teleop::open(&mut node, &bus, cfg.ros2.teleop_timeout_s)?)
     } else {
         None
     };
@@ -306,10 +358,14 @@ pub fn run(opts: &NodeOptions) -> Result<()> {
         fix.published,
         tf.published,
         tracking.published,
-        teleop.as_ref().map_or(String::new(), |t| format!(
-            "; took {} /cmd_vel, {} source switches ({} refused)",
-            t.taken, t.switched, t.refused_switches
-        ))
+        teleop.as_ref().map_or(String::new(), |t| {
+            let c = &t.counts;
+            format!(
+                "; took {} /cmd_vel ({} superseded, {} stale), {} source switches ({} refused), \
+                 {} undecodable",
+                c.taken, c.superseded, c.stale, c.switches, c.refused_switches, c.undecodable
+            )
+        })
     );
     result
 }

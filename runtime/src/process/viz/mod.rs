@@ -304,6 +304,7 @@ pub fn run(opts: &VizOptions) -> Result<()> {
             }
             while let Some(m) = applied_rx.try_recv()? {
                 if let Some(name) = furrow_control::params::name(m.param) {
+                    handler.applied(name, m.value);
                     server.publish_parameter_values(vec![Parameter::float64(name, m.value)]);
                 }
             }

@@ -71,6 +71,20 @@ impl LiveParams {
         }
     }
 
+    /// A change the controller applied (`/params`), whoever asked for it: the values reported
+    /// and the config later sets are checked against are the run's own, `[[params]]` ones
+    /// included.
+    pub fn applied(&self, name: &'static str, value: f64) {
+        if let Ok(mut st) = self.state.lock() {
+            // Passed the config's checks once already; a refusal now would change nothing.
+            if params::apply(&mut st.cfg, name, value).is_ok() {
+                if let Some(v) = st.values.iter_mut().find(|(n, _)| *n == name) {
+                    v.1 = value;
+                }
+            }
+        }
+    }
+
     /// What was accepted and refused so far.
     pub fn counts(&self) -> ParamCounts {
         self.state.lock().map(|s| s.counts).unwrap_or_default()
